@@ -1,0 +1,239 @@
+"""The VOC-averaged system of the paper and its linearisation at the optimum (ROS-free).
+
+For ``qdd = f(q, qd) + u`` with ``u = C uhat + A omega cos(omega t)`` the averaged system is::
+
+    g'    = kinematics(g, qd)
+    qd'   = f(g, qd) + C uhat + M22 A / 4,       (M22 A)_i = sum_jk d2 f_i / (dqd_k dqd_j) a_j a_k
+    uhat' = -(k/2) grad_q J . A
+
+Here ``C`` and ``A`` are the *effective* generalized gains seen by the plant,
+``G (B * C)`` and ``G (B * A)`` restricted to the published axes (G: the plant's input
+matrix), so a satellite driven by three wheel torques gets the six-entry C and A that the
+physics implies. ``M22 A`` is the second directional derivative of f along A (central
+differences: exact for f quadratic in qd, assumption A2). ``grad_q J . A`` is the rate of J
+when the velocities equal A: ``dJ/ds`` along ``g' = kinematics(g, A)``. The high-pass filter
+does not change the first-order average (its state is slow), so it is not part of it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from plant_sims import kernels as pk
+
+from .sim import Experiment
+
+_FD_H = 1e-3
+
+
+@njit(cache=True, nogil=True)
+def averaged_rhs(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff: np.ndarray, k: float,
+                 out: np.ndarray, tmp: np.ndarray) -> None:
+    """Averaged vector field at z = [g, qd, uhat] (x = z[:-1] has the plant's state layout)."""
+    nx = z.shape[0] - 1
+    ng = pk.config_size(pid)
+    nq = nx - ng
+    x = z[:nx]
+    pk.kinematics(pid, x, p, out)
+    acc = out[ng:nx]
+    pk.drift(pid, x, p, acc)
+    uhat = z[nx]
+    # second directional derivative of the drift along A: (f(qd + hA) - 2 f(qd) + f(qd - hA)) / h^2
+    xs = tmp[0]
+    fp = tmp[1]
+    fm = tmp[2]
+    for i in range(nx):
+        xs[i] = x[i]
+    for i in range(nq):
+        xs[ng + i] = x[ng + i] + _FD_H * aeff[i]
+    pk.drift(pid, xs, p, fp)
+    for i in range(nq):
+        xs[ng + i] = x[ng + i] - _FD_H * aeff[i]
+    pk.drift(pid, xs, p, fm)
+    for i in range(nq):
+        m22a = (fp[i] - 2.0 * acc[i] + fm[i]) / (_FD_H * _FD_H)
+        acc[i] = acc[i] + ceff[i] * uhat + 0.25 * m22a
+    # grad J . A: derivative of J along g' = kinematics(g, qd = A)
+    for i in range(nx):
+        xs[i] = x[i]
+    for i in range(nq):
+        xs[ng + i] = aeff[i]
+    vel = tmp[3]
+    pk.kinematics(pid, xs, p, vel)
+    for i in range(ng):
+        xs[i] = x[i] + _FD_H * vel[i]
+    jp = pk.objective(pid, xs, p)
+    for i in range(ng):
+        xs[i] = x[i] - _FD_H * vel[i]
+    jm = pk.objective(pid, xs, p)
+    out[nx] = -0.5 * k * (jp - jm) / (2.0 * _FD_H)
+
+
+@njit(cache=True, nogil=True)
+def _integrate(pid, z, p, ceff, aeff, k, dt, n_steps, record_every, rec):
+    nz = z.shape[0]
+    k1 = np.zeros(nz)
+    k2 = np.zeros(nz)
+    k3 = np.zeros(nz)
+    k4 = np.zeros(nz)
+    zs = np.zeros(nz)
+    tmp = np.zeros((4, nz))
+    r = 0
+    for kk in range(n_steps + 1):
+        if kk % record_every == 0 and r < rec.shape[0]:
+            for i in range(nz):
+                rec[r, i] = z[i]
+            r += 1
+        if kk == n_steps:
+            break
+        averaged_rhs(pid, z, p, ceff, aeff, k, k1, tmp)
+        for i in range(nz):
+            zs[i] = z[i] + 0.5 * dt * k1[i]
+        averaged_rhs(pid, zs, p, ceff, aeff, k, k2, tmp)
+        for i in range(nz):
+            zs[i] = z[i] + 0.5 * dt * k2[i]
+        averaged_rhs(pid, zs, p, ceff, aeff, k, k3, tmp)
+        for i in range(nz):
+            zs[i] = z[i] + dt * k3[i]
+        averaged_rhs(pid, zs, p, ceff, aeff, k, k4, tmp)
+        for i in range(nz):
+            z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if pid == pk.SATELLITE:
+            nrm = math.sqrt(z[0] ** 2 + z[1] ** 2 + z[2] ** 2 + z[3] ** 2)
+            for i in range(4):
+                z[i] /= nrm
+        ok = True
+        for i in range(nz):
+            if not math.isfinite(z[i]):
+                ok = False
+        if not ok or pk.check_state(pid, z[:nz - 1]) != pk.OK:
+            return r
+    return r
+
+
+def effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """(C_eff, A_eff): generalized gains G (B * C) and G (B * A) the plant actually receives."""
+    plant = exp.plant()
+    cfg = exp.controller
+    G = plant.input_matrix()
+    idx = exp.input_map
+    sc = np.zeros(len(idx))
+    sa = np.zeros(len(idx))
+    for j, i in enumerate(idx):
+        if i >= 0:
+            sc[j] = cfg.law.scale[i] * cfg.law.C[i]
+            sa[j] = cfg.law.scale[i] * cfg.law.A[i]
+    return G @ sc, G @ sa
+
+
+def initial_averaged_state(exp: Experiment) -> np.ndarray:
+    """z(0) = [x(0), uhat(0)] (same initial condition as the full system)."""
+    plant = exp.plant()
+    return np.concatenate([plant.x0, [exp.controller.law.uhat0]])
+
+
+def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s: float = 1e-3,
+                      duration_s: float | None = None) -> dict[str, np.ndarray]:
+    """Integrate the averaged system (RK4, step dt_s) and return columns.
+
+    Columns: ``t``, the plant's state names, ``uhat`` and ``J``. With ``t_eval`` the result is
+    interpolated at those times.
+    """
+    plant = exp.plant()
+    ceff, aeff = effective_gains(exp)
+    dur = exp.duration_s if duration_s is None else float(duration_s)
+    if t_eval is not None and len(t_eval):
+        dur = max(dur, float(np.max(t_eval)))
+    n_steps = int(math.ceil(dur / dt_s - 1e-9))
+    z = initial_averaged_state(exp)
+    rec = np.full((n_steps + 1, z.size), np.nan)
+    nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, exp.controller.law.k, dt_s, n_steps, 1, rec)
+    t = np.arange(n_steps + 1) * dt_s
+    rec = rec[:nr]
+    t = t[:nr]
+    J = np.array([plant.objective(row[:-1]) for row in rec]) if nr else np.zeros(0)
+    cols: dict[str, np.ndarray] = {"t": t}
+    for i, name in enumerate(plant.STATE_NAMES):
+        cols[name] = rec[:, i]
+    cols["uhat"] = rec[:, -1]
+    cols["J"] = J
+    if t_eval is not None:
+        te = np.asarray(t_eval, dtype=np.float64)
+        cols = {name: (te if name == "t" else np.interp(te, t, v, right=np.nan)) for name, v in cols.items()}
+    return cols
+
+
+@dataclass
+class Linearisation:
+    """Linearisation of the averaged system at the optimum of J."""
+
+    system: str
+    coordinates: list[str]
+    jacobian: np.ndarray
+    eigenvalues: np.ndarray
+    residual: float          # |averaged vector field| at the linearisation point
+    n_zero: int              # eigenvalues with |Re| < tol
+    n_unstable: int          # eigenvalues with Re > tol
+    tol: float
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary."""
+        ev = sorted(self.eigenvalues, key=lambda c: (c.real, c.imag))
+        return {"system": self.system, "coordinates": self.coordinates,
+                "eigenvalues": [[float(c.real), float(c.imag)] for c in ev],
+                "n_zero": self.n_zero, "n_unstable": self.n_unstable,
+                "residual_at_optimum": self.residual, "tol": self.tol,
+                "asymptotically_stable": self.n_zero == 0 and self.n_unstable == 0}
+
+
+def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-7) -> Linearisation:
+    """Jacobian of the averaged system at (g*, qd = 0, uhat = 0) in the plant's chart coordinates.
+
+    Zero eigenvalues mean neutral directions: the optimum is then at best stable, not
+    asymptotically stable, and J need not converge to its minimum.
+    """
+    plant = exp.plant()
+    ceff, aeff = effective_gains(exp)
+    k = exp.controller.law.k
+    pid = plant.PLANT_ID
+    ng = plant.n_config
+    nx = plant.x0.size
+    gstar = plant.optimum_config()
+    zc0 = plant.to_chart(gstar)
+    nc = zc0.size
+    nq = nx - ng
+
+    def field(w: np.ndarray) -> np.ndarray:
+        g = plant.from_chart(w[:nc])
+        z = np.concatenate([g, w[nc:nc + nq], [w[-1]]])
+        out = np.zeros(z.size)
+        tmp = np.zeros((4, z.size))
+        averaged_rhs(pid, z, plant.p, ceff, aeff, k, out, tmp)
+        gdot = out[:ng]
+        h = 1e-7
+        cdot = (plant.to_chart(g + h * gdot) - plant.to_chart(g - h * gdot)) / (2 * h)
+        return np.concatenate([cdot, out[ng:nx], [out[nx]]])
+
+    w0 = np.concatenate([zc0, np.zeros(nq), [0.0]])
+    f0 = field(w0)
+    n = w0.size
+    Jm = np.zeros((n, n))
+    for j in range(n):
+        d = np.zeros(n)
+        d[j] = eps
+        Jm[:, j] = (field(w0 + d) - field(w0 - d)) / (2 * eps)
+    ev = np.linalg.eigvals(Jm)
+    names = [f"chart{i}" for i in range(nc)] if nc != ng else list(plant.STATE_NAMES[:ng])
+    if plant.NAME == "satellite":
+        names = ["Q1", "Q2", "Q3"]
+    coords = names + list(plant.STATE_NAMES[ng:]) + ["uhat"]
+    scale = max(1.0, float(np.max(np.abs(ev))))
+    return Linearisation(system=plant.NAME, coordinates=coords, jacobian=Jm, eigenvalues=ev,
+                         residual=float(np.linalg.norm(f0)),
+                         n_zero=int(np.sum(np.abs(ev.real) < tol * scale)),
+                         n_unstable=int(np.sum(ev.real > tol * scale)), tol=tol * scale)

@@ -1,0 +1,159 @@
+"""Configuration of the generic ESC-VS controller (ROS-free).
+
+The parameter schema below is the single source of truth: the ROS node
+``escvs_controller`` declares exactly these parameters (with descriptors built from the
+specs) and the offline simulator reads the same section of the same params file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import ConfigError
+from .law import EscVsParams
+from .params import ParamSpec, Schema, same_length
+
+NODE_NAME = "escvs_controller"
+
+#: Wrench components a controller axis can drive; ``none`` computes the entry but publishes nothing.
+AXIS_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z", "none")
+
+#: Minimum timer samples per dither period. The plant sees the dither through a zero-order
+#: hold: with N samples per period the held sinusoid lags by pi/N rad and its fundamental is
+#: attenuated by sinc(1/N); the averaged gradient estimate scales with cos(pi/N). N = 10 keeps
+#: that factor above 0.95 (lag 18 deg); below it the averaging argument no longer applies.
+MIN_SAMPLES_PER_DITHER_PERIOD = 10
+
+
+def _topic_check(v: str) -> str | None:
+    if not v:
+        return "must not be empty"
+    allowed = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/~")
+    if any(ch not in allowed for ch in v):
+        return "only letters, digits, '_', '/' and '~' are allowed in a ROS topic name"
+    if v[0].isdigit() or "//" in v or v.endswith("/"):
+        return "not a valid ROS topic name"
+    return None
+
+
+CONTROLLER_SCHEMA = Schema(
+    node=NODE_NAME,
+    specs=(
+        ParamSpec("C", "double_array", None,
+                  "gain of uhat per axis: generalized acceleration per unit uhat "
+                  "(1/s^2 or m/s^2 per unit uhat; paper's c_i = c'_i / b_i)", dynamic=True),
+        ParamSpec("A", "double_array", None,
+                  "dither amplitude per axis; dither acceleration = A * omega * cos(omega t) "
+                  "(rad/s or m/s per axis)", dynamic=True),
+        ParamSpec("k", "double", None, "learning gain k (> 0)", min=0.0, dynamic=True,
+                  check=lambda v: None if v > 0 else "must be > 0"),
+        ParamSpec("omega", "double", None, "dither frequency omega [rad/s] (> 0)", min=0.0,
+                  check=lambda v: None if v > 0 else "must be > 0"),
+        ParamSpec("e", "double", 0.0, "high-pass filter gain e [1/s]; 0 disables the filter",
+                  min=0.0, dynamic=True),
+        ParamSpec("h0", "double", 0.0, "initial high-pass filter state h(0) (unit of J * s)"),
+        ParamSpec("uhat0", "double", 0.0, "initial control estimate uhat(0)"),
+        ParamSpec("axes", "string_array", None,
+                  "wrench component driven by each entry of C/A: force.x|y|z, torque.x|y|z, "
+                  "or none (computed, not published)", choices=AXIS_NAMES),
+        ParamSpec("input_scale", "double_array", [], "per-axis input scale B: command = B * u "
+                  "(inertia [kg m^2] or mass [kg]); empty = all ones", allow_empty=True),
+        ParamSpec("rate_hz", "double", 1000.0, "controller timer rate [Hz]; in lockstep and offline the "
+                  "controller steps once per plant step and this must equal 1/dt", min=1.0, max=1.0e6),
+        ParamSpec("hold_compensation", "bool", True,
+                  "publish the law averaged over the coming hold interval (1/rate_hz) instead "
+                  "of its point value: removes the zero-order hold's half-period lag (see law.py)"),
+        ParamSpec("trigger", "string", "timer",
+                  "what starts a control step: 'timer' (rate_hz on the node clock) or "
+                  "'measurement' (each J message; deterministic lockstep simulation)",
+                  choices=("timer", "measurement")),
+        ParamSpec("command_type", "string", "wrench",
+                  "published message: 'wrench' (geometry_msgs/WrenchStamped) or 'vector3' "
+                  "(geometry_msgs/Vector3Stamped, torque axes only)", choices=("wrench", "vector3")),
+        ParamSpec("frame_id", "string", "base_link", "frame_id of the published command"),
+        ParamSpec("j_topic", "string", "J", "objective input topic (std_msgs/Float64)",
+                  check=_topic_check),
+        ParamSpec("command_topic", "string", "command", "command output topic", check=_topic_check),
+        ParamSpec("uhat_limit", "double", math.inf, "bound on |uhat| (anti-windup); inf = none",
+                  min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
+        ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "
+                  "(N or N m); empty = none", allow_empty=True, min=0.0, dynamic=True),
+    ),
+)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Validated controller configuration."""
+
+    law: EscVsParams
+    axes: tuple[str, ...]
+    rate_hz: float
+    trigger: str
+    command_type: str
+    frame_id: str
+    j_topic: str
+    command_topic: str
+    values: Mapping[str, Any]
+
+    @property
+    def n(self) -> int:
+        """Number of controller axes (entries of C and A)."""
+        return self.law.n
+
+    @property
+    def published_axes(self) -> tuple[tuple[int, str], ...]:
+        """(entry index, wrench component) of every published axis."""
+        return tuple((i, a) for i, a in enumerate(self.axes) if a != "none")
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> "ControllerConfig":
+        """Build from parameter values (a params-file section or a node's parameters).
+
+        Raises:
+            ConfigError: naming the parameter, the value and what is allowed.
+        """
+        v = CONTROLLER_SCHEMA.resolve(values)
+        n = same_length(v, ["C", "A", "axes"], node=NODE_NAME)
+        scale = v["input_scale"] or [1.0] * n
+        if len(scale) != n:
+            raise ConfigError(f"parameter '{NODE_NAME}.input_scale' has length {len(scale)}, "
+                              f"expected {n} (one entry per axis of C/A) or empty", parameter="input_scale")
+        if any((not math.isfinite(s)) or s == 0.0 for s in scale):
+            raise ConfigError(f"parameter '{NODE_NAME}.input_scale' = {scale}: entries must be finite and nonzero",
+                              parameter="input_scale")
+        lim = v["command_limit"] or [math.inf] * n
+        if len(lim) != n:
+            raise ConfigError(f"parameter '{NODE_NAME}.command_limit' has length {len(lim)}, "
+                              f"expected {n} or empty", parameter="command_limit")
+        if any(x <= 0.0 for x in lim):
+            raise ConfigError(f"parameter '{NODE_NAME}.command_limit' = {lim}: entries must be > 0",
+                              parameter="command_limit")
+        pub = [a for a in v["axes"] if a != "none"]
+        if len(set(pub)) != len(pub):
+            raise ConfigError(f"parameter '{NODE_NAME}.axes' = {v['axes']}: a wrench component is "
+                              "driven by more than one axis", parameter="axes")
+        if not pub:
+            raise ConfigError(f"parameter '{NODE_NAME}.axes' = {v['axes']}: no axis is published",
+                              parameter="axes")
+        if v["command_type"] == "vector3" and any(not a.startswith("torque.") for a in pub):
+            raise ConfigError(f"parameter '{NODE_NAME}.axes' = {v['axes']}: command_type 'vector3' "
+                              "publishes torque only; use 'wrench' for force axes", parameter="axes")
+        samples = v["rate_hz"] * 2.0 * math.pi / v["omega"]
+        if samples < MIN_SAMPLES_PER_DITHER_PERIOD:
+            raise ConfigError(
+                f"parameter '{NODE_NAME}.rate_hz' = {v['rate_hz']!r}: {samples:.1f} samples per dither "
+                f"period (omega = {v['omega']!r} rad/s); at least {MIN_SAMPLES_PER_DITHER_PERIOD} are "
+                f"required, i.e. rate_hz >= {MIN_SAMPLES_PER_DITHER_PERIOD * v['omega'] / (2 * math.pi):.1f}",
+                parameter="rate_hz")
+        law = EscVsParams(C=np.array(v["C"]), A=np.array(v["A"]), k=v["k"], omega=v["omega"],
+                          e=v["e"], h0=v["h0"], uhat0=v["uhat0"], scale=np.array(scale),
+                          uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
+                          hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0)
+        return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
+                   command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
+                   command_topic=v["command_topic"], values=dict(v))

@@ -1,0 +1,29 @@
+"""plant_sims: ROS-free rigid-body plant models of the paper's three case studies.
+
+The rclpy simulator nodes live in :mod:`plant_sims.nodes`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from escvs_ros.errors import ConfigError
+
+from .base import Plant
+from .quadcopter import Quadcopter
+from .satellite import Satellite
+from .unicycle import Unicycle
+
+PLANTS: dict[str, type[Plant]] = {c.NODE_NAME: c for c in (Satellite, Quadcopter, Unicycle)}
+
+
+def plant_class_for_sections(sections: Mapping[str, Mapping[str, Any]]) -> type[Plant]:
+    """The plant class whose node section is present in a params file (exactly one)."""
+    found = [cls for name, cls in PLANTS.items() if name in sections]
+    if len(found) != 1:
+        raise ConfigError("a config must contain exactly one plant section out of "
+                          f"{', '.join(PLANTS)}; found {[c.NODE_NAME for c in found] or 'none'}")
+    return found[0]
+
+
+__all__ = ["PLANTS", "Plant", "Quadcopter", "Satellite", "Unicycle", "plant_class_for_sections"]
