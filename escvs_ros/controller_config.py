@@ -53,7 +53,7 @@ CONTROLLER_SCHEMA = Schema(
                   check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("omega", "double", None, "dither frequency omega [rad/s] (> 0)", min=0.0,
                   check=lambda v: None if v > 0 else "must be > 0"),
-        ParamSpec("e", "double", 0.0, "high-pass filter gain e [1/s]; 0 disables the filter",
+        ParamSpec("e", "double", 0.0, "high-pass filter gain e [1/s]; 0 disables the filter, else >= 1e-3",
                   min=0.0, dynamic=True),
         ParamSpec("h0", "double", 0.0, "initial high-pass filter state h(0) (unit of J * s)"),
         ParamSpec("uhat0", "double", 0.0, "initial control estimate uhat(0)"),

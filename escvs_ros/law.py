@@ -67,6 +67,9 @@ S_N_BACKWARD = 9    # count of steps with time going backwards (ignored)
 S_PHASE = 10        # dither phase of the last output [rad], wrapped to [0, 2 pi)
 STATE_SIZE = 11
 
+#: Smallest nonzero high-pass filter gain [1/s] (time constant 1000 s).
+E_MIN = 1e-3
+
 # Flags returned by a step.
 FLAG_NONFINITE_J = 1
 FLAG_UHAT_CLAMPED = 2
@@ -282,8 +285,10 @@ class EscVsParams:
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"{name} = {v!r}: must be finite and > 0", parameter=name)
         e = float(self.e)
-        if not (math.isfinite(e) and e >= 0):
-            raise ConfigError(f"e = {e!r}: must be finite and >= 0 (0 disables the filter)", parameter="e")
+        if not (math.isfinite(e) and (e == 0.0 or e >= E_MIN)):
+            raise ConfigError(f"e = {e!r}: must be 0 (no filter) or finite and >= {E_MIN} 1/s "
+                              "(a slower filter is no filter, and the closed form loses precision)",
+                              parameter="e")
         for name in ("h0", "uhat0"):
             v = float(getattr(self, name))
             if not math.isfinite(v):
