@@ -69,8 +69,9 @@ class Quadcopter(Plant):
         return p, x0
 
     def singularity_message(self, x: np.ndarray, t_s: float) -> str:
-        return (f"quadcopter: theta = {math.degrees(x[1]):.3f} deg reached the 3-2-1 Euler-angle "
-                f"singularity (|cos theta| < {kernels.COS_THETA_MIN}) at t = {t_s:.6f} s; "
+        return (f"quadcopter: the pitch angle theta reached the 3-2-1 Euler-angle singularity at +-90 deg "
+                f"(|cos theta| < {kernels.COS_THETA_MIN}) within the RK4 step starting at t = {t_s:.6f} s "
+                f"(at the start of that step theta = {math.degrees(x[1]):.3f} deg, q = {x[4]:.4g} rad/s); "
                 "the attitude cannot be propagated in these coordinates")
 
     def optimum_config(self) -> np.ndarray:

@@ -1,0 +1,194 @@
+"""escvs-sim: offline (ROS-free) closed-loop simulation of one experiment.
+
+    escvs-sim CONFIG.yaml [CONFIG2.yaml ...] [--duration S] [--dt S] [--delay S]
+              [--noise-std X] [--noise-dist uniform|gaussian] [--seed N] [--record-every N]
+              [--no-plots] [--averaged] --out DIR
+
+Reads the same ROS 2 params file(s) as the nodes (later files win), applies the command-line
+overrides, runs :func:`escvs_ros.sim.simulate` and writes into DIR:
+
+* ``metrics.json``: :meth:`SimResult.metrics` + ``diverged`` (:func:`escvs_ros.io.flag_divergence`)
+  + ``config_files``, ``record_every``, ``samples``;
+* ``timeseries.csv``: :meth:`SimResult.columns` (one row per recorded step);
+* ``<system>_panels.png``, ``<system>_J.png``: the paper's panels (unless ``--no-plots``);
+* ``averaged.csv`` with ``--averaged`` when :mod:`escvs_ros.averaging` provides
+  ``simulate_averaged(experiment, t_eval)``; the prediction is overlaid on the plots.
+
+Exit codes: 0 run completed (also when J diverged: see ``diverged`` in metrics.json and the
+summary), 2 configuration/usage error (one line on stderr), 3 the plant simulation stopped
+(e.g. Euler-angle singularity; ``completed: false`` and ``error`` in metrics.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+PROG = "escvs-sim"
+
+EXIT_OK = 0
+EXIT_CONFIG = 2
+EXIT_PLANT = 3
+
+#: Samples at which the averaged system is evaluated (it is smooth; no need for every step).
+AVERAGED_SAMPLES = 4001
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of escvs-sim."""
+    p = argparse.ArgumentParser(
+        prog=PROG, description="Offline ESC-VS closed-loop simulation (no ROS): metrics.json, "
+        "timeseries.csv and the paper's plots.")
+    p.add_argument("configs", nargs="+", metavar="CONFIG.yaml",
+                   help="ROS 2 params file(s) (e.g. config/quad.yaml, or a name: quad); later files win")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    p.add_argument("--duration", type=float, metavar="S", help="run length [s] (default: plant duration_s or 200)")
+    p.add_argument("--dt", type=float, metavar="S",
+                   help="plant step [s]; the controller's rate_hz is set to 1/dt (one step per plant step)")
+    p.add_argument("--delay", type=float, metavar="S", help="measurement delay on J [s]")
+    p.add_argument("--noise-std", type=float, metavar="X", help="additive measurement noise std (unit of J)")
+    p.add_argument("--noise-dist", choices=("uniform", "gaussian"), help="noise distribution")
+    p.add_argument("--seed", type=int, metavar="N", help="noise seed")
+    p.add_argument("--record-every", type=int, default=1, metavar="N",
+                   help="record every N-th step (default 1: every step)")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--averaged", action="store_true",
+                   help="also compute the averaged (VOC) system and overlay it on the plots")
+    return p
+
+
+def _fmt(v: Any, unit: str = "", spec: str = ".6g") -> str:
+    if v is None:
+        return "never" if unit == " s" else "n/a"
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return f"{v:{spec}}{unit}"
+
+
+def _load_experiment(args: argparse.Namespace):
+    from ..config import find_config
+    from ..errors import ConfigError
+    from ..sim import Experiment
+
+    if args.record_every < 1:
+        raise ConfigError(f"--record-every = {args.record_every}: must be >= 1", parameter="record_every")
+    paths = [find_config(c) for c in args.configs]
+    exp = Experiment.from_files(paths)
+    # offline the controller steps once per plant step, so --dt also sets its rate_hz = 1/dt
+    ctrl = {"rate_hz": 1.0 / args.dt} if args.dt is not None and args.dt > 0 else None
+    exp = exp.with_overrides(duration_s=args.duration, dt_s=args.dt, delay_s=args.delay,
+                             noise_std=args.noise_std, noise_distribution=args.noise_dist, seed=args.seed,
+                             controller=ctrl)
+    exp.dt_ns  # noqa: B018 - validates that dt is a whole number of nanoseconds
+    if exp.n_steps < 1:
+        raise ConfigError(f"duration_s = {exp.duration_s:g} s is shorter than one step dt = {exp.dt_s:g} s",
+                          parameter="duration_s")
+    return exp, paths
+
+
+def _averaged(exp, t: np.ndarray) -> tuple[dict[str, np.ndarray] | None, str]:
+    """(averaged columns or None, note)."""
+    try:
+        mod = importlib.import_module("escvs_ros.averaging")
+    except ImportError as exc:
+        return None, f"--averaged skipped: escvs_ros.averaging is not available ({exc})"
+    fn = getattr(mod, "simulate_averaged", None)
+    if not callable(fn):
+        return None, "--averaged skipped: escvs_ros.averaging has no simulate_averaged(experiment, t_eval)"
+    if t.size == 0:
+        return None, "--averaged skipped: the run recorded no samples"
+    t_eval = np.linspace(float(t[0]), float(t[-1]), min(t.size, AVERAGED_SAMPLES))
+    try:
+        cols = fn(exp, t_eval)
+    except Exception as exc:  # noqa: BLE001 - the averaged system is an optional extra
+        return None, f"--averaged skipped: simulate_averaged failed: {type(exc).__name__}: {exc}"
+    cols = {str(k): np.asarray(v, dtype=np.float64) for k, v in dict(cols).items()}
+    cols.setdefault("t", t_eval)
+    return cols, f"averaged (VOC) prediction: {len(cols) - 1} columns at {cols['t'].size} samples"
+
+
+def _summary(m: dict[str, Any], exp, paths: Sequence[Path], sim_s: float, written: Sequence[Path]) -> str:
+    j0 = m.get("J0")
+    tail = m.get("J_tail_mean")
+    rel = (tail / j0) if (j0 and tail is not None and math.isfinite(j0) and j0 != 0) else None
+    lines = [
+        f"{PROG}: {m['system']} ({', '.join(str(p) for p in paths)}): {exp.duration_s:g} s at dt = "
+        f"{exp.dt_s:g} s, {m.get('samples', 0)} samples, simulated in {sim_s:.2f} s",
+        f"  J0 = {_fmt(j0)}   t_10pct = {_fmt(m.get('t_10pct_s'), ' s')}   t_1pct = {_fmt(m.get('t_1pct_s'), ' s')}",
+        f"  J_tail_mean/J0 = {_fmt(rel, '', '.3e')}   J_final = {_fmt(m.get('J_final'), '', '.4e')}"
+        f"   uhat_peak = {_fmt(m.get('uhat_peak'), '', '.4g')}",
+        f"  completed: {'yes' if m['completed'] else 'NO'}" + (f"   error: {m['error']}" if m.get("error") else "")
+        + f"   diverged: {'YES' if m.get('diverged') else 'no'}",
+    ]
+    c = m.get("counters") or {}
+    if any(c.values()):
+        lines.append("  counters: " + ", ".join(f"{k} = {v}" for k, v in c.items()))
+    lines.append("  wrote: " + ", ".join(str(p) for p in written))
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``escvs-sim``; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage error (2) or --help (0), message already printed
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+
+    from ..errors import ConfigError
+    from ..io import flag_divergence, write_metrics_json, write_timeseries_csv
+    from ..sim import simulate
+
+    try:
+        exp, paths = _load_experiment(args)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        result = simulate(exp, record_every=args.record_every)
+        sim_s = time.perf_counter() - t0
+    except ConfigError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    except OSError as exc:
+        print(f"{PROG}: error: cannot create output directory '{args.out}': {exc.strerror}", file=sys.stderr)
+        return EXIT_CONFIG
+
+    metrics = result.metrics()
+    flag_divergence(metrics, J=result.J)
+    metrics["config_files"] = [str(p) for p in paths]
+    metrics["record_every"] = int(args.record_every)
+    metrics["samples"] = int(result.t.size)
+    written = [write_metrics_json(out / "metrics.json", metrics)]
+    cols = result.columns()
+    written.append(write_timeseries_csv(out / "timeseries.csv", cols))
+
+    notes: list[str] = []
+    averaged = None
+    if args.averaged:
+        averaged, note = _averaged(exp, result.t)
+        notes.append(note)
+        if averaged is not None:
+            written.append(write_timeseries_csv(out / "averaged.csv", averaged))
+    if not args.no_plots:
+        from ..plotting import plot_run
+
+        written.extend(plot_run(result, exp.system, out, averaged=averaged))
+
+    print(_summary(metrics, exp, paths, sim_s, written))
+    for n in notes:
+        print(f"  {n}")
+    if not result.completed:
+        print(f"{PROG}: plant error: {result.error}", file=sys.stderr)
+        return EXIT_PLANT
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
