@@ -80,8 +80,8 @@ def kinematics(pid: int, x: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True)
-def drift(pid: int, x: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-    """Write the drift f(g, qd) (generalized acceleration without input) into out[:nqd]."""
+def drift(pid: int, x: np.ndarray, p: np.ndarray, out: np.ndarray, off: int = 0) -> None:
+    """Write the drift f(g, qd) (generalized acceleration without input) into out[off:off+nqd]."""
     if pid == SATELLITE:
         wx = x[4]
         wy = x[5]
@@ -90,12 +90,12 @@ def drift(pid: int, x: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         hy = p[1] * wy + p[4] * x[8]
         hz = p[2] * wz + p[5] * x[9]
         # I W' = -(W x (I W + I_RW W_RW)) - D W
-        out[0] = (-(wy * hz - wz * hy) - p[6] * wx) / p[0]
-        out[1] = (-(wz * hx - wx * hz) - p[7] * wy) / p[1]
-        out[2] = (-(wx * hy - wy * hx) - p[8] * wz) / p[2]
-        out[3] = 0.0
-        out[4] = 0.0
-        out[5] = 0.0
+        out[off + 0] = (-(wy * hz - wz * hy) - p[6] * wx) / p[0]
+        out[off + 1] = (-(wz * hx - wx * hz) - p[7] * wy) / p[1]
+        out[off + 2] = (-(wx * hy - wy * hx) - p[8] * wz) / p[2]
+        out[off + 3] = 0.0
+        out[off + 4] = 0.0
+        out[off + 5] = 0.0
     elif pid == QUADCOPTER:
         wx = x[3]
         wy = x[4]
@@ -104,27 +104,27 @@ def drift(pid: int, x: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         hy = p[1] * wy
         hz = p[2] * wz
         # I W' = -(W x I W) - k_r W
-        out[0] = (-(wy * hz - wz * hy) - p[3] * wx) / p[0]
-        out[1] = (-(wz * hx - wx * hz) - p[4] * wy) / p[1]
-        out[2] = (-(wx * hy - wy * hx) - p[5] * wz) / p[2]
+        out[off + 0] = (-(wy * hz - wz * hy) - p[3] * wx) / p[0]
+        out[off + 1] = (-(wz * hx - wx * hz) - p[4] * wy) / p[1]
+        out[off + 2] = (-(wx * hy - wy * hx) - p[5] * wz) / p[2]
     else:
-        out[0] = -p[0] * x[3]
-        out[1] = -p[1] * x[4]
+        out[off + 0] = -p[0] * x[3]
+        out[off + 1] = -p[1] * x[4]
 
 
 @njit(cache=True, nogil=True)
-def add_input(pid: int, tau: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-    """Add G tau to the generalized acceleration in out[:nqd]."""
+def add_input(pid: int, tau: np.ndarray, p: np.ndarray, out: np.ndarray, off: int = 0) -> None:
+    """Add G tau to the generalized acceleration in out[off:off+nqd]."""
     if pid == SATELLITE:
         for i in range(3):
-            out[i] += tau[i] / p[i]
-            out[3 + i] -= tau[i] / p[3 + i]       # tau_RW = -I_RW W_RW'
+            out[off + i] += tau[i] / p[i]
+            out[off + 3 + i] -= tau[i] / p[3 + i]       # tau_RW = -I_RW W_RW'
     elif pid == QUADCOPTER:
         for i in range(3):
-            out[i] += tau[i] / p[i]
+            out[off + i] += tau[i] / p[i]
     else:
-        out[0] += tau[0]
-        out[1] += tau[1]
+        out[off + 0] += tau[0]
+        out[off + 1] += tau[1]
 
 
 @njit(cache=True, nogil=True)
@@ -140,9 +140,8 @@ def deriv(pid: int, x: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarr
     """Full state derivative x' = [kinematics; drift + G tau] into out."""
     ng = config_size(pid)
     kinematics(pid, x, p, out)
-    acc = out[ng:]
-    drift(pid, x, p, acc)
-    add_input(pid, tau, p, acc)
+    drift(pid, x, p, out, ng)
+    add_input(pid, tau, p, out, ng)
 
 
 @njit(cache=True, nogil=True)
@@ -193,11 +192,11 @@ def rk4_step(pid: int, x: np.ndarray, tau: np.ndarray, p: np.ndarray, dt: float,
     a status other than OK the state is left at the failing value for the error report.
     """
     n = x.shape[0]
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xs = work[4]
+    k1 = work[0, :]
+    k2 = work[1, :]
+    k3 = work[2, :]
+    k4 = work[3, :]
+    xs = work[4, :]
     deriv(pid, x, tau, p, k1)
     for i in range(n):
         xs[i] = x[i] + 0.5 * dt * k1[i]

@@ -1,0 +1,72 @@
+"""Delay injector node ``delay_injector``: ``J_out(t) = J_in(t - delay_s)``.
+
+Parameters: :data:`escvs_ros.injector_config.DELAY_SCHEMA` (none may change at run time; a
+change is refused with the reason).
+
+Each message on ``input_topic`` (std_msgs/Float64) is pushed into a
+:class:`escvs_ros.measurement.DelayLine` at ``t`` = node-clock time of its arrival, and the
+delay line's output at ``t`` is published on ``output_topic`` immediately (one output per
+input; the latest sample at or before ``t - delay_s``, the oldest sample until the delay has
+elapsed). Non-finite inputs are forwarded as-is (the controller rejects them). Nothing is
+logged per message.
+
+Sim time: with ``use_sim_time:=true`` and a plant that publishes ``/clock`` = t before the J of
+time t (lockstep), ``t`` is exactly the plant's time, so the delay is exact and identical to
+the offline simulator's.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from ..injector_config import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
+from ..ros.node_params import add_validated_param_callback, declare_schema
+from ..ros.qos import J_QOS
+from ..ros.spin import run_node
+from ..timeconv import ns_to_s
+
+
+class DelayInjectorNode(Node):
+    """Fixed measurement delay on a Float64 topic."""
+
+    def __init__(self, node_name: str = DELAY_NODE, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            values = declare_schema(self, DELAY_SCHEMA)
+            self.line = delay_line_from_values(values)
+            self._capacity = values["capacity"]
+            self._full_warned = False
+            self._clock = self.get_clock()
+            self._out = Float64()
+            self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
+            self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
+            self._params = add_validated_param_callback(self, DELAY_SCHEMA, lambda upd: None,
+                                                        values=values)
+            self.get_logger().info(f"delay {values['delay_s']:g} s: {values['input_topic']} -> "
+                                   f"{values['output_topic']}")
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _on_j(self, msg: Float64) -> None:
+        t = ns_to_s(self._clock.now().nanoseconds)
+        self._out.data = self.line(t, msg.data)
+        self._pub.publish(self._out)
+        if not self._full_warned and len(self.line) >= self._capacity:
+            self._full_warned = True
+            self.get_logger().warning(
+                f"delay buffer full ({self._capacity} samples): the delay is shorter than "
+                f"delay_s = {self.line.delay_s} s; increase 'capacity'")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``delay_injector --ros-args -p delay_s:=0.05``."""
+    return run_node(DelayInjectorNode, argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""Noise injector node ``noise_injector``: ``J_out(t) = J_in + noise(t)``.
+
+Parameters: :data:`escvs_ros.injector_config.NOISE_SCHEMA` (none may change at run time; a
+change is refused with the reason).
+
+Each message on ``input_topic`` (std_msgs/Float64) is published on ``output_topic``
+immediately with the value of a seeded :class:`escvs_ros.measurement.NoiseModel` at ``t`` =
+node-clock time of its arrival added. The noise is a deterministic function of (seed, sample
+period index counted from the first message), so in lockstep sim time (``use_sim_time:=true``,
+``/clock`` = t published before the J of time t) two runs with the same seed produce the
+same sequence, identical to the offline simulator's. Non-finite inputs stay non-finite.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from ..injector_config import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
+from ..ros.node_params import add_validated_param_callback, declare_schema
+from ..ros.qos import J_QOS
+from ..ros.spin import run_node
+from ..timeconv import ns_to_s
+
+
+class NoiseInjectorNode(Node):
+    """Additive seeded noise on a Float64 topic."""
+
+    def __init__(self, node_name: str = NOISE_NODE, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            values = declare_schema(self, NOISE_SCHEMA)
+            self.noise = noise_model_from_values(values)
+            self._clock = self.get_clock()
+            self._back_warned = False
+            self._out = Float64()
+            self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
+            self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
+            self._params = add_validated_param_callback(self, NOISE_SCHEMA, lambda upd: None,
+                                                        values=values)
+            self.get_logger().info(
+                f"{values['distribution']} noise std {values['std']:g} seed {values['seed']}: "
+                f"{values['input_topic']} -> {values['output_topic']}")
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _on_j(self, msg: Float64) -> None:
+        t = ns_to_s(self._clock.now().nanoseconds)
+        try:
+            n = self.noise(t)
+        except ValueError:                  # time before the first message (clock jumped back)
+            n = self.noise.value_at_index(0)
+            if not self._back_warned:
+                self._back_warned = True
+                self.get_logger().warning(
+                    f"time {t} s is before the first message ({self.noise.t0_s} s): using the "
+                    "first noise value (warned once)")
+        self._out.data = msg.data + n
+        self._pub.publish(self._out)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``noise_injector --ros-args -p std:=0.01 -p seed:=1``."""
+    return run_node(NoiseInjectorNode, argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""Run rclpy nodes: init, executor loop, signals, shutdown hook, exit codes.
+
+:func:`run_node` / :func:`run_nodes` are the ``main()`` of every escvs_ros node::
+
+    def main(argv=None):
+        return run_node(ControllerNode, argv=argv)
+
+Behaviour (rclpy 7.1.6 from PyPI):
+
+* ``rclpy.init(args=argv)`` with rclpy's own signal handlers **disabled**: rclpy's handler
+  shuts the context down on SIGINT, after which a node can no longer publish -- the controller
+  must publish a final zero command first. SIGINT/SIGTERM instead set a stop flag (a second
+  signal raises KeyboardInterrupt).
+* The executor (``rclpy.experimental.EventsExecutor`` by default) is driven by
+  ``while rclpy.ok(): executor.spin_once(timeout_sec=0.1)``: ``EventsExecutor.spin()`` never
+  returns, ignores signals and burns a core in this rclpy. The stop flag is seen within 0.1 s.
+* On stop: ``node.on_shutdown()`` (if the node defines it) runs while the context is still
+  valid, then the nodes are destroyed and the context shut down.
+* Exit codes: 0 clean stop (signal, or external shutdown); 2 configuration error
+  (:class:`~escvs_ros.errors.ConfigError`, also invalid ROS arguments/params files): exactly one
+  line ``error: <message>`` on stderr, no traceback; 1 any other exception (traceback).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import traceback
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from ..errors import ConfigError
+
+EXECUTORS = ("events", "single")
+#: spin_once timeout [s]: upper bound of the reaction time to a stop signal.
+SPIN_TIMEOUT_S = 0.1
+
+
+def _one_line(msg: str) -> str:
+    return " ".join(str(msg).split())
+
+
+def print_error(message: str) -> None:
+    """Print ``error: <message>`` as a single line on stderr."""
+    print(f"error: {_one_line(message)}", file=sys.stderr, flush=True)
+
+
+def _make_executor(kind: str, context):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor {kind!r}: allowed {EXECUTORS}")
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM -> flag (second signal: KeyboardInterrupt)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, object] = {}
+
+    def _handler(self, signum, frame) -> None:  # noqa: ARG002
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return                            # signals only work in the main thread
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handler)
+
+    def restore(self) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+
+def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] | None = None,
+              executor: str = "events") -> int:
+    """Create several nodes in one process and spin them in one executor.
+
+    Args:
+        factories: callables creating one node each (called after ``rclpy.init``, in order).
+        argv: full command line (``argv[0]`` is the program); default ``sys.argv``.
+        executor: ``'events'`` (EventsExecutor) or ``'single'`` (SingleThreadedExecutor).
+
+    Returns:
+        Process exit code (0 clean stop, 1 unexpected error, 2 configuration error).
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor {executor!r}: allowed {EXECUTORS}")
+    args = list(sys.argv if argv is None else argv)
+    stop = _StopFlag()
+    stop.install()
+    context = rclpy.get_default_context()
+    nodes: list = []
+    ex = None
+    code = 0
+    try:
+        try:
+            rclpy.init(args=args, context=context,
+                       signal_handler_options=SignalHandlerOptions.NO)
+        except _rclpy.RCLError as exc:       # rcl argument / params-file parse errors
+            raise ConfigError(f"invalid ROS arguments or params file: {exc}") from None
+        for f in factories:
+            nodes.append(f())
+        ex = _make_executor(executor, context)
+        for n in nodes:
+            ex.add_node(n)
+        while rclpy.ok(context=context) and not stop:
+            ex.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    except ConfigError as exc:
+        print_error(str(exc))
+        code = 2
+    except Exception:  # noqa: BLE001
+        traceback.print_exc()
+        code = 1
+    finally:
+        for n in nodes:
+            hook = getattr(n, "on_shutdown", None)
+            if hook is not None and context.ok():
+                try:
+                    hook()
+                except Exception:  # noqa: BLE001
+                    traceback.print_exc()
+                    code = code or 1
+        if ex is not None:
+            for n in nodes:
+                try:
+                    ex.remove_node(n)
+                except Exception:  # noqa: BLE001
+                    pass
+            try:
+                ex.shutdown()
+            except Exception:  # noqa: BLE001
+                pass
+        for n in nodes:
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+        try:
+            rclpy.try_shutdown(context=context)
+        except Exception:  # noqa: BLE001
+            pass
+        stop.restore()
+    return code
+
+
+def run_node(factory: Callable[[], object], *, argv: Sequence[str] | None = None,
+             executor: str = "events") -> int:
+    """Create one node with ``factory()`` and spin it until SIGINT/SIGTERM; see :func:`run_nodes`."""
+    return run_nodes([factory], argv=argv, executor=executor)

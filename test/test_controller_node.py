@@ -1,0 +1,244 @@
+"""The escvs_controller node in a separate process over real DDS.
+
+Speed is measured in the benchmarks; here the timer rate is only checked against a broad band.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+
+import pytest
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from escvs_ros.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
+from escvs_ros.nodes.controller import state_names
+from escvs_ros.ros.clock import stamp_to_ns
+from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
+from escvs_ros.ros.wrench import AxisReader
+
+MODULE = "escvs_ros.nodes.controller"
+NODE = "escvs_controller"
+AXES = ["torque.x", "torque.y", "torque.z"]
+SCALE = [0.0075, 0.0075, 0.013]
+QUAD = {
+    "C": [20.5333, 31.6, 14.2308],
+    "A": [6.6667e-4, 1.0e-3, 6.5385e-4],
+    "k": 3.95,
+    "omega": 25.0,
+    "e": 4.0,
+    "axes": AXES,
+    "input_scale": SCALE,
+}
+
+
+def _state(msg: JointState) -> dict[str, float]:
+    return dict(zip(msg.name, msg.position))
+
+
+def _check_state_consistent(st: dict[str, float]) -> None:
+    """cmd = B * u (no command limit configured) on every axis."""
+    for ax, b in zip(AXES, SCALE):
+        assert st[f"cmd.{ax}"] == pytest.approx(b * st[f"u.{ax}"], rel=1e-12, abs=1e-300)
+
+
+def connect(probe, jpub, out, *, value: float = 1.0, done=None) -> None:
+    """Publish J until the controller answers on ``out`` (``done()`` true).
+
+    The probe may see the controller's J reader as matched ~0.5-0.8 s before the controller
+    has matched the probe's writer (discovery is asymmetric); samples published in that
+    window are kept only in the writer's keep_last(10) history.
+    """
+    done = done or (lambda: len(out) > 0)
+    for _ in range(60):
+        jpub.publish(Float64(data=value))
+        if probe.spin_until(lambda: len(out) > 0 and done(), 0.5):
+            probe.spin_for(0.1)             # answers to repeated warm-ups, if any
+            return
+    pytest.fail("the controller never answered J")
+
+
+def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_file):
+    pf = params_file(NODE, {**QUAD, "rate_hz": 1000.0, "frame_id": "body"})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    assert ros_probe.spin_until(lambda: len(cmd) >= 5), spawn.stderr(p)
+    reader = AxisReader(AXES)
+
+    # before any J: zero commands, stamped, frame_id from the params file
+    for m in cmd.msgs:
+        assert m.header.frame_id == "body"
+        assert reader.read(m.wrench) == [0.0, 0.0, 0.0]
+        assert [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] == [0.0, 0.0, 0.0]
+
+    # rate over ~2 s (broad band: speed is benchmarked elsewhere)
+    cmd.clear()
+    ros_probe.spin_for(2.0)
+    n = len(cmd)
+    stamps = [stamp_to_ns(m.header.stamp) for m in cmd.msgs]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), "command stamps not increasing"
+    span_s = (stamps[-1] - stamps[0]) / 1e9
+    rate = (n - 1) / span_s
+    assert 700.0 < rate < 1300.0, f"{n} commands over {span_s:.3f} s = {rate:.0f} Hz"
+    assert n > 0.7 * 1000.0 * 2.0 * 0.9, f"only {n} commands received in 2 s"
+
+    # ~/state layout; idle flag before the first J
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    assert ros_probe.spin_until(lambda: len(state) >= 3), "no ~/state"
+    assert list(state.last.name) == state_names(AXES)
+    assert list(state.last.name)[:6] == ["J_used", "J_filtered", "uhat", "h", "phase", "flags"]
+    assert len(state.last.velocity) == 0 and len(state.last.effort) == 0
+    assert _state(state.last)["flags"] == float(FLAG_NOT_STARTED)
+
+    # reaction to J: uhat moves away from uhat0 = 0, J_used follows, commands become nonzero
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub)
+    connect(ros_probe, jpub, state, value=2.0,
+            done=lambda: _state(state.last)["J_used"] == 2.0)
+    last_j = None
+    for i in range(60):
+        last_j = 2.0 + math.sin(0.3 * i)
+        jpub.publish(Float64(data=last_j))
+        ros_probe.spin_for(0.005)
+    ros_probe.spin_for(0.05)
+    st = _state(state.last)
+    assert st["J_used"] == last_j
+    assert st["uhat"] != 0.0
+    assert int(st["flags"]) & FLAG_NOT_STARTED == 0
+    assert st["J_filtered"] == pytest.approx(st["J_used"] - QUAD["e"] * st["h"], rel=1e-12)
+    assert 0.0 <= st["phase"] < 2 * math.pi
+    _check_state_consistent(st)
+    assert any(reader.read(m.wrench) != [0.0, 0.0, 0.0] for m in cmd.msgs[-50:])
+
+    # state and command of the same step agree (same stamp, same values)
+    by_stamp = {stamp_to_ns(m.header.stamp): m for m in cmd.msgs}
+    matched = 0
+    for s in state.msgs[-20:]:
+        c = by_stamp.get(stamp_to_ns(s.header.stamp))
+        if c is not None:
+            matched += 1
+            sd = _state(s)
+            assert reader.read(c.wrench) == [sd[f"cmd.{a}"] for a in AXES]
+    assert matched > 0
+
+    # SIGINT: on_shutdown publishes one final zero command, exit code 0
+    n_before = len(cmd)
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=10) == 0, spawn.stderr(p)
+    ros_probe.spin_for(0.3)
+    assert len(cmd) > n_before
+    assert reader.read(cmd.last.wrench) == [0.0, 0.0, 0.0]
+    assert stamp_to_ns(cmd.last.header.stamp) >= stamp_to_ns(cmd.msgs[-2].header.stamp)
+    assert "Traceback" not in spawn.stderr(p)
+
+
+def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_file):
+    pf = params_file(NODE, {**QUAD, "trigger": "measurement", "command_type": "vector3",
+                            "command_topic": "torque_cmd"})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    cmd = ros_probe.subscribe(Vector3Stamped, "torque_cmd", COMMAND_QOS)
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
+    ros_probe.spin_for(0.3)
+    assert len(cmd) == 0, "measurement trigger published without a J"
+
+    # warm-up until the controller's reader has matched, then exactly one command per J
+    connect(ros_probe, jpub, cmd)
+    cmd.clear()
+    state.clear()
+    n = 50
+    for i in range(n):
+        jpub.publish(Float64(data=1.0 + 0.01 * i))
+        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+    ros_probe.spin_for(0.3)
+    assert len(cmd) == n and len(state) == n
+    reader = AxisReader(AXES, "vector3")
+    for c, s in zip(cmd.msgs, state.msgs):
+        assert c.header.frame_id == "base_link"
+        assert stamp_to_ns(c.header.stamp) == stamp_to_ns(s.header.stamp)
+        sd = _state(s)
+        assert reader.read(c.vector) == [sd[f"cmd.{a}"] for a in AXES]
+        _check_state_consistent(sd)
+    assert _state(state.last)["J_used"] == 1.0 + 0.01 * (n - 1)
+    assert spawn.stop(p) == 0
+
+
+def test_runtime_parameters(spawn, ros_probe, params_file):
+    pf = params_file(NODE, {**QUAD, "trigger": "measurement"})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, state), spawn.stderr(p)
+
+    # dynamic parameter: accepted
+    res = ros_probe.set_parameters(NODE, {"k": 5.0})
+    assert res[0].successful, res[0].reason
+    assert ros_probe.get_parameters(NODE, ["k"])["k"] == 5.0
+    # non-dynamic parameter: refused with the reason
+    res = ros_probe.set_parameters(NODE, {"omega": 30.0})
+    assert not res[0].successful
+    assert "omega" in res[0].reason and "run time" in res[0].reason
+    # same value of a non-dynamic parameter is a no-op, not an error
+    assert ros_probe.set_parameters(NODE, {"omega": 25.0})[0].successful
+    # out of range / invalid: refused
+    assert not ros_probe.set_parameters(NODE, {"k": -1.0})[0].successful
+    res = ros_probe.set_parameters(NODE, {"k": 0.0})
+    assert not res[0].successful and "k" in res[0].reason
+    # atomic request with one bad entry: nothing is applied
+    res = ros_probe.set_parameters(NODE, {"k": 6.0, "C": [1.0, 2.0]}, atomic=True)
+    assert not res[0].successful and "same length" in res[0].reason
+    assert ros_probe.get_parameters(NODE, ["k"])["k"] == 5.0
+
+    # an accepted change is applied to the running law: a tiny uhat_limit clamps uhat
+    res = ros_probe.set_parameters(NODE, {"uhat_limit": 1e-6})
+    assert res[0].successful, res[0].reason
+    connect(ros_probe, jpub, state)
+    state.clear()
+    for i in range(40):
+        jpub.publish(Float64(data=50.0))
+        assert ros_probe.spin_until(lambda: len(state) > i, 5.0), f"step {i}"
+    ros_probe.spin_for(0.1)
+    assert len(state) == 40
+    st = _state(state.last)
+    assert abs(st["uhat"]) <= 1e-6
+    assert any(int(_state(m)["flags"]) & FLAG_UHAT_CLAMPED for m in state.msgs)
+    assert "parameter change refused" in spawn.stderr(p)
+    assert spawn.stop(p) == 0
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"k": -1.0}, ["'escvs_controller.k'", "-1.0", "allowed"]),
+    ({"k": 3}, ["'escvs_controller.k'", "integer", "decimal point"]),
+    ({"A": [6.6667e-4, 1.0e-3]}, ["same length", "C has 3", "A has 2"]),
+    ({"omega": None}, ["'escvs_controller.omega'", "required"]),
+    ({"axes": ["torque.x", "torque.y", "torque.w"]}, ["axes", "torque.w"]),
+], ids=["k_negative", "k_integer", "C_A_lengths", "omega_missing", "bad_axis"])
+def test_bad_params_file_fails_with_one_line(spawn, params_file, change, words):
+    params = {**QUAD, **change}
+    params = {k: v for k, v in params.items() if v is not None}
+    pf = params_file(NODE, params)
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    assert spawn.wait_exit(p) == 2
+    err = spawn.stderr(p)
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], lines[0]
+    assert "Traceback" not in err
+
+
+def test_unknown_keys_are_reported(spawn, params_file):
+    pf = params_file(NODE, {**QUAD, "kk": 2.0, "rate": 500.0, "sub": {"x": 1}})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    assert spawn.wait_stderr(p, "ESC-VS controller:"), spawn.stderr(p)
+    err = spawn.stderr(p)
+    warn = [ln for ln in err.splitlines() if "unknown parameter" in ln]
+    assert len(warn) == 1, err
+    for key in ("kk", "rate", "sub.x"):
+        assert key in warn[0]
+    assert "use_sim_time" not in warn[0].split("(known")[0]
+    assert p.poll() is None, "unknown keys must not stop the node"
+    assert spawn.stop(p) == 0
