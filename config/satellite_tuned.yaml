@@ -1,7 +1,9 @@
-# Satellite, TUNED (not the paper): Table 1 with the high-pass filter gain e lowered from 15 to 0.5 1/s,
-# the best of a search over the paper's tuning guidelines (scripts/reproduce_paper.py, README "Tuning").
-# It keeps J within 10% of J0 after the transient (J_tail_mean 5.5% of J0), with the wheels below
-# 640 rad/s; it does NOT settle at the optimum (attitude error of the order of 25 deg remains).
+# Satellite, TUNED (not the paper's values): Table 1 with k x 10 (2.4 -> 24), A x 0.3 and the
+# high-pass filter off (e = 0). It is the converging set with the lowest J_tail_mean in the grid of
+# the paper's tuning guidelines (scripts/reproduce_paper.py; README "Reproduction"): over 200 s it
+# ends with J_tail_mean = 0.8 % of J0 and J_tail_max = 1 % of J0, wheels below 1800 rad/s.
+# Its transient is poor: uhat peaks at 24 (body torques up to ~80 N m) and J first falls below
+# 10 % of J0 only after ~91 s. Everything else as in config/satellite.yaml.
 # Reading of the six-entry C and A (see README "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
@@ -10,10 +12,10 @@
 escvs_controller:
   ros__parameters:
     C: [3.375, 3.4167, 2.3056, -675.0, -1366.6667, -1383.3333]
-    A: [4.167e-5, 6.25e-5, 5.55e-5, -8.3e-3, -2.5e-3, -3.3e-3]
-    k: 2.4
+    A: [1.2501e-5, 1.875e-5, 1.665e-5, -2.49e-3, -7.5e-4, -9.9e-4]   # 0.3 x Table 1
+    k: 24.0                                  # 10 x Table 1
     omega: 36.0                              # [rad/s]
-    e: 0.5                                   # [1/s] tuned (paper: 15)
+    e: 0.0                                   # filter off (Table 1: 15)
     h0: 0.0
     uhat0: 0.0
     axes: [torque.x, torque.y, torque.z, none, none, none]
