@@ -39,7 +39,9 @@ OK = 0
 SINGULAR = 1
 NONFINITE = 2
 
-#: |cos(theta)| below this stops the quadcopter: the 3-2-1 kinematics are singular at +-90 deg.
+#: cos(theta) below this stops the quadcopter: the 3-2-1 kinematics are singular at +-90 deg.
+#: theta is in (-90, 90) deg, so cos(theta) > 0; testing cos rather than |cos| also catches an
+#: RK4 stage that jumps across +-90 deg between two evaluations.
 COS_THETA_MIN = 1e-3
 
 
@@ -177,7 +179,7 @@ def check_state(pid: int, x: np.ndarray) -> int:
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
             return NONFINITE
-    if pid == QUADCOPTER and abs(math.cos(x[1])) < COS_THETA_MIN:
+    if pid == QUADCOPTER and math.cos(x[1]) < COS_THETA_MIN:
         return SINGULAR
     return OK
 
@@ -200,17 +202,17 @@ def rk4_step(pid: int, x: np.ndarray, tau: np.ndarray, p: np.ndarray, dt: float,
     deriv(pid, x, tau, p, k1)
     for i in range(n):
         xs[i] = x[i] + 0.5 * dt * k1[i]
-    if pid == QUADCOPTER and abs(math.cos(xs[1])) < COS_THETA_MIN:
+    if pid == QUADCOPTER and math.cos(xs[1]) < COS_THETA_MIN:
         return SINGULAR
     deriv(pid, xs, tau, p, k2)
     for i in range(n):
         xs[i] = x[i] + 0.5 * dt * k2[i]
-    if pid == QUADCOPTER and abs(math.cos(xs[1])) < COS_THETA_MIN:
+    if pid == QUADCOPTER and math.cos(xs[1]) < COS_THETA_MIN:
         return SINGULAR
     deriv(pid, xs, tau, p, k3)
     for i in range(n):
         xs[i] = x[i] + dt * k3[i]
-    if pid == QUADCOPTER and abs(math.cos(xs[1])) < COS_THETA_MIN:
+    if pid == QUADCOPTER and math.cos(xs[1]) < COS_THETA_MIN:
         return SINGULAR
     deriv(pid, xs, tau, p, k4)
     for i in range(n):

@@ -10,7 +10,7 @@ Dynamics (body frame, diagonal inertia, linear rotational drag; the paper's late
 
 3-2-1 Euler angles (psi yaw, theta pitch, phi roll). The kinematics are singular at
 theta = +-90 deg: the simulation stops with :class:`escvs_ros.errors.SingularityError`
-(|cos theta| < 1e-3), never with NaN.
+(cos theta < 1e-3, also when a step jumps across), never with NaN.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from .base import COMMON_SPECS, Plant, finite, nonneg, positive, vec
 def _not_singular(v: list[float]) -> str | None:
     if not all(math.isfinite(x) for x in v):
         return "must be finite"
-    if abs(math.cos(v[1])) < kernels.COS_THETA_MIN:
-        return "theta is at +-90 deg where the 3-2-1 kinematics are singular"
+    if math.cos(v[1]) < kernels.COS_THETA_MIN:
+        return "theta must lie in (-90, 90) deg: the 3-2-1 kinematics are singular at +-90 deg"
     return None
 
 
@@ -70,7 +70,7 @@ class Quadcopter(Plant):
 
     def singularity_message(self, x: np.ndarray, t_s: float) -> str:
         return (f"quadcopter: the pitch angle theta reached the 3-2-1 Euler-angle singularity at +-90 deg "
-                f"(|cos theta| < {kernels.COS_THETA_MIN}) within the RK4 step starting at t = {t_s:.6f} s "
+                f"(cos theta < {kernels.COS_THETA_MIN}) within the RK4 step starting at t = {t_s:.6f} s "
                 f"(at the start of that step theta = {math.degrees(x[1]):.3f} deg, q = {x[4]:.4g} rad/s); "
                 "the attitude cannot be propagated in these coordinates")
 

@@ -139,3 +139,14 @@ def test_plant_params_validated():
     vals["dt"] = 1
     with pytest.raises(ConfigError, match="decimal point"):
         Quadcopter(vals)
+
+
+def test_quadcopter_step_jumping_across_90_deg_is_a_singularity_error():
+    """A pitch rate that carries theta across +-90 deg within one RK4 stage is still caught."""
+    vals = section("config/quad.yaml", "quadcopter_sim")
+    vals.update(euler0=[0.0, 1.55, 0.0], omega0=[0.0, 60.0, 0.0], k_r=[0.0, 0.0, 0.0])
+    q = Quadcopter(vals)
+    with pytest.raises(SingularityError):
+        for _ in range(100):
+            q.step(np.zeros(3))
+    assert np.all(np.isfinite(q.x))

@@ -1,0 +1,19 @@
+"""Launch the satellite closed loop: escvs.launch.py with config:=satellite (other arguments pass through).
+
+    ros2 launch escvs_ros satellite.launch.py [mode:=realtime] [duration:=30] [delay:=0.05] ...
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+
+def generate_launch_description():
+    main = os.path.join(get_package_share_directory('escvs_ros'), 'launch', 'escvs.launch.py')
+    return LaunchDescription([
+        IncludeLaunchDescription(PythonLaunchDescriptionSource(main),
+                                 launch_arguments={'config': 'satellite'}.items()),
+    ])

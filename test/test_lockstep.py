@@ -1,0 +1,406 @@
+"""The closed loop over real DDS, across processes: lockstep equivalence with the offline simulator,
+determinism, the realtime plant, and the plant's standard topics.
+
+Every node runs as its own process (``python -m ...``) in this test's namespace with ``/clock``
+remapped into it (conftest), on the session's ROS_DOMAIN_ID with LOCALHOST discovery.
+
+Lockstep runs: the controller and the injectors are started first; the test probe subscribes
+the plant's and the controller's ``~/state`` (deep reliable queues, so nothing is dropped when
+the probe lags) and waits until the controller's state publisher is matched; then the plant is
+started with ``start_state_subscribers: 1`` and ``start_clock_subscribers`` = the number of
+sim-time nodes, so it does not leave t = 0 before every endpoint is matched. The samples are
+keyed by ``header.stamp`` (lockstep re-sends give duplicates, which must be identical).
+
+Expected equivalence: **bit-for-bit**. Both sides evaluate the same compiled kernels
+(plant_sims.kernels.rk4_step / objective, escvs_ros.law.law_step, delay_push/delay_query, the
+noise blocks) on the same float64 inputs in the same order: times are k * dt_ns / 1e9 on both
+sides (integer ns on the wire), J and the command travel as IEEE doubles (CDR keeps them
+exact), the command is held over each step. So the tests use exact equality; a difference
+would be a protocol bug (e.g. a J processed at the wrong clock time), not round-off.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REPO
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from escvs_ros.sim import Experiment, simulate  # noqa: E402
+from plant_sims.nodes import euler321_to_quaternion  # noqa: E402
+
+CONTROLLER = "escvs_ros.nodes.controller"
+DELAY = "escvs_ros.nodes.delay_injector"
+NOISE = "escvs_ros.nodes.noise_injector"
+PLANT = "plant_sims.nodes"
+QUAD = REPO / "config" / "quad.yaml"
+DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                  depth=20000, durability=DurabilityPolicy.VOLATILE)
+RUN_TIMEOUT_S = 120.0
+
+
+# --------------------------------------------------------------------------- helpers
+def _write_params(tmp_path: Path, sections: dict, name: str) -> Path:
+    path = tmp_path / name
+    # '/**/<node>' keys: a plain '<node>' key only matches in the root namespace
+    path.write_text(yaml.safe_dump({f"/**/{k}": {"ros__parameters": v} for k, v in sections.items()},
+                                   default_flow_style=None, sort_keys=False))
+    return path
+
+
+def _by_stamp(collector) -> tuple[dict[int, tuple], int]:
+    """{stamp_ns: position tuple} and the number of duplicates (asserted identical)."""
+    out: dict[int, tuple] = {}
+    dups = 0
+    for m in collector.msgs:
+        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        vals = tuple(m.position)
+        if ns in out:
+            dups += 1
+            assert out[ns] == vals, f"duplicate sample at {ns} ns differs: {out[ns]} != {vals}"
+        else:
+            out[ns] = vals
+    return out, dups
+
+
+def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, noise: bool,
+                 tag: str = "run", stalls: Sequence[tuple[str, float, float]] = ()) -> dict:
+    """Run ``exp`` across processes in lockstep; return t, J, uhat, x, command, J_used arrays.
+
+    ``stalls``: (node, after_s, for_s): freeze that node's process (SIGSTOP/SIGCONT, by PID)
+    ``after_s`` seconds after the plant left t = 0, for ``for_s`` seconds.
+    """
+    pcls = exp.plant_cls
+    sim = {"use_sim_time": True}
+    sections = {
+        "escvs_controller": {**exp.controller_values, "trigger": "measurement", **sim},
+        pcls.NODE_NAME: {**exp.plant_values, "mode": "lockstep", "duration_s": float(exp.duration_s),
+                         "start_state_subscribers": 1,
+                         "start_clock_subscribers": 1 + int(delay) + int(noise)},
+    }
+    if delay:
+        sections["delay_injector"] = {**exp.delay_values, "delay_s": float(exp.delay_s), **sim}
+    if noise:
+        nz = exp.noise
+        sections["noise_injector"] = {"std": float(nz["std"]), "distribution": nz["distribution"],
+                                      "seed": int(nz["seed"]), **sim}
+    params = _write_params(tmp_path, sections, f"{tag}.params.yaml")
+    # chain J_true -> [delay] -> [noise] -> J (remaps as escvs-run's chain_remaps)
+    from escvs_ros.cli.run import chain_remaps
+
+    remaps = chain_remaps(delay, noise)
+
+    def ras(key):
+        out = []
+        for a, b in remaps.get(key, []):
+            out += ["-r", f"{a}:={b}"]
+        return out
+
+    plant_state = probe.subscribe(JointState, f"{pcls.NODE_NAME}/state", DEEP)
+    ctrl_state = probe.subscribe(JointState, "escvs_controller/state", DEEP)
+    procs = []
+    if delay:
+        procs.append(spawn.node(DELAY, "--params-file", str(params), *ras("delay_injector")))
+    if noise:
+        procs.append(spawn.node(NOISE, "--params-file", str(params), *ras("noise_injector")))
+    ctrl = spawn.node(CONTROLLER, "--params-file", str(params))
+    procs.append(ctrl)
+    assert probe.spin_until(lambda: ctrl_state.sub.get_publisher_count() > 0, 30.0), \
+        "controller did not come up:\n" + spawn.stderr(ctrl)
+    args = spawn.node_args(PLANT, "--params-file", str(params), *ras("plant"))
+    args.insert(3, pcls.NAME)                                  # python -m plant_sims.nodes <name>
+    plant = spawn(args, name=f"{tag}_plant")
+    t0 = time.monotonic()
+    by_role = {"plant": plant, "controller": ctrl}
+    if delay:
+        by_role["delay"] = procs[0]
+    if noise:
+        by_role["noise"] = procs[1 if delay else 0]
+    if stalls:
+        started = lambda: "lockstep: started" in spawn.stderr(plant)  # noqa: E731
+        assert probe.spin_until(started, 60.0), spawn.stderr(plant)
+        t_start = time.monotonic()
+        for role, after, dur in sorted(stalls, key=lambda s: s[1]):
+            probe.spin_for(max(0.0, t_start + after - time.monotonic()))
+            assert plant.poll() is None, "run ended before the stall; use a longer duration"
+            pid = by_role[role].pid
+            os.kill(pid, signal.SIGSTOP)
+            try:
+                probe.spin_for(dur)
+            finally:
+                os.kill(pid, signal.SIGCONT)
+    ok = probe.spin_until(lambda: plant.poll() is not None, RUN_TIMEOUT_S)
+    assert ok, "plant did not finish:\n" + spawn.stderr(plant)
+    assert plant.returncode == 0, f"plant exit {plant.returncode}:\n" + spawn.stderr(plant)
+    wall = time.monotonic() - t0
+    n = exp.n_steps
+    last = (n - 1) * exp.dt_ns
+    done = lambda: (any(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == last  # noqa: E731
+                        for m in ctrl_state.msgs[-5:]) and len(plant_state) >= n)
+    assert probe.spin_until(done, 10.0), "last samples did not arrive"
+    for p in procs:
+        assert p.poll() is None, f"node exited early ({p.returncode}):\n" + spawn.stderr(p)
+    for p in procs:                       # a second run in this namespace must not see them
+        assert spawn.stop(p) == 0, spawn.stderr(p)
+    probe.node.destroy_subscription(plant_state.sub)
+    probe.node.destroy_subscription(ctrl_state.sub)
+    ps, pdup = _by_stamp(plant_state)
+    cs, cdup = _by_stamp(ctrl_state)
+    stamps = [k * exp.dt_ns for k in range(n)]
+    missing = [s for s in stamps if s not in ps or s not in cs]
+    assert not missing, f"{len(missing)} samples missing, first at {missing[0]} ns"
+    assert max(ps) == last, "the plant published a sample past the duration"
+    names = ctrl_state.msgs[0].name
+    X = np.array([ps[s] for s in stamps])
+    C = np.array([cs[s] for s in stamps])
+    plant_obj = exp.plant()
+    J = np.array([plant_obj.objective(np.ascontiguousarray(x)) for x in X])
+    cmd_idx = [i for i, nm in enumerate(names) if nm.startswith("cmd.")]
+    log = spawn.stderr(plant)
+    return {"t": np.array(stamps) / 1e9, "J": J, "x": X, "uhat": C[:, names.index("uhat")],
+            "h": C[:, names.index("h")], "J_used": C[:, names.index("J_used")],
+            "command": C[:, cmd_idx], "duplicates": (pdup, cdup), "wall_s": wall, "log": log}
+
+
+def assert_same_as_offline(online: dict, offline) -> None:
+    assert offline.completed, offline.error
+    assert len(online["J"]) == len(offline.J)
+    np.testing.assert_array_equal(online["t"], offline.t)
+    # bit-for-bit: same kernels, same inputs, same order (see the module docstring)
+    np.testing.assert_array_equal(online["x"], offline.x)
+    np.testing.assert_array_equal(online["J"], offline.J)
+    np.testing.assert_array_equal(online["J_used"], offline.J_measured)
+    np.testing.assert_array_equal(online["uhat"], offline.uhat)
+    np.testing.assert_array_equal(online["h"], offline.h)
+    np.testing.assert_array_equal(online["command"], offline.command)
+
+
+# --------------------------------------------------------------------------- lockstep
+def test_lockstep_quadcopter_equals_offline(spawn, ros_probe, tmp_path):
+    exp = Experiment.from_files([QUAD], duration_s=3.0)
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False)
+    assert_same_as_offline(online, simulate(exp))
+    # the loop did move (not a trivially constant J)
+    assert online["J"][-1] < 0.5 * online["J"][0]
+
+
+def test_lockstep_is_deterministic(spawn, ros_probe, tmp_path):
+    exp = Experiment.from_files([QUAD], duration_s=2.0)
+    a = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="a")
+    b = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="b")
+    for key in ("J", "x", "uhat", "h", "command"):
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+@pytest.mark.parametrize("dist", ["uniform", "gaussian"])
+def test_lockstep_with_delay_and_noise_equals_offline(spawn, ros_probe, tmp_path, dist):
+    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.02, noise_std=2e-3,
+                                noise_distribution=dist, seed=11)
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
+    off = simulate(exp)
+    assert_same_as_offline(online, off)
+    # the chain really acted: the measured J is the delayed, noisy clean J
+    assert not np.array_equal(online["J_used"], online["J"])
+
+
+def test_lockstep_survives_stalled_nodes(spawn, ros_probe, tmp_path):
+    """Freeze the controller and the noise injector (SIGSTOP) longer than lockstep_resend_s: the
+    plant re-sends Clock(t_k)/J_k, the duplicates travel the chain, the drain rule waits for
+    all of them -- and J(t) is still bit-for-bit the offline one."""
+    exp = Experiment.from_files([QUAD], duration_s=4.0, delay_s=0.01, noise_std=1e-3, seed=2)
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True,
+                          stalls=[("controller", 0.3, 0.25), ("noise", 0.8, 0.2), ("delay", 1.2, 0.15)])
+    resends = int(re.search(r"re-sends (\d+)", online["log"]).group(1))
+    drains = int(re.search(r"drain timeouts (\d+)", online["log"]).group(1))
+    assert resends >= 3, online["log"]            # each stall forced at least one re-send
+    assert drains == 0, online["log"]
+    assert sum(online["duplicates"]) > 0           # duplicates reached the probe, all identical
+    assert_same_as_offline(online, simulate(exp))
+
+
+def test_lockstep_identity_injectors_equal_direct(spawn, ros_probe, tmp_path):
+    """delay 0 / noise std 0 injectors in the chain change nothing (escvs-run may skip them)."""
+    exp = Experiment.from_files([QUAD], duration_s=1.0)
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
+    assert_same_as_offline(online, simulate(exp))
+
+
+# --------------------------------------------------------------------------- realtime
+@pytest.mark.parametrize("system,command_type", [("unicycle", "wrench"), ("quadcopter", "vector3")])
+def test_realtime_plant_holds_command_then_zero_after_timeout(spawn, ros_probe, tmp_path, system,
+                                                              command_type):
+    """Realtime: the latest command is held; after input_timeout_s without one, the input is 0."""
+    timeout = 0.3
+    if system == "unicycle":
+        node = "unicycle_sim"
+        params = {"d_omega": 0.5, "d_v": 0.2, "position0": [0.0, 0.0], "target": [1.0, 1.0],
+                  "omega0": 0.0, "v0": 0.0}
+        rate_i, damp = 3, 0.5                       # W = state[3], W' = -d_W W + tau
+        cmd_type = WrenchStamped
+    else:
+        node = "quadcopter_sim"
+        params = {"inertia": [0.0075, 0.0075, 0.013], "k_r": [0.00375, 0.1, 0.15],
+                  "euler0": [0.0, 0.0, 0.0], "omega0": [0.0, 0.0, 0.0]}
+        rate_i, damp = 3, 0.00375 / 0.0075          # p' = -(kr1/Ixx) p + tau/Ixx (q = r = 0)
+        cmd_type = Vector3Stamped
+    params.update(mode="realtime", input_timeout_s=timeout, command_type=command_type, dt=0.001)
+    pf = _write_params(tmp_path, {node: params}, "rt.yaml")
+    state = ros_probe.subscribe(JointState, f"{node}/state", DEEP)
+    cmd_pub = ros_probe.publisher(cmd_type, "command")
+    args = spawn.node_args(PLANT, "--params-file", str(pf))
+    args.insert(3, system)
+    plant = spawn(args, name=f"rt_{system}")
+    assert ros_probe.spin_until(lambda: len(state) > 20, 30.0), spawn.stderr(plant)
+
+    def rate_at(i):
+        return state.msgs[i].position[rate_i]
+
+    # 1) no command yet: zero input -> the rate stays 0
+    ros_probe.spin_for(0.2)
+    assert abs(rate_at(-1)) < 1e-12
+    # 2) command torque held: the rate grows like (tau/d)(1 - exp(-d t))
+    tau = 0.5 if system == "unicycle" else 0.5 * 0.0075          # unicycle: accel; quad: torque
+    acc = 0.5                                                       # resulting d(rate)/dt at rate 0
+    m = cmd_type()
+    if command_type == "wrench":
+        m.wrench.torque.z = tau
+    else:
+        m.vector.x = tau
+    t_start = time.monotonic()
+    i_start = len(state)
+    while time.monotonic() - t_start < 1.0:
+        m.header.stamp = ros_probe.node.get_clock().now().to_msg()
+        cmd_pub.publish(m)
+        ros_probe.spin_for(0.02)
+    i_stop = len(state)
+    r_peak = rate_at(i_stop - 1)
+    assert r_peak > 0.25 * acc, f"rate {r_peak} did not grow under the held command"
+    # 3) after the timeout the input is zero: pure decay r' = -d r
+    ros_probe.spin_for(timeout + 0.3)
+    seg = state.msgs[i_stop:]
+    t_s = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in seg])
+    r = np.array([s.position[rate_i] for s in seg])
+    late = t_s > t_s[0] + timeout + 0.1
+    assert late.sum() > 50
+    tl, rl = t_s[late], r[late]
+    # exact zero-input solution between the first and the last late sample (sim time = wall time)
+    want = rl[0] * math.exp(-damp * (tl[-1] - tl[0]))
+    assert abs(rl[-1] - want) < 0.02 * abs(rl[0]) + 1e-6, (rl[0], rl[-1], want)
+    # while the command was held (before the timeout) the rate was still growing
+    assert r.max() >= r_peak
+    err = spawn.stderr(plant)
+    assert err.count("applying zero input") >= 2, err        # at start and after the timeout
+    assert "commands received again" in err
+    assert plant.poll() is None
+    assert spawn.stop(plant) == 0
+    assert i_stop > i_start
+
+
+# --------------------------------------------------------------------------- topics
+@pytest.mark.parametrize("system", ["quadcopter", "satellite", "unicycle"])
+def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):
+    """Lockstep without a controller: the plant re-sends step 0; check J, state, odom, extras."""
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from plant_sims import PLANTS
+    from escvs_ros.config import load_params_files, node_params
+
+    cls = next(c for c in PLANTS.values() if c.NAME == system)
+    cfg = {"quadcopter": "quad.yaml", "satellite": "satellite.yaml", "unicycle": "unicycle.yaml"}[system]
+    values = node_params(load_params_files([REPO / "config" / cfg]), cls.NODE_NAME)
+    plant_obj = cls(values)
+    j = ros_probe.subscribe(Float64, "J_true")
+    st = ros_probe.subscribe(JointState, f"{cls.NODE_NAME}/state")
+    od = ros_probe.subscribe(Odometry, "odom")
+    clock = ros_probe.subscribe(Clock, f"{ros_probe.namespace}/clock",
+                                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    extra = None
+    if system == "quadcopter":
+        extra = ros_probe.subscribe(Vector3Stamped, "euler")
+    elif system == "satellite":
+        extra = ros_probe.subscribe(JointState, "wheel_speeds")
+    pf = _write_params(tmp_path, {cls.NODE_NAME: values}, "plant.yaml")
+    args = spawn.node_args(PLANT, "--params-file", str(pf), "-p", "lockstep_resend_s:=0.02")
+    args.insert(3, system)
+    plant = spawn(args, name=system)
+    cols = [j, st, od, clock] + ([extra] if extra is not None else [])
+    assert ros_probe.spin_until(lambda: all(len(c) for c in cols), 30.0), spawn.stderr(plant)
+    x0 = plant_obj.x0
+    assert clock.last.clock.sec == 0 and clock.last.clock.nanosec == 0
+    assert j.last.data == plant_obj.objective()
+    assert list(st.last.name) == list(cls.STATE_NAMES)
+    assert list(st.last.position) == x0.tolist()
+    assert st.last.header.stamp.sec == 0 and st.last.header.stamp.nanosec == 0
+    o = od.last
+    assert o.header.frame_id == "world" and o.child_frame_id == "base_link"
+    q = (o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z,
+         o.pose.pose.orientation.w)
+    if system == "quadcopter":
+        psi, theta, phi = x0[:3]
+        np.testing.assert_allclose(q, euler321_to_quaternion(psi, theta, phi), rtol=0, atol=1e-15)
+        e = extra.last.vector
+        assert (e.x, e.y, e.z) == (phi, theta, psi)
+        w = o.twist.twist.angular
+        assert (w.x, w.y, w.z) == tuple(x0[3:6])
+    elif system == "satellite":
+        assert q == tuple(x0[:4])
+        w = o.twist.twist.angular
+        assert (w.x, w.y, w.z) == tuple(x0[4:7])
+        assert list(extra.last.name) == ["wheel_x", "wheel_y", "wheel_z"]
+        assert list(extra.last.velocity) == x0[7:10].tolist()
+    else:
+        p = o.pose.pose.position
+        assert (p.x, p.y) == (x0[0], x0[1])
+        assert q[0] == 0.0 and q[1] == 0.0
+        assert math.isclose(2.0 * math.atan2(q[2], q[3]), x0[2], abs_tol=1e-15)
+        assert o.twist.twist.linear.x == x0[4] and o.twist.twist.angular.z == x0[3]
+    # still waiting at t = 0 (no controller), re-sending
+    n = len(st)
+    ros_probe.spin_for(0.2)
+    assert len(st) > n and all(m.header.stamp.nanosec == 0 for m in st.msgs)
+    assert spawn.stop(plant) == 0
+
+
+def test_euler321_quaternion_matches_rotation_matrix():
+    rng = np.random.default_rng(3)
+    for psi, theta, phi in rng.uniform(-1.5, 1.5, size=(20, 3)):
+        x, y, z, w = euler321_to_quaternion(psi, theta, phi)
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        cz, sz, cy, sy, cx, sx = (math.cos(psi), math.sin(psi), math.cos(theta), math.sin(theta),
+                                  math.cos(phi), math.sin(phi))
+        Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        np.testing.assert_allclose(R, Rz @ Ry @ Rx, atol=1e-12)
+
+
+def test_plant_error_exits_nonzero_with_one_clear_line(spawn, ros_probe, tmp_path):
+    """A quadcopter driven into theta = 90 deg: one error line, exit code 3 (no traceback)."""
+    values = {"inertia": [0.0075, 0.0075, 0.013], "k_r": [0.0, 0.0, 0.0], "euler0": [0.0, 1.5, 0.0],
+              "omega0": [0.0, 2.0, 0.0], "mode": "realtime"}
+    pf = _write_params(tmp_path, {"quadcopter_sim": values}, "sing.yaml")
+    args = spawn.node_args(PLANT, "--params-file", str(pf))
+    args.insert(3, "quadcopter")
+    plant = spawn(args, name="sing")
+    assert spawn.wait_exit(plant, 30.0) == 3
+    err = spawn.stderr(plant)
+    assert err.count("plant error:") == 1 and "singularity" in err and "Traceback" not in err, err
