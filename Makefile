@@ -38,7 +38,8 @@ export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 
 PYTEST_ARGS ?=
 DEMO_CONFIG ?= config/quad.yaml
-DEMO_ARGS   ?= --duration 30
+DEMO_ARGS   ?= --duration 60
+DEMO_DIR    ?= runs/demo
 
 .PHONY: setup test demo bench clean distclean
 
@@ -69,9 +70,13 @@ test: setup
 	@mkdir -p $(ROS_LOG_DIR)
 	$(PY) -m pytest -q test $(PYTEST_ARGS)
 
+# The main job: a lockstep closed loop over DDS (plant, controller and recorder in separate
+# processes), recorded to a rosbag2 bag, then the bag analysed offline (metrics + figures).
 demo: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	$(VENV)/bin/escvs-run $(DEMO_CONFIG) $(DEMO_ARGS)
+	rm -rf $(DEMO_DIR)
+	$(VENV)/bin/escvs-run $(DEMO_CONFIG) $(DEMO_ARGS) --record $(DEMO_DIR)/bags --out $(DEMO_DIR)/run
+	$(VENV)/bin/escvs-analyze $(DEMO_DIR)/bags --out $(DEMO_DIR)/analysis
 
 bench: setup
 	@mkdir -p $(ROS_LOG_DIR)

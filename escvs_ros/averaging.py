@@ -26,6 +26,7 @@ from numba import njit
 
 from plant_sims import kernels as pk
 
+from .jitcache import depend_on
 from .sim import Experiment
 
 _FD_H = 1e-3
@@ -114,6 +115,10 @@ def _integrate(pid, z, p, ceff, aeff, k, dt, n_steps, record_every, rec):
         if not ok or pk.check_state(pid, z[:nz - 1]) != pk.OK:
             return r
     return r
+
+
+depend_on(averaged_rhs, pk)
+depend_on(_integrate, pk)
 
 
 def effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:

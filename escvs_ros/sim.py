@@ -29,6 +29,8 @@ from plant_sims import PLANTS, Plant, plant_class_for_sections
 from plant_sims import kernels as pk
 
 from . import law as lawmod
+from . import measurement as measmod
+from .jitcache import depend_on
 from .config import load_params_files, node_params
 from .controller_config import NODE_NAME as CONTROLLER_NODE
 from .controller_config import ControllerConfig
@@ -240,6 +242,10 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_li
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
         status_out[rr] = st
+
+
+depend_on(_closed_loop, lawmod, measmod, pk)
+depend_on(_closed_loop_batch, lawmod, measmod, pk)
 
 
 @dataclass

@@ -1,6 +1,7 @@
 """QoS profiles of the escvs_ros topics.
 
-All data topics are **reliable, keep_last(10), volatile**:
+All data topics are **reliable and volatile**; the command keeps the last 10 samples, the
+measurement chain and the telemetry the last 1000:
 
 ``J`` chain (``J_true``, ``J_delayed``, ``J``) and ``command`` -- :data:`J_QOS`, :data:`COMMAND_QOS`
     *Reliable*: in the lockstep simulation every sample is one step of the closed loop; a
@@ -9,15 +10,17 @@ All data topics are **reliable, keep_last(10), volatile**:
     publisher also matches both reliable and best-effort subscribers (``ros2 topic echo``,
     rqt, a best-effort recorder), whereas a best-effort publisher is *incompatible* with a
     reliable subscriber (no data, only a QoS warning).
-    *keep_last(10)*: bounded memory and bounded staleness. If a consumer falls more than 10
-    samples behind, the oldest samples are dropped instead of queueing unboundedly; the
-    controller only ever uses the latest J anyway.
+    *keep_last*: bounded memory and bounded staleness. The command keeps 10: an actuator must
+    never work through a backlog of old commands. The J topics keep 1000 (1 s at 1 kHz): a
+    recorder that stalls for up to about a second still gets every sample (measured: with
+    depth 10 a 100 ms recorder stall lost ~40 samples per topic), and the controller only
+    ever uses the latest J anyway.
     *Volatile*: a late joiner must not receive old samples: a replayed old command would be
     applied at the wrong time, a replayed old J would be integrated with a wrong dt.
 
 ``~/state`` (controller telemetry) -- :data:`STATE_QOS`
-    Reliable depth 10 as well, so a recorder gets every step when it keeps up; volatile for
-    the same reason (telemetry of the past is the recorder's job, not the publisher's).
+    Reliable, depth 1000, so a recorder gets every step through stalls of up to ~1 s;
+    volatile (telemetry of the past is the recorder's job, not the publisher's).
 
 ``/clock`` -- :data:`CLOCK_QOS`
     rclpy's TimeSource subscribes ``/clock`` best-effort with depth 1 (fixed in rclpy, not
@@ -31,8 +34,10 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: Depth of every data topic.
+#: Depth of the command topic (an actuator never works through a backlog).
 DEPTH = 10
+#: Depth of the measurement and telemetry topics (a recorder survives ~1 s stalls at 1 kHz).
+DEEP = 1000
 
 
 def reliable_volatile(depth: int = DEPTH) -> QoSProfile:
@@ -42,13 +47,13 @@ def reliable_volatile(depth: int = DEPTH) -> QoSProfile:
 
 
 #: Objective J topics (std_msgs/Float64): J_true, J_delayed, J.
-J_QOS = reliable_volatile()
+J_QOS = reliable_volatile(DEEP)
 #: Controller command (WrenchStamped / Vector3Stamped).
 COMMAND_QOS = reliable_volatile()
 #: Controller state ``~/state`` (sensor_msgs/JointState).
-STATE_QOS = reliable_volatile()
+STATE_QOS = reliable_volatile(DEEP)
 #: Other telemetry (plant state, diagnostics).
-TELEMETRY_QOS = reliable_volatile()
+TELEMETRY_QOS = reliable_volatile(DEEP)
 #: /clock as rclcpp's ClockQoS (best effort, keep_last 1, volatile).
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
                        depth=1, durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,315 @@
+"""escvs-analyze: metrics, plots and tables from rosbag2 bags of ESC-VS runs (no ROS needed).
+
+    escvs-analyze BAG [BAG ...] --out DIR [--csv] [--repair] [--no-plots] [--no-averaged]
+    escvs-analyze --repair BAG [BAG ...]
+
+A BAG is a bag directory (metadata.yaml + .mcap/.db3), or a directory holding bag directories
+(e.g. the ``--record DIR`` of escvs-run): every bag below it is analysed. Bags written by the
+``recorder`` node and by ``ros2 bag record`` are both read (:mod:`escvs_ros.bag_analysis`).
+
+Per bag, into ``DIR/<bag name>/``:
+
+* ``metrics.json``: the same keys and definitions as ``escvs-sim``'s metrics.json (J from
+  J_true, uhat from the controller state, command from the command topic, final_state from the
+  plant state), plus ``controller`` (rate, period and jitter p50/p99 from the command stamps,
+  flag counters), ``controller_rate_hz``, ``J_rate_hz``, ``measured_delay_s``,
+  ``measured_noise_std``, ``missing_samples`` (per topic), ``recorder_lost`` and ``bag`` (files,
+  topics, roles, run description) -- see :mod:`escvs_ros.bag_analysis`;
+* ``<system>_panels.png`` and ``<system>_J.png`` (:func:`escvs_ros.plotting.plot_run`; J also on
+  a log axis), with the averaged-system prediction overlaid when the run's config is known
+  (``escvs_run.json`` in the bag, written by the recorder from escvs-run's description);
+* with ``--csv``: ``csv/<topic>.csv``, every topic of the bag as a flat table (``t`` = bag time
+  and ``stamp_t`` = header stamp, both in s from the first J_true sample, then every field).
+
+Into ``DIR/``: ``summary.json`` and ``summary.md`` (one row per bag) and, with several bags,
+``J_overlay.png``: J of every bag in one axes (log), the legend showing what differs between
+them (delay, noise, gains, seed ...).
+
+``--repair``: first make each bag readable after its recorder was killed (rebuilds the bag from
+the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.bag_analysis.repair_bag`);
+without ``--out`` nothing else is done.
+
+Exit codes: 0 done; 2 usage error or a bag that cannot be read (one line on stderr per bag);
+1 unexpected error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+PROG = "escvs-analyze"
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+#: Keys of an experiment description that may differ between runs (legend of the overlay).
+DIFF_KEYS = ("system", "delay_s", "noise_std", "noise_distribution", "seed", "k", "omega", "e", "dt_s",
+             "duration_s")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="Analyse rosbag2 bags of ESC-VS runs: metrics.json "
+                                "(escvs-sim definitions), the paper's plots, comparison of several bags.")
+    p.add_argument("bags", nargs="+", metavar="BAG", help="bag directory, or a directory of bags")
+    p.add_argument("--out", metavar="DIR", help="output directory (required unless only --repair)")
+    p.add_argument("--csv", action="store_true", help="also write every topic as a flat CSV table")
+    p.add_argument("--repair", action="store_true",
+                   help="first repair bags whose recorder was killed (no metadata / MCAP summary)")
+    p.add_argument("--no-plots", action="store_true", help="no PNG plots")
+    p.add_argument("--no-averaged", action="store_true", help="do not compute the averaged-system prediction")
+    p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+    return p
+
+
+def is_bag_dir(p: Path) -> bool:
+    """A bag directory: metadata.yaml or a storage file."""
+    return p.is_dir() and ((p / "metadata.yaml").exists() or any(p.glob("*.mcap")) or any(p.glob("*.db3")))
+
+
+def expand_bags(paths: Sequence[str]) -> list[Path]:
+    """Bag directories named by the arguments (a directory of bags expands to its bags, sorted)."""
+    out: list[Path] = []
+    for a in paths:
+        p = Path(a)
+        if is_bag_dir(p):
+            out.append(p)
+        elif p.is_dir():
+            found = sorted({m.parent for m in p.rglob("metadata.yaml")} |
+                           {m.parent for m in p.rglob("*.mcap")} | {m.parent for m in p.rglob("*.db3")})
+            found = [f for f in found if not f.name.endswith(".repair-tmp")]
+            if not found:
+                raise FileNotFoundError(f"{p}: no bag in this directory")
+            out.extend(found)
+        else:
+            raise FileNotFoundError(f"{p}: no such bag directory")
+    seen, uniq = set(), []
+    for p in out:
+        r = p.resolve()
+        if r not in seen:
+            seen.add(r)
+            uniq.append(p)
+    return uniq
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name.strip("/")) or "root"
+
+
+def _bag_labels(bags: Sequence[Path]) -> list[str]:
+    """Unique output names for the bags (the bag directory name, with its parent if needed)."""
+    names = [b.name for b in bags]
+    if len(set(names)) == len(names):
+        return [_safe(n) for n in names]
+    return [_safe(f"{b.parent.name}_{b.name}") if names.count(b.name) > 1 else _safe(b.name) for b in bags]
+
+
+def describe(m: dict[str, Any]) -> dict[str, Any]:
+    """What describes a run for the comparison: the experiment, else the measured figures."""
+    d = dict(m.get("experiment") or {})
+    if "delay_s" not in d and m.get("measured_delay_s") is not None:
+        d["delay_s"] = round(float(m["measured_delay_s"]), 6)
+    if "noise_std" not in d and m.get("measured_noise_std") is not None:
+        d["noise_std"] = float(f"{m['measured_noise_std']:.3g}")
+    return d
+
+
+def differing_keys(descs: Sequence[dict[str, Any]]) -> list[str]:
+    keys = []
+    for k in DIFF_KEYS:
+        vals = {json.dumps(d.get(k), sort_keys=True) for d in descs}
+        if len(vals) > 1:
+            keys.append(k)
+    return keys
+
+
+def _fmt_val(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def legend_labels(descs: Sequence[dict[str, Any]], fallback: Sequence[str]) -> list[str]:
+    keys = differing_keys(descs)
+    if not keys:
+        return list(fallback)
+    labels = [", ".join(f"{k}={_fmt_val(d.get(k))}" for k in keys) for d in descs]
+    if len(set(labels)) < len(labels):
+        labels = [f"{lb} ({fb})" for lb, fb in zip(labels, fallback)]
+    return labels
+
+
+SUMMARY_COLUMNS = ("bag", "system", "delay_s", "noise_std", "seed", "J0", "t_10pct_s", "t_1pct_s",
+                   "J_tail_mean", "J_final", "uhat_peak", "controller_rate_hz", "measured_delay_s",
+                   "measured_noise_std", "missing", "completed", "diverged")
+
+
+def summary_row(label: str, m: dict[str, Any]) -> dict[str, Any]:
+    d = describe(m)
+    lost = m.get("missing_samples") or {}
+    return {"bag": label, "system": m.get("system"), "delay_s": d.get("delay_s"), "noise_std": d.get("noise_std"),
+            "seed": d.get("seed"), "J0": m.get("J0"), "t_10pct_s": m.get("t_10pct_s"), "t_1pct_s": m.get("t_1pct_s"),
+            "J_tail_mean": m.get("J_tail_mean"), "J_final": m.get("J_final"), "uhat_peak": m.get("uhat_peak"),
+            "controller_rate_hz": m.get("controller_rate_hz"), "measured_delay_s": m.get("measured_delay_s"),
+            "measured_noise_std": m.get("measured_noise_std"),
+            "missing": sum(v for v in lost.values() if v), "completed": m.get("completed"),
+            "diverged": m.get("diverged")}
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return str(v)
+        return f"{v:.4g}"
+    return str(v)
+
+
+def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMMARY_COLUMNS) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
+    for r in rows:
+        lines.append("| " + " | ".join(_cell(r.get(c)) for c in columns) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv_tables(run, out: Path) -> list[Path]:
+    """Every topic of the bag as a flat CSV (decodes the topics not read for the metrics)."""
+    from ..bag_analysis import read_topics, topic_table
+    from ..io import write_timeseries_csv
+
+    out.mkdir(parents=True, exist_ok=True)
+    missing = [t for t in run.metrics["bag"]["topics"] if t not in run.topics]
+    topics = dict(run.topics)
+    if missing:
+        topics.update(read_topics(run.path, missing))
+    jt = topics.get(run.clean_topic) if run.clean_topic else None
+    t0 = int(jt.log_ns[0]) if jt is not None and jt.n else min(
+        (int(td.log_ns[0]) for td in topics.values() if td.n), default=0)
+    written = []
+    for name, td in sorted(topics.items()):
+        if td.n == 0:
+            continue
+        written.append(write_timeseries_csv(out / f"{_safe(name)}.csv", topic_table(td, t0)))
+    return written
+
+
+def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool,
+                progress) -> tuple[dict[str, Any], Any]:
+    from ..bag_analysis import analyze_bag, averaged_prediction
+    from ..io import write_metrics_json
+
+    t0 = time.perf_counter()
+    run = analyze_bag(path)
+    out.mkdir(parents=True, exist_ok=True)
+    m = run.metrics
+    written = []
+    avg = None
+    if averaged and plots:
+        avg, note = averaged_prediction(run)
+        m["bag"]["notes"].append(note)
+    if plots:
+        from ..plotting import plot_run
+
+        system = run.system or "unknown"
+        extra = path.name
+        written += plot_run(run, system, out, averaged=avg, title_extra=f"bag {extra}")
+    if csv:
+        written += write_csv_tables(run, out / "csv")
+    m["bag"]["analysis_total_s"] = time.perf_counter() - t0
+    written.insert(0, write_metrics_json(out / "metrics.json", m))
+    progress(f"{path}: {m.get('system')}, {m['samples']} samples, J0 = {_cell(m.get('J0'))}, "
+             f"J_tail_mean = {_cell(m.get('J_tail_mean'))}, measured delay = {_cell(m.get('measured_delay_s'))} s, "
+             f"controller {_cell(m.get('controller_rate_hz'))} Hz; {time.perf_counter() - t0:.2f} s -> {out}")
+    return m, run
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+
+    from ..bag_analysis import BagError, repair_bag
+
+    def progress(msg: str) -> None:
+        if not args.quiet:
+            print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+    if args.out is None and not args.repair:
+        print(f"{PROG}: error: --out DIR is required (unless only repairing with --repair)", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        bags = expand_bags(args.bags)
+    except FileNotFoundError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+    code = EXIT_OK
+    if args.repair:
+        for b in bags:
+            try:
+                rep = repair_bag(b)
+            except BagError as exc:
+                print(f"{PROG}: error: {exc}", file=sys.stderr)
+                code = EXIT_USAGE
+                continue
+            span = ""
+            if rep.start_ns is not None and rep.end_ns is not None:
+                span = f", {(rep.end_ns - rep.start_ns) / 1e9:.3f} s of bag time"
+            print(f"{PROG}: {b}: {rep.status}: {rep.messages} messages{span}"
+                  + "".join(f"\n  {n}" for n in rep.notes), file=sys.stderr)
+        if args.out is None:
+            return code
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    labels = _bag_labels(bags)
+    rows, overlay, metrics_all = [], [], {}
+    descs = []
+    for b, label in zip(bags, labels):
+        try:
+            m, run = analyze_one(b, out / label, csv=args.csv, plots=not args.no_plots,
+                                 averaged=not args.no_averaged, progress=progress)
+        except BagError as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            code = EXIT_USAGE
+            continue
+        metrics_all[label] = m
+        rows.append(summary_row(label, m))
+        descs.append(describe(m))
+        overlay.append((label, run.t, run.cols["J"]))
+    if not rows:
+        return code
+    from ..io import to_jsonable
+
+    diff = differing_keys(descs)
+    summary = {"bags": {lb: str(b) for b, lb in zip(bags, labels) if lb in metrics_all},
+               "differing": diff, "rows": rows}
+    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2, sort_keys=True,
+                                                 allow_nan=False) + "\n")
+    (out / "summary.md").write_text("# escvs-analyze summary\n\n" + markdown_table(rows)
+                                    + (f"\nDiffering: {', '.join(diff)}\n" if diff else ""))
+    if len(overlay) > 1 and not args.no_plots:
+        from ..plotting import plot_overlay
+
+        legend = legend_labels(descs, [o[0] for o in overlay])
+        systems = sorted({str(r["system"]) for r in rows})
+        plot_overlay([(lb, t, J) for lb, (_, t, J) in zip(legend, overlay)], out / "J_overlay.png",
+                     title=f"J of {len(overlay)} runs ({', '.join(systems)})"
+                     + (f": {', '.join(diff)} differ" if diff else ""))
+    progress(f"summary: {out / 'summary.md'}" + (f", {out / 'J_overlay.png'}" if len(overlay) > 1 else ""))
+    return code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

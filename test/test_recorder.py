@@ -1,0 +1,231 @@
+"""The recorder node with real nodes and real bags on disk.
+
+* a recorded lockstep run (escvs-run --record) analysed from its bag gives escvs-sim's metrics
+  for the same config, exactly (MCAP and sqlite3);
+* SIGINT / SIGTERM: the bag is complete (metadata, index) and holds every acknowledged message;
+* SIGKILL: ``escvs-analyze --repair`` rebuilds the bag, losing at most ~1 s;
+* escvs-sweep with two short cases writes its comparison figure and table, and resumes.
+
+Every process runs on the session's ROS_DOMAIN_ID in a namespace of its own (test/conftest.py).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from escvs_ros import bag_analysis as ba
+from escvs_ros.sim import Experiment, simulate
+
+from bag_helpers import SIM_KEYS, sim_metrics
+from conftest import SESSION_DOMAIN_ID
+
+REPO = Path(__file__).resolve().parent.parent
+QUAD = REPO / "config" / "quad.yaml"
+RECORDER = "escvs_ros.nodes.recorder"
+
+
+def _one_bag(d: Path) -> Path:
+    bags = sorted(p.parent for p in d.glob("*/metadata.yaml"))
+    assert len(bags) == 1, f"expected one bag in {d}: {list(d.iterdir()) if d.exists() else 'missing'}"
+    return bags[0]
+
+
+def _escvs_run(spawn, ros_ns, tmp_path: Path, name: str, *extra: str, timeout: float = 300.0) -> Path:
+    rec = tmp_path / f"{name}_bags"
+    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(QUAD), "--record", str(rec),
+               "--namespace", ros_ns, "--out", str(tmp_path / f"{name}_run"), "--quiet", *extra], name=name)
+    rc = p.wait(timeout=timeout)
+    assert rc == 0, f"escvs-run exit {rc}:\n{spawn.stderr(p)[-3000:]}"
+    return _one_bag(rec)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, storage):
+    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-4, seed=5)
+    sim = sim_metrics(simulate(exp))
+    args = ("--duration", "2", "--delay", "0.01", "--noise-std", "1e-4", "--seed", "5",
+            "--set", f"recorder.storage={storage}")
+    # a recorder starved of CPU for > ~50 ms loses samples (publishers keep only 10; see the
+    # recorder's docstring); that is detected and reported -- then the run is repeated once
+    for attempt in range(2):
+        bag = _escvs_run(spawn, ros_ns, tmp_path, f"{storage}{attempt}", *args)
+        run = ba.analyze_bag(bag)
+        m = run.metrics
+        if not (m["recorder_lost"] or any(m["missing_samples"].values())):
+            break
+        warnings.warn(f"attempt {attempt}: the recorder lost samples {m['recorder_lost']} "
+                      f"(gaps {m['missing_samples']}); repeating the run")
+    meta = ba.read_metadata(bag)
+    assert meta["version"] == 9 and meta["storage_identifier"] == storage
+    assert meta["relative_file_paths"][0].endswith(".mcap" if storage == "mcap" else ".db3")
+    for k in SIM_KEYS:
+        assert m[k] == sim[k], f"{k}: bag {m[k]!r} != escvs-sim {sim[k]!r}"
+    assert m["experiment"] == exp.describe()           # from escvs_run.json written by the recorder
+    assert (bag / "escvs_run.json").exists()
+    assert m["measured_delay_s"] == pytest.approx(0.01, abs=1e-12)
+    assert m["measured_noise_std"] == pytest.approx(1e-4, rel=0.1)
+    assert m["controller_rate_hz"] == pytest.approx(1000.0)
+    assert m["recorder_lost"] == {}
+    topics = set(meta_topics(meta))
+    want = {f"{ros_ns}/{t}" for t in ("J_true", "J_delayed", "J", "command", "escvs_controller/state",
+                                      "quadcopter_sim/state", "odom", "euler", "clock")}
+    assert want <= topics, want - topics
+    # offered QoS recorded as the publishers offer it (this project's topics: reliable, volatile)
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+           for t in meta["topics_with_message_count"]}
+    assert qos[f"{ros_ns}/J_true"][0]["reliability"] == "reliable"
+    assert qos[f"{ros_ns}/J_true"][0]["durability"] == "volatile"
+
+
+def meta_topics(meta):
+    return [t["topic_metadata"]["name"] for t in meta["topics_with_message_count"]]
+
+
+def _recorder(spawn, out: Path, *params: str):
+    args = ["-p", f"output_dir:={out}", "-p", "bag_name:=bag", *sum((["-p", p] for p in params), [])]
+    return spawn.node(RECORDER, *args, clock=False)
+
+
+def _publish(probe, pub, start: int, n: int, rate_hz: float) -> None:
+    from std_msgs.msg import Float64
+
+    m = Float64()
+    t0 = time.monotonic()
+    for k in range(start, start + n):
+        m.data = float(k)
+        pub.publish(m)
+        d = t0 + (k - start + 1) / rate_hz - time.monotonic()
+        if d > 0:
+            time.sleep(d)
+
+
+def _deep_qos():
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_bag_is_complete(spawn, ros_probe, tmp_path, sig):
+    from rclpy.duration import Duration
+    from rosbags.highlevel import AnyReader
+    from std_msgs.msg import Float64
+
+    p = _recorder(spawn, tmp_path, "topics:=[J_true, J]")
+    pub = ros_probe.publisher(Float64, "J_true", _deep_qos())
+    assert ros_probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0), spawn.stderr(p)
+    n = 1500
+    _publish(ros_probe, pub, 0, n, 1000.0)
+    assert pub.wait_for_all_acked(Duration(seconds=5.0))
+    p.send_signal(sig)
+    _publish(ros_probe, pub, n, 200, 1000.0)          # still publishing while it shuts down
+    assert p.wait(timeout=20) == 0, spawn.stderr(p)
+    bag = tmp_path / "bag"
+    meta = ba.read_metadata(bag)                        # metadata.yaml written
+    td = ba.read_topics(bag)[f"{ros_probe.namespace}/J_true"]
+    vals = td.cols["data"]
+    assert np.array_equal(vals[:n], np.arange(n, dtype=float)), "acknowledged messages missing"
+    assert np.array_equal(vals, np.arange(vals.size, dtype=float))      # contiguous, in order
+    assert meta["message_count"] == vals.size
+    with AnyReader([bag]) as r:                          # index/summary readable by rosbags
+        assert sum(c.msgcount for c in r.connections) == vals.size
+    assert np.all(np.diff(td.log_ns) >= 0)
+    assert "bag closed" in spawn.stderr(p)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_sigkilled_recorder_bag_can_be_repaired(spawn, ros_probe, tmp_path, storage):
+    from escvs_ros.cli.analyze import main as analyze_main
+    from std_msgs.msg import Float64
+
+    p = _recorder(spawn, tmp_path, "topics:=[J_true]", f"storage:={storage}")
+    pub = ros_probe.publisher(Float64, "J_true", _deep_qos())
+    assert ros_probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0), spawn.stderr(p)
+    _publish(ros_probe, pub, 0, 3000, 1000.0)
+    t_kill = time.time_ns()
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=10)
+    bag = tmp_path / "bag"
+    assert not (bag / "metadata.yaml").exists()
+    assert analyze_main(["--repair", str(bag), "--quiet"]) == 0
+    td = ba.read_topics(bag)[f"{ros_probe.namespace}/J_true"]
+    vals = td.cols["data"]
+    assert vals.size > 1000
+    assert np.array_equal(vals, np.arange(vals.size, dtype=float)), "repaired bag is not a clean prefix"
+    lost_s = (t_kill - int(td.log_ns[-1])) / 1e9
+    assert lost_s <= 1.0, f"{lost_s:.3f} s of data lost (flush period 0.5 s)"
+    assert (bag / "metadata.yaml").exists()
+
+
+def test_recorder_refuses_existing_bag_and_bad_storage(spawn, tmp_path):
+    (tmp_path / "bag").mkdir()
+    p = _recorder(spawn, tmp_path)
+    assert p.wait(timeout=60) == 2
+    err = spawn.stderr(p).strip().splitlines()
+    assert err[-1].startswith("error:") and "exists already" in err[-1]
+    p = spawn.node(RECORDER, "-p", f"output_dir:={tmp_path}", "-p", "storage:=rosbag1", clock=False)
+    assert p.wait(timeout=60) == 2
+    assert "storage" in spawn.stderr(p).strip().splitlines()[-1]
+
+
+def test_sweep_two_cases_figure_table_and_resume(spawn, ros_ns, tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "escvs_ros.cli.sweep", str(QUAD), "--delay", "0,0.01", "--duration", "1",
+           "--jobs", "1", "--domain-base", str(SESSION_DOMAIN_ID), "--namespace", ros_ns,
+           "--no-case-plots", "--out", str(out)]
+    p = spawn(cmd, name="sweep")
+    assert p.wait(timeout=600) == 0, spawn.stderr(p)[-3000:]
+    assert (out / "J_comparison.png").stat().st_size > 10_000
+    summary = json.loads((out / "summary.json").read_text())
+    rows = {r["bag"]: r for r in summary["cases"]}
+    assert set(rows) == {"delay0_noise0_seed0", "delay0.01_noise0_seed0"}
+    assert all(r["status"] == "done" and r["completed"] for r in rows.values())
+    assert rows["delay0.01_noise0_seed0"]["measured_delay_s"] == pytest.approx(0.01, abs=1e-12)
+    table = (out / "summary.md").read_text()
+    assert "delay0.01_noise0_seed0" in table and "J_tail_mean" in table
+    for c in rows:
+        m = json.loads((out / "cases" / c / "analysis" / "metrics.json").read_text())
+        assert m["samples"] == 1000
+    # resumable: a second sweep finds both cases done and only redoes the comparison
+    t0 = time.monotonic()
+    p2 = spawn(cmd, name="sweep2")
+    assert p2.wait(timeout=120) == 0, spawn.stderr(p2)
+    assert "already done" in spawn.stderr(p2)
+    assert time.monotonic() - t0 < 60
+
+
+def test_sim_time_assignment_survives_lost_clocks():
+    """Lockstep message order with /clock samples lost: every message still gets its step."""
+    from escvs_ros.recorder_timing import assign_sim_times
+
+    dt = 1_000_000
+    lost = {5, 6, 12}
+    ck, cv, cs, pending, expect = [], [], [], [], {}
+    for k in range(20):
+        base = 100 * k
+        if k not in lost:
+            ck.append(base)
+            cv.append(k * dt)
+            cs.append(k + 1)                       # the writer's sequence numbers count every clock
+        for off, name, stamped in ((1, "J_true", False), (2, "state", True), (5, "J", False),
+                                   (6, "command", True)):
+            if k == 12 and name == "state":
+                continue                            # a lost state too: the command anchors step 12
+            item = (base + off, name, f"{name}{k}", k * dt if stamped else None, 1)
+            pending.append(item)
+            expect[item[2]] = k * dt
+    out, keep = assign_sim_times(pending, ck, cv, cs, poll_no=2)
+    assert [o[3] for o in keep] == [] or all(o[2].endswith("19") for o in keep)
+    out2, keep2 = assign_sim_times(keep, ck, cv, cs, poll_no=3, final=True)
+    assert keep2 == []
+    got = {raw: t for t, _src, _tp, raw in out + out2}
+    assert got == expect
+    assert [t for t, *_ in out + out2] == sorted(t for t, *_ in out + out2)
