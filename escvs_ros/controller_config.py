@@ -14,8 +14,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import ConfigError
+from .health import HealthThresholds
 from .law import EscVsParams
 from .params import ParamSpec, Schema, same_length
+from .safety import TIMEOUT_ACTIONS
 
 NODE_NAME = "escvs_controller"
 
@@ -30,14 +32,27 @@ MIN_SAMPLES_PER_DITHER_PERIOD = 10
 
 
 def _topic_check(v: str) -> str | None:
+    """ROS 2 topic name rules (relative, absolute or private ``~/name``; no substitutions)."""
     if not v:
         return "must not be empty"
     allowed = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/~")
     if any(ch not in allowed for ch in v):
         return "only letters, digits, '_', '/' and '~' are allowed in a ROS topic name"
-    if v[0].isdigit() or "//" in v or v.endswith("/"):
+    if "~" in v[1:] or (v.startswith("~") and len(v) > 1 and v[1] != "/"):
+        return "'~' is only allowed at the start, as '~' or '~/name'"
+    body = v[1:] if v.startswith("~") else v
+    if v.endswith("/") or "//" in v or "__" in v:
+        return "not a valid ROS topic name (trailing '/', '//' or '__')"
+    tokens = [t for t in body.split("/") if t]
+    if not tokens and v != "~":
         return "not a valid ROS topic name"
+    if any(t[0].isdigit() for t in tokens):
+        return "a name token must not start with a digit"
     return None
+
+
+def _positive(v: float) -> str | None:
+    return None if v > 0 else "must be > 0"
 
 
 CONTROLLER_SCHEMA = Schema(
@@ -55,18 +70,23 @@ CONTROLLER_SCHEMA = Schema(
                   check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("e", "double", 0.0, "high-pass filter gain e [1/s]; 0 disables the filter, else >= 1e-3",
                   min=0.0, dynamic=True),
-        ParamSpec("h0", "double", 0.0, "initial high-pass filter state h(0) (unit of J * s)"),
-        ParamSpec("uhat0", "double", 0.0, "initial control estimate uhat(0)"),
+        ParamSpec("h0", "double", 0.0, "initial high-pass filter state h(0) (unit of J * s); "
+                  "a run-time change applies at the next ~/reset", dynamic=True),
+        ParamSpec("uhat0", "double", 0.0, "initial control estimate uhat(0); a run-time change "
+                  "applies at the next ~/reset", dynamic=True),
         ParamSpec("axes", "string_array", None,
                   "wrench component driven by each entry of C/A: force.x|y|z, torque.x|y|z, "
                   "or none (computed, not published)", choices=AXIS_NAMES),
         ParamSpec("input_scale", "double_array", [], "per-axis input scale B: command = B * u "
                   "(inertia [kg m^2] or mass [kg]); empty = all ones", allow_empty=True),
         ParamSpec("rate_hz", "double", 1000.0, "controller timer rate [Hz]; in lockstep and offline the "
-                  "controller steps once per plant step and this must equal 1/dt", min=1.0, max=1.0e6),
+                  "controller steps once per plant step and this must equal 1/dt; also the hold "
+                  "compensation horizon 1/rate_hz; a run-time change re-creates the timer",
+                  min=1.0, max=1.0e6, dynamic=True),
         ParamSpec("hold_compensation", "bool", True,
                   "publish the law averaged over the coming hold interval (1/rate_hz) instead "
-                  "of its point value: removes the zero-order hold's half-period lag (see law.py)"),
+                  "of its point value: removes the zero-order hold's half-period lag (see law.py)",
+                  dynamic=True),
         ParamSpec("trigger", "string", "timer",
                   "what starts a control step: 'timer' (rate_hz on the node clock) or "
                   "'measurement' (each J message; deterministic lockstep simulation)",
@@ -82,6 +102,40 @@ CONTROLLER_SCHEMA = Schema(
                   min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "
                   "(N or N m); empty = none", allow_empty=True, min=0.0, dynamic=True),
+        # ---- safety (escvs_ros/safety.py)
+        ParamSpec("j_timeout_s", "double", 0.5,
+                  "input timeout [s, node clock]: after this long without a good (finite, in-order) "
+                  "J the controller publishes its safe output (timeout_action); must be >= 2/rate_hz",
+                  min=1.0e-3, max=3600.0, dynamic=True),
+        ParamSpec("timeout_action", "string", "zero",
+                  "safe output while J is stale: 'zero' (zero command) or 'hold_estimate' "
+                  "(B*C*uhat with uhat frozen, no dither, saturated; only for quasi-static uhat)",
+                  choices=TIMEOUT_ACTIONS, dynamic=True),
+        ParamSpec("start_enabled", "bool", True,
+                  "start enabled; when false the controller publishes zero commands until "
+                  "~/enable (std_srvs/SetBool) is called with true"),
+        # ---- health on /diagnostics (escvs_ros/health.py)
+        ParamSpec("diagnostics_period_s", "double", 1.0,
+                  "period of the /diagnostics status [s, steady clock]", min=0.05, max=60.0,
+                  dynamic=True),
+        ParamSpec("diag_rate_warn_fraction", "double", 0.8,
+                  "WARN when the achieved step rate is below this fraction of rate_hz",
+                  min=0.0, max=1.0, dynamic=True),
+        ParamSpec("diag_rate_error_fraction", "double", 0.5,
+                  "ERROR when the achieved step rate is below this fraction of rate_hz "
+                  "(<= diag_rate_warn_fraction)", min=0.0, max=1.0, dynamic=True),
+        ParamSpec("diag_jitter_warn_s", "double", 0.005,
+                  "WARN when the p99 of |step period - 1/rate_hz| exceeds this [s]",
+                  min=0.0, max=60.0, dynamic=True),
+        ParamSpec("diag_jitter_error_s", "double", 0.05,
+                  "ERROR when the p99 of |step period - 1/rate_hz| exceeds this [s] "
+                  "(>= diag_jitter_warn_s)", min=0.0, max=60.0, dynamic=True),
+        ParamSpec("diag_j_age_warn_s", "double", 0.1,
+                  "WARN when the J age exceeds this [s] (ERROR once stale: j_timeout_s)",
+                  min=0.0, max=3600.0, dynamic=True),
+        ParamSpec("diag_saturation_warn_fraction", "double", 0.1,
+                  "WARN when the command is saturated (or uhat clamped) in more than this fraction "
+                  "of the steps of a diagnostics window", min=0.0, max=1.0, dynamic=True),
     ),
 )
 
@@ -99,6 +153,11 @@ class ControllerConfig:
     j_topic: str
     command_topic: str
     values: Mapping[str, Any]
+    j_timeout_s: float = 0.5
+    timeout_action: str = "zero"
+    start_enabled: bool = True
+    diagnostics_period_s: float = 1.0
+    health: HealthThresholds = HealthThresholds()
 
     @property
     def n(self) -> int:
@@ -150,10 +209,30 @@ class ControllerConfig:
                 f"period (omega = {v['omega']!r} rad/s); at least {MIN_SAMPLES_PER_DITHER_PERIOD} are "
                 f"required, i.e. rate_hz >= {MIN_SAMPLES_PER_DITHER_PERIOD * v['omega'] / (2 * math.pi):.1f}",
                 parameter="rate_hz")
+        if v["j_timeout_s"] < 2.0 / v["rate_hz"]:
+            raise ConfigError(
+                f"parameter '{NODE_NAME}.j_timeout_s' = {v['j_timeout_s']!r}: shorter than two steps at "
+                f"rate_hz = {v['rate_hz']!r}; allowed: >= {2.0 / v['rate_hz']!r} s", parameter="j_timeout_s")
+        if v["diag_rate_error_fraction"] > v["diag_rate_warn_fraction"]:
+            raise ConfigError(
+                f"parameter '{NODE_NAME}.diag_rate_error_fraction' = {v['diag_rate_error_fraction']!r} is "
+                f"above diag_rate_warn_fraction = {v['diag_rate_warn_fraction']!r}; allowed: <= it",
+                parameter="diag_rate_error_fraction")
+        if v["diag_jitter_error_s"] < v["diag_jitter_warn_s"]:
+            raise ConfigError(
+                f"parameter '{NODE_NAME}.diag_jitter_error_s' = {v['diag_jitter_error_s']!r} is below "
+                f"diag_jitter_warn_s = {v['diag_jitter_warn_s']!r}; allowed: >= it",
+                parameter="diag_jitter_error_s")
+        health = HealthThresholds(
+            rate_warn_fraction=v["diag_rate_warn_fraction"], rate_error_fraction=v["diag_rate_error_fraction"],
+            jitter_warn_s=v["diag_jitter_warn_s"], jitter_error_s=v["diag_jitter_error_s"],
+            j_age_warn_s=v["diag_j_age_warn_s"], saturation_warn_fraction=v["diag_saturation_warn_fraction"])
         law = EscVsParams(C=np.array(v["C"]), A=np.array(v["A"]), k=v["k"], omega=v["omega"],
                           e=v["e"], h0=v["h0"], uhat0=v["uhat0"], scale=np.array(scale),
                           uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
                           hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0)
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
-                   command_topic=v["command_topic"], values=dict(v))
+                   command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
+                   timeout_action=v["timeout_action"], start_enabled=v["start_enabled"],
+                   diagnostics_period_s=v["diagnostics_period_s"], health=health)

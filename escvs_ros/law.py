@@ -360,6 +360,33 @@ class EscVsLaw:
         self._cmd[:] = 0.0
         self.last_flags = 0
 
+    def resume(self, t_s: float, J: float) -> None:
+        """Restart the J hold at ``t_s`` after an input gap, without integrating over the gap.
+
+        Called by the controller when J comes back after a timeout (or when it is re-enabled):
+        the next :meth:`step` integrates from ``t_s`` on, not from the last step before the
+        gap with J interpolated linearly across it (that would feed seconds of invented J
+        into uhat). Kept: ``uhat`` (the learned estimate), the dither phase reference
+        (``omega * (t - t0)`` stays a function of the clock) and the counters. With the
+        high-pass filter on (``e > 0``), ``h`` is re-seeded to ``J / e``, its steady state for
+        a constant J, so the jump of J across the gap does not enter the filtered J
+        (``J - e h = 0`` at ``t_s``) and does not kick uhat. ``t_s`` may be before the last
+        step (a stale episode after the clock went back). A non-finite ``J`` keeps the
+        previous sample; before the first step there is nothing to restart (the next step
+        starts the law).
+
+        This is a new entry point; :func:`law_step` and its numerics are unchanged.
+        """
+        s = self._state
+        if s[S_INIT] == 0.0:
+            return
+        s[S_TPREV] = float(t_s)
+        j = float(J)
+        if math.isfinite(j):
+            s[S_JPREV] = j
+            if self._params.e > 0.0:
+                s[S_H] = j / self._params.e
+
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""
         p = self._params
@@ -407,6 +434,11 @@ class EscVsLaw:
     def started(self) -> bool:
         """True once a finite J sample has been taken."""
         return bool(self._state[S_INIT])
+
+    @property
+    def t_prev_s(self) -> float:
+        """Time of the last step that was integrated [s] (0 before the first step)."""
+        return float(self._state[S_TPREV])
 
     @property
     def counters(self) -> dict[str, int]:

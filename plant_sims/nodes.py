@@ -159,6 +159,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("start_state_subscribers", "integer", 0,
               "lockstep: hold step 0 until ~/state and ~/state_batch together have this many "
               "matched subscriptions", min=0),
+    ParamSpec("start_j_subscribers", "integer", 0,
+              "lockstep: hold step 0 until the J output has this many matched subscriptions "
+              "(discovery is asymmetric: a reader seen on /clock may not yet be matched on J, and "
+              "J samples published before the match are lost to it)", min=0),
     ParamSpec("start_settle_s", "double", 0.2,
               "lockstep: extra wait at step 0 once everything matched, and the silence required "
               "before the first step [s]", min=0.0, max=60.0),
@@ -398,6 +402,7 @@ class PlantNode(Node):
         self._drain_ns = s_to_ns(max(DRAIN_TIMEOUT_S, 2 * values["lockstep_resend_s"]))
         self._need_clock = values["start_clock_subscribers"]
         self._need_state = values["start_state_subscribers"]
+        self._need_j = values["start_j_subscribers"]
         self._started = False                 # step 0 left
         self._gate_ns: int | None = None      # when the start conditions were first met
         self._acks = 0                        # commands stamped t_k received
@@ -561,7 +566,8 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ lockstep
     def _gate_open(self) -> bool:
         return (self._clock_pub.get_subscription_count() >= self._need_clock
-                and self._state_subscribers() >= self._need_state)
+                and self._state_subscribers() >= self._need_state
+                and self._j_pub.get_subscription_count() >= self._need_j)
 
     def _state_subscribers(self) -> int:
         n = self._state_pub.get_subscription_count()

@@ -15,6 +15,7 @@ from std_msgs.msg import Float64
 
 from escvs_ros.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.nodes.controller import state_names
+from escvs_ros.safety import FLAG_STALE
 from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
@@ -90,7 +91,9 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     assert list(state.last.name) == state_names(AXES)
     assert list(state.last.name)[:6] == ["J_used", "J_filtered", "uhat", "h", "phase", "flags"]
     assert len(state.last.velocity) == 0 and len(state.last.effort) == 0
-    assert _state(state.last)["flags"] == float(FLAG_NOT_STARTED)
+    # not started (16); stale (32) as well once j_timeout_s (0.5 s) passed without any J
+    assert int(_state(state.last)["flags"]) & ~FLAG_STALE == FLAG_NOT_STARTED
+    assert _state(state.last)["stale"] == float(bool(int(_state(state.last)["flags"]) & FLAG_STALE))
 
     # reaction to J: uhat moves away from uhat0 = 0, J_used follows, commands become nonzero
     jpub = ros_probe.publisher(Float64, "J")

@@ -243,7 +243,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     pv.update(mode="lockstep" if lockstep else "realtime",
               duration_s=float(exp.duration_s) if lockstep else 0.0)
     if lockstep:
-        pv.update(start_clock_subscribers=n_clock,
+        # J output readers: the head of the measurement chain, plus the recorder if any
+        n_j = 1 + sum(1 for n in nodes if n.role == "recorder")
+        pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
                   start_state_subscribers=1 if probe and probe_state_topic else 0,
                   state_batch=PLANT_STATE_BATCH if probe and probe_state_topic else 0)
     pv.pop("use_sim_time", None)

@@ -2,90 +2,153 @@
 
 Parameters: :data:`escvs_ros.controller_config.CONTROLLER_SCHEMA` (declared with descriptors
 by :func:`escvs_ros.ros.node_params.declare_schema`). All numerics are in
-:class:`escvs_ros.law.EscVsLaw`; this node only moves data between topics and the law.
+:class:`escvs_ros.law.EscVsLaw` and every output decision (stale input, safe output,
+enable, resume) in :class:`escvs_ros.safety.GuardedLaw`; this node only moves data between
+DDS and those classes.
 
-Topics (relative names, remappable)
+Topics and services (relative names, remappable)
     ``j_topic`` (default ``J``, std_msgs/Float64, in)
-        The objective. The latest value and its node-clock arrival time are stored.
+        The objective. Each message is classified by :class:`escvs_ros.safety.InputGuard`
+        (good / non-finite / out of order) at its node-clock arrival time.
     ``command_topic`` (default ``command``, out)
         geometry_msgs/WrenchStamped (``command_type: wrench``) or geometry_msgs/Vector3Stamped
         (``command_type: vector3``, torque axes only). ``header.stamp`` = node-clock time of the
         step (the exact integer-ns time the law was evaluated at), ``header.frame_id`` =
-        ``frame_id``. Entry ``i`` of :attr:`EscVsLaw.command` goes to component ``axes[i]``;
-        entries with axis ``none`` and unmapped components are 0.
+        ``frame_id``. Entry ``i`` of the command goes to component ``axes[i]``; entries with
+        axis ``none`` and unmapped components are 0.
     ``~/state`` (sensor_msgs/JointState, out)
-        One message per step, same stamp as the command. ``velocity`` and ``effort`` are empty;
-        ``name[i]`` labels ``position[i]``:
+        One message per output, same stamp as the command. ``velocity`` and ``effort`` are
+        empty; ``name[i]`` labels ``position[i]`` (:func:`state_names`):
 
-        ============== ============================================================
-        ``J_used``     J sample the law used (a non-finite J is replaced by the last good one)
-        ``J_filtered`` high-pass filtered J, ``J_used - e*h`` (= J_used when e = 0)
-        ``uhat``       control estimate uhat
-        ``h``          high-pass filter state h
-        ``phase``      dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]
-        ``flags``      bit flags of the step (float): 1 non-finite J rejected, 2 uhat clamped,
-                       4 command saturated, 8 time went backwards, 16 not started (no J yet)
-        ``u.<label>``  generalized input u_i of this step (EscVsLaw.u): C_i*uhat + A_i*omega*cos(phase),
-                       or, with ``hold_compensation`` (default), the law averaged over the
-                       coming hold interval 1/rate_hz (see escvs_ros/law.py), one per entry
-        ``cmd.<label>`` physical command clip(B_i*u_i, +-command_limit_i), one per entry
-        ============== ============================================================
+        ==================== ==========================================================
+        ``J_used``           J sample the law used (a non-finite J is replaced by the last good one)
+        ``J_filtered``       high-pass filtered J, ``J_used - e*h`` (= J_used when e = 0)
+        ``uhat``             control estimate uhat
+        ``h``                high-pass filter state h
+        ``phase``            dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]
+        ``flags``            bit flags of the output (float): 1 non-finite J rejected, 2 uhat
+                             clamped, 4 command saturated, 8 time went backwards, 16 not started
+                             (no J yet), 32 stale J (safe output), 64 disabled
+        ``u.<label>``        generalized input u_i (EscVsLaw.u; the safe output while stale)
+        ``cmd.<label>``      physical command clip(B_i*u_i, +-command_limit_i), one per entry
+        ``stale``            1.0 while no good J arrived for ``j_timeout_s`` (safe output), else 0.0
+        ``j_age_s``          node-clock time since the last good J [s] (since start if none)
+        ``enabled``          1.0 enabled, 0.0 disabled (``~/enable``)
+        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held)
+        ``n_uhat_clamped``   steps so far with uhat clamped to uhat_limit
+        ``n_saturated``      steps so far with a saturated command
+        ``n_time_backwards`` steps so far at a node-clock time before the law's last step
+        ``n_stale``          steps so far with the safe output because J was stale
+        ==================== ==========================================================
 
         ``<label>`` is the entry's axis name (``torque.x`` ...), or its index (``2``) for an
-        entry whose axis is ``none``. The names are fixed for the life of the node.
+        entry whose axis is ``none``. The names are fixed for the life of the node; fields are
+        only ever appended. The ``n_*`` counters count control *steps* (outputs at a new
+        node-clock time) since the node started, so lockstep duplicates are identical.
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, out, absolute name)
+        One status every ``diagnostics_period_s`` (steady clock), name
+        ``<fully qualified node name>: control loop``: achieved rate, period jitter, J age and
+        rate, J counts (non-finite, out of order, superseded), saturation, enabled, stale;
+        level OK/WARN/ERROR with the ``diag_*`` thresholds (:mod:`escvs_ros.health`).
+    ``~/enable`` (std_srvs/SetBool)
+        false: zero command published at once (measurement trigger: once a first J was
+        received) and at every step, the law is not stepped;
+        true: resumes (J hold restarted, no integration over the disabled time).
+        ``start_enabled`` sets the initial state.
+    ``~/reset`` (std_srvs/Trigger)
+        uhat, h and the dither phase back to uhat0, h0 and 0 (EscVsLaw.reset); the next step
+        with a J restarts the law's time.
 
 Triggers
     ``timer``: a timer at ``rate_hz`` on the node clock (wall or sim time) runs one step at the
     node-clock time with the latest J; the law integrates over the measured dt (rcl timers
-    skip missed periods). Before the first J arrives the law is not stepped (its time origin
-    is the first step with a J) and a *zero command* is published each tick with state flag 16,
-    so downstream sees the controller alive and the plant holds zero input.
+    skip missed periods). Before the first J the law is not stepped (its time origin is the
+    first step with a J) and a *zero command* is published each tick with state flag 16, so
+    downstream sees the controller alive and the plant holds zero input.
     ``measurement``: each J message runs one step at the node-clock time of its arrival and
     publishes one command (deterministic lockstep). In sim time the plant must publish
     ``/clock`` = t *before* the J of time t; the command is then stamped t. A repeated J at
     the same t (plant re-publishing after a timeout) re-runs the step without integrating
     (dt = 0) and re-publishes the same command. ``rate_hz`` should still be the plant's step
-    rate: it sets the hold-compensation horizon.
+    rate: it sets the hold-compensation horizon. A watchdog timer (node clock, period
+    ``max(1/rate_hz, j_timeout_s/10)``) publishes the safe output while J is stale, once a
+    first J has been received (before it nothing is published: in lockstep a command stamped
+    0 that does not answer J_0 would be taken for step 0's command).
+
+Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.safety`)
+    After ``j_timeout_s`` of node-clock time without a good J the output is the safe output
+    (zero command by default), flag 32 and ``stale`` = 1 in ``~/state``, one warning in the
+    log; the next good J resumes (one info line) without integrating over the gap. In sim
+    time the timeout runs on the sim clock: a stopped /clock stops it too (the diagnostics,
+    on the steady clock, report ``j_age_wall_s`` and "node clock not advancing").
 
 Run-time parameters
-    ``k, e, C, A, uhat_limit, command_limit`` may be changed while running (validated as a
-    whole with the full controller config; EscVsLaw.set_params keeps the state). Other
-    parameters are refused with a reason.
+    ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
+    j_timeout_s, timeout_action, diagnostics_period_s, diag_*`` may be changed while running:
+    a request is validated as a whole with the full controller config and applied between
+    two steps (single-threaded executor); ``rate_hz`` re-creates the timer and updates the
+    hold horizon; ``h0``/``uhat0`` apply at the next reset. Structural parameters (``axes``,
+    topics, ``trigger``, ``command_type``, ``omega``, ``input_scale``, ``frame_id``,
+    ``start_enabled``) are refused with a reason.
 
 Shutdown
-    :meth:`ControllerNode.on_shutdown` (called by ``run_node`` before the context goes down)
-    publishes one zero command and waits up to 0.5 s for it to be acknowledged.
+    One zero command (stamped now), waiting up to 0.5 s for it to be acknowledged, exactly
+    once, on whichever comes first: :meth:`ControllerNode.on_shutdown` (called by
+    ``run_node`` on SIGINT/SIGTERM before the context goes down), or a shutdown of the
+    node's context by anyone else (``rclpy.shutdown()``, ``context.try_shutdown()``, via
+    :mod:`escvs_ros.ros.pre_shutdown`). No output is published after it.
 """
 
 from __future__ import annotations
 
-import math
 import sys
+import time
 from typing import Sequence
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
 
 from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
-from ..law import FLAG_NOT_STARTED, EscVsLaw
+from ..health import LEVEL_NAMES, HealthMonitor, evaluate
+from ..law import EscVsLaw
 from ..ros.clock import set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
-from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS
+from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
+from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from ..ros.spin import run_node
 from ..ros.wrench import AxisWriter
-from ..timeconv import ns_to_s
+from ..safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
 
 #: Fixed leading entries of ``~/state``.
 STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")
+#: Entries of ``~/state`` after the per-axis ones (appended; never reordered).
+STATE_TAIL = ("stale", "j_age_s", "enabled", "n_nonfinite_j", "n_uhat_clamped", "n_saturated",
+              "n_time_backwards", "n_stale")
+#: HealthMonitor step counters behind the ``n_*`` entries of STATE_TAIL (same order).
+_TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", "stale")
+
+_LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
 
 
 def state_names(axes: Sequence[str]) -> list[str]:
     """``name[]`` of the ``~/state`` JointState for a controller with these axes."""
     labels = [a if a != "none" else str(i) for i, a in enumerate(axes)]
-    return [*STATE_HEAD, *(f"u.{lb}" for lb in labels), *(f"cmd.{lb}" for lb in labels)]
+    return [*STATE_HEAD, *(f"u.{lb}" for lb in labels), *(f"cmd.{lb}" for lb in labels), *STATE_TAIL]
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
 
 
 class ControllerNode(Node):
@@ -103,11 +166,23 @@ class ControllerNode(Node):
         values = declare_schema(self, CONTROLLER_SCHEMA)
         cfg = ControllerConfig.from_values(values)
         self.config = cfg
-        self.law = EscVsLaw(cfg.law)
         self._clock = self.get_clock()
-        self._latest_j = math.nan
-        self._latest_j_ns: int | None = None
-        self._steps = 0
+        self._wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        now = self._clock.now().nanoseconds
+        self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
+                               enabled=cfg.start_enabled, now_ns=now)
+        self.law = self.core.law
+        # load the compiled law kernel now (numba cache: ~0.1-1 s), not at the first J, where
+        # the delay would look like a J gap to the input guard
+        warm = EscVsLaw(cfg.law)
+        warm.step(0.0, 1.0)
+        warm.step(1e-3, 1.0)
+        self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
+        self._had_j = False
+        self._finished = False
+        self._timer = None
+        self._watchdog = None
+        self._diag_timer = None
 
         if cfg.command_type == "vector3":
             self._cmd_msg = Vector3Stamped()
@@ -123,74 +198,215 @@ class ControllerNode(Node):
         self._state_msg.name = state_names(cfg.axes)
         self._state_msg.header.frame_id = cfg.frame_id
         self._state_pub = self.create_publisher(JointState, "~/state", STATE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", TELEMETRY_QOS)
+        self._diag_name = f"{self.get_fully_qualified_name()}: control loop"
+
+        self._enable_srv = self.create_service(SetBool, "~/enable", self._on_enable)
+        self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
 
         if cfg.trigger == "measurement":
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, J_QOS)
-            self._timer = None
         else:
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, J_QOS)
-            self._timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer)
+        self._make_step_timer()
+        self._make_diag_timer()
 
         self._params = add_validated_param_callback(
             self, CONTROLLER_SCHEMA, self._apply_params, ControllerConfig.from_values, values=values)
+        add_pre_shutdown_callback(self.context, self._final_zero)
         self.get_logger().info(
             f"ESC-VS controller: {cfg.n} axes {list(cfg.axes)}, trigger={cfg.trigger}"
             + (f" at {cfg.rate_hz:g} Hz" if cfg.trigger == "timer" else "")
-            + f", {cfg.j_topic} -> {cfg.command_topic} ({cfg.command_type})")
+            + f", {cfg.j_topic} -> {cfg.command_topic} ({cfg.command_type}), j_timeout_s="
+            f"{cfg.j_timeout_s:g} ({cfg.timeout_action}), {'enabled' if cfg.start_enabled else 'DISABLED'}")
+
+    # ------------------------------------------------------------------ timers
+    def _make_step_timer(self) -> None:
+        cfg = self.config
+        for t in (self._timer, self._watchdog):
+            if t is not None:
+                self.destroy_timer(t)
+        self._timer = self._watchdog = None
+        if cfg.trigger == "timer":
+            self._timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer)
+        else:
+            period = max(1.0 / cfg.rate_hz, cfg.j_timeout_s / 10.0)
+            self._watchdog = self.create_timer(period, self._on_watchdog)
+
+    def _make_diag_timer(self) -> None:
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+        self._diag_timer = self.create_timer(self.config.diagnostics_period_s, self._on_diag,
+                                             clock=self._wall)
 
     # ------------------------------------------------------------------ callbacks
+    def _receive(self, value: float, t_ns: int) -> None:
+        verdict = self.core.on_j(value, t_ns)
+        self.health.on_j(verdict, time.monotonic_ns())
+        if verdict == NONFINITE:
+            self.get_logger().warning(
+                f"non-finite J ({value!r}) rejected: the law holds the last good J "
+                f"({self.core.guard.nonfinite} so far)", throttle_duration_sec=5.0)
+        elif verdict == OUT_OF_ORDER:
+            self.get_logger().warning(
+                "J arrived at a node-clock time before the latest one seen (clock went backwards): "
+                f"out of order, the law ignores steps before its last one "
+                f"({self.core.guard.out_of_order} so far)", throttle_duration_sec=5.0)
+        else:
+            self._had_j = True
+        self._log_events()
+
     def _on_j_store(self, msg: Float64) -> None:
-        self._latest_j = msg.data
-        self._latest_j_ns = self._clock.now().nanoseconds
+        self._receive(msg.data, self._clock.now().nanoseconds)
 
     def _on_j_step(self, msg: Float64) -> None:
         t_ns = self._clock.now().nanoseconds
-        self._latest_j = msg.data
-        self._latest_j_ns = t_ns
-        self._step(t_ns, msg.data)
+        self._receive(msg.data, t_ns)
+        self._step(t_ns)
 
     def _on_timer(self) -> None:
+        self._step(self._clock.now().nanoseconds)
+
+    def _on_watchdog(self) -> None:
         t_ns = self._clock.now().nanoseconds
-        if self._latest_j_ns is None:
-            self._publish_idle(t_ns)
-            return
-        self._step(t_ns, self._latest_j)
+        self.core.poll(t_ns)
+        self._log_events()
+        if self._had_j and self.core.guard.stale:
+            self._step(t_ns)
+
+    def _log_events(self) -> None:
+        for ev in self.core.pop_events():
+            log = self.get_logger()
+            timeout = self.core.guard.timeout_ns / 1e9
+            if ev.kind == EV_STALE:
+                why = "no J received" if ev.never else "no good J"
+                if self.config.trigger == "measurement" and not self._had_j:
+                    what = "nothing is published until the first J (measurement trigger)"
+                else:
+                    out = ("zero command" if self.core.timeout_action == "zero" or not self.law.started
+                           else "held estimate C*uhat (no dither)")
+                    what = f"publishing the safe output ({out}) until a good J arrives"
+                log.warning(f"J stale: {why} for {ev.age_s:.3f} s (j_timeout_s = {timeout:g} s): {what}")
+            elif ev.kind == EV_RESUMED:
+                log.info(f"J back after {ev.age_s:.3f} s without a good J: resuming (J hold restarted "
+                         "at the new sample, no integration over the gap)")
+            elif ev.kind == EV_FIRST:
+                log.info(f"first J received after {ev.age_s:.3f} s")
+            elif ev.kind == EV_CLOCK_RESET:
+                log.warning(f"node clock jumped back by {ev.age_s:.3f} s (> j_timeout_s = {timeout:g} s): "
+                            "clock reset, the law restarts from its initial state at the next J")
 
     # ------------------------------------------------------------------ stepping
-    def _step(self, t_ns: int, j: float) -> None:
-        law = self.law
-        law.step(ns_to_s(t_ns), j)
-        cmd = law.command.tolist()
-        self._publish(t_ns, cmd, law.u.tolist(), float(law.last_flags))
+    def _step(self, t_ns: int) -> None:
+        if self._finished:
+            return
+        flags = self.core.step(t_ns)
+        self._log_events()
+        self._publish(t_ns, flags)
 
-    def _publish(self, t_ns: int, cmd: list[float], u: list[float], flags: float) -> None:
-        law = self.law
+    def _publish(self, t_ns: int, flags: int) -> None:
+        core, law = self.core, self.law
+        cmd = core.cmd.tolist()
         set_stamp(self._cmd_msg.header.stamp, t_ns)
         self._writer.write(self._cmd_payload, cmd)
         self._cmd_pub.publish(self._cmd_msg)
+        self.health.on_output(t_ns, flags)
+        tot = self.health.totals
+        g = core.guard
         st = self._state_msg
         set_stamp(st.header.stamp, t_ns)
-        st.position = [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, flags, *u, *cmd]
+        st.position = [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, float(flags),
+                       *core.u.tolist(), *cmd,
+                       1.0 if g.stale else 0.0, g.age_s, 1.0 if core.enabled else 0.0,
+                       *(float(tot[c]) for c in _TAIL_COUNTERS)]
         self._state_pub.publish(st)
-        self._steps += 1
 
-    def _publish_idle(self, t_ns: int) -> None:
-        zeros = [0.0] * self.config.n
-        self._publish(t_ns, zeros, zeros, float(FLAG_NOT_STARTED))
+    # ------------------------------------------------------------------ services
+    def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
+        changed = self.core.set_enabled(req.data)
+        state = "enabled" if self.core.enabled else "disabled"
+        resp.success = True
+        resp.message = state if changed else f"already {state}"
+        if changed:
+            self.get_logger().info(f"controller {state} (~/enable)"
+                                   + ("" if req.data else ": zero command, law not stepped"))
+            if not req.data and not self._finished and (self.config.trigger == "timer" or self._had_j):
+                t_ns = self._clock.now().nanoseconds
+                self._publish(t_ns, self.core.step(t_ns))     # the zero command at once
+        return resp
 
+    def _on_reset(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:  # noqa: ARG002
+        self.core.reset()
+        p = self.law.params
+        resp.success = True
+        resp.message = (f"law reset: uhat = {p.uhat0!r}, h = {p.h0!r}; the dither phase restarts at the "
+                        "next step with a J")
+        self.get_logger().info(resp.message + " (~/reset)")
+        return resp
+
+    # ------------------------------------------------------------------ parameters
     def _apply_params(self, upd: ParamUpdate) -> None:
         cfg: ControllerConfig = upd.checked
-        self.law.set_params(cfg.law)
+        old = self.config
+        self.core.set_params(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action)
         self.config = cfg
+        if cfg.rate_hz != old.rate_hz:
+            self.health.set_rate(cfg.rate_hz)
+        if cfg.rate_hz != old.rate_hz or (cfg.trigger == "measurement" and cfg.j_timeout_s != old.j_timeout_s):
+            self._make_step_timer()
+        if cfg.diagnostics_period_s != old.diagnostics_period_s:
+            self._make_diag_timer()
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics_snapshot(self) -> dict:
+        """Statistics since the previous snapshot (starts a new window), with level/message."""
+        snap = self.health.snapshot(self._clock.now().nanoseconds, time.monotonic_ns(),
+                                    self.core, trigger=self.config.trigger,
+                                    extra={"hold_s": self.law.params.hold_s})
+        level, message = evaluate(snap, self.config.health)
+        snap["level"] = LEVEL_NAMES[level]
+        snap["message"] = message
+        return snap
+
+    def _on_diag(self) -> None:
+        if self._finished:
+            return
+        snap = self.diagnostics_snapshot()
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, self._clock.now().nanoseconds)
+        st = DiagnosticStatus()
+        st.level = _LEVEL_BYTES[{"OK": 0, "WARN": 1, "ERROR": 2}[snap["level"]]]
+        st.name = self._diag_name
+        st.message = snap["message"]
+        st.hardware_id = self.get_fully_qualified_name()
+        st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in snap.items()
+                     if k not in ("level", "message")]
+        arr.status = [st]
+        self._diag_pub.publish(arr)
 
     # ------------------------------------------------------------------ shutdown
-    def on_shutdown(self) -> None:
-        """Publish one zero command (stamped now) and wait briefly for it to be acknowledged."""
+    def _final_zero(self) -> None:
+        """Publish one zero command (stamped now), once; nothing is published after it."""
+        if self._finished:
+            return
+        self._finished = True
+        for t in (self._timer, self._watchdog, self._diag_timer):
+            if t is not None:
+                t.cancel()
+        self.core.zero()
         t_ns = self._clock.now().nanoseconds
         set_stamp(self._cmd_msg.header.stamp, t_ns)
         self._writer.zero(self._cmd_payload)
         self._cmd_pub.publish(self._cmd_msg)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.5))
+
+    def on_shutdown(self) -> None:
+        """Called by run_node before the context goes down: the final zero command."""
+        self._final_zero()
+
+    def destroy_node(self) -> None:
+        remove_pre_shutdown_callback(self.context, self._final_zero)
+        super().destroy_node()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

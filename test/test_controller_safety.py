@@ -1,0 +1,263 @@
+"""Controller safety features over real DDS: ~/enable, ~/reset, start_enabled, the ~/state
+safety fields, /diagnostics levels, run-time rate change, structural parameters refused,
+start-up validation of the new parameters, the final zero command on SIGTERM and on an
+rclpy shutdown by someone else (in-process)."""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import pytest
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from escvs_ros.ros.clock import stamp_to_ns
+from escvs_ros.safety import FLAG_DISABLED, FLAG_STALE
+from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, QUAD, Diag, Feeder, call, cmd_of, diag_remap,
+                            log_lines, log_time_s, sd, spin_feeding, stamps, subscribe_controller)
+
+
+def start(spawn, ros_probe, params_file, **params):
+    pf = params_file(NODE, {**QUAD, **LENIENT_DIAG, **params})
+    p = spawn.node(CONTROLLER, "--params-file", str(pf), *diag_remap(spawn))
+    cmd, state = subscribe_controller(ros_probe)
+    diag = Diag(ros_probe)
+    assert ros_probe.spin_until(lambda: len(state) > 0 and len(cmd) > 0), spawn.stderr(p)
+    return p, cmd, state, diag
+
+
+def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file):
+    p, cmd, state, diag = start(spawn, ros_probe, params_file, rate_hz=200.0, start_enabled=False,
+                                uhat0=0.01, diagnostics_period_s=0.25)
+    feed = Feeder(ros_probe, rate_hz=200.0, value=lambda i: 2.0 + 0.5 * math.sin(0.05 * i))
+    assert ros_probe.wait_matched(feed.pub)
+    spin_feeding(ros_probe, feed, 1.0)
+
+    # start_enabled: false -> zero commands, flag 64, law never stepped (uhat = uhat0)
+    st = sd(state.last)
+    assert st["enabled"] == 0.0 and int(st["flags"]) & FLAG_DISABLED
+    assert st["stale"] == 0.0 and st["j_age_s"] < 0.25
+    assert st["uhat"] == 0.01
+    assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs)
+    d = diag.last
+    assert d["level"] == "WARN" and "disabled" in d["message"], d
+    assert d["enabled"] == "false" and d["stale"] == "false"
+
+    # enable: the law runs, commands become non-zero; diagnostics OK
+    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    assert res.success and res.message == "enabled"
+    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    assert res.success and res.message == "already enabled"
+    cmd.clear()
+    diag.clear()
+    spin_feeding(ros_probe, feed, 1.5)
+    assert any(cmd_of(m) != [0.0, 0.0, 0.0] for m in cmd.msgs)
+    st = sd(state.last)
+    assert st["enabled"] == 1.0 and int(st["flags"]) & (FLAG_DISABLED | FLAG_STALE) == 0
+    assert st["uhat"] != 0.01
+    ok = [x for x in diag.all() if x["level"] == "OK"]
+    assert ok, [x["message"] for x in diag.all()]
+    keys = ("achieved_rate_hz", "period_jitter_p99_s", "j_age_s", "j_rate_hz", "j_nonfinite",
+            "saturated_steps", "saturated_steps_total", "enabled", "stale", "uhat_clamped_steps")
+    assert all(k in ok[-1] for k in keys), sorted(ok[-1])
+    assert 120.0 < float(ok[-1]["achieved_rate_hz"]) < 260.0
+    assert 100.0 < float(ok[-1]["j_rate_hz"]) < 300.0
+
+    # reset: back to uhat0 and phase 0 at the next step
+    t_req = time.time_ns()
+    res = call(ros_probe, Trigger, f"{NODE}/reset", Trigger.Request(), poll=feed.poll)
+    assert res.success and "uhat = 0.01" in res.message
+    spin_feeding(ros_probe, feed, 0.3)
+    after = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t_req]
+    first = next(s for s in after if s["phase"] == 0.0)
+    assert first["uhat"] == 0.01 and first["h"] == 0.0
+
+    # disable again: one zero command at once (before the response), then only zeros, law frozen
+    t_req = time.time_ns()
+    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=False), poll=feed.poll)
+    t_resp = time.time_ns()
+    assert res.success and res.message == "disabled"
+    spin_feeding(ros_probe, feed, 0.3)
+    by_t = [(stamp_to_ns(m.header.stamp), cmd_of(m)) for m in cmd.msgs]
+    assert any(t_req < t <= t_resp and c == [0.0, 0.0, 0.0] for t, c in by_t)
+    assert all(c == [0.0, 0.0, 0.0] for t, c in by_t if t > t_resp)
+    tail = [sd(m) for m in state.msgs[-30:]]
+    assert len({s["uhat"] for s in tail}) == 1 and all(s["enabled"] == 0.0 for s in tail)
+    assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs[-30:])
+
+    # J stops while enabled -> stale: ERROR, logged once, zero command
+    call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    spin_feeding(ros_probe, feed, 0.3)
+    diag.clear()
+    t_stop = time.time_ns() / 1e9
+    ros_probe.spin_for(1.2)
+    st = sd(state.last)
+    assert st["stale"] == 1.0 and st["j_age_s"] > 0.5 and int(st["flags"]) & FLAG_STALE
+    assert cmd_of(cmd.last) == [0.0, 0.0, 0.0]
+    errs = [x for x in diag.all() if x["level"] == "ERROR"]
+    assert errs and errs[-1]["message"].startswith("J stale"), [x["message"] for x in diag.all()]
+    stale_lines = [ln for ln in log_lines(spawn.stderr(p), "J stale") if log_time_s(ln) > t_stop]
+    assert len(stale_lines) == 1, spawn.stderr(p)                   # once, not every tick
+    assert st["n_stale"] > 50
+    assert spawn.stop(p) == 0
+
+
+def test_rate_change_recreates_timer_and_structural_parameters_refused(spawn, ros_probe, params_file):
+    p, cmd, state, diag = start(spawn, ros_probe, params_file, rate_hz=200.0, diagnostics_period_s=0.5)
+    feed = Feeder(ros_probe, rate_hz=300.0, value=1.5)
+    spin_feeding(ros_probe, feed, 0.5)
+
+    def rate(seconds: float) -> float:
+        cmd.clear()
+        spin_feeding(ros_probe, feed, seconds)
+        s = stamps(cmd.msgs)
+        return (len(s) - 1) / ((s[-1] - s[0]) / 1e9)
+
+    r200 = rate(1.0)
+    res = ros_probe.set_parameters(NODE, {"rate_hz": 100.0})
+    assert res[0].successful, res[0].reason
+    spin_feeding(ros_probe, feed, 0.2)
+    r100 = rate(1.0)
+    assert 140.0 < r200 < 230.0 and 70.0 < r100 < 115.0, (r200, r100)
+    diag.clear()
+    spin_feeding(ros_probe, feed, 1.2)
+    d = diag.last
+    assert float(d["target_rate_hz"]) == 100.0 and float(d["hold_s"]) == pytest.approx(0.01)
+
+    # too slow for the dither: refused with the reason (MIN_SAMPLES_PER_DITHER_PERIOD)
+    res = ros_probe.set_parameters(NODE, {"rate_hz": 30.0})
+    assert not res[0].successful and "rate_hz" in res[0].reason and "samples per dither" in res[0].reason
+    # j_timeout_s shorter than two steps
+    res = ros_probe.set_parameters(NODE, {"j_timeout_s": 0.015})
+    assert not res[0].successful and "j_timeout_s" in res[0].reason
+    assert ros_probe.set_parameters(NODE, {"j_timeout_s": 0.8, "timeout_action": "hold_estimate"},
+                                    atomic=True)[0].successful
+    assert not ros_probe.set_parameters(NODE, {"timeout_action": "brake"})[0].successful
+    # structural parameters: refused while running
+    for name, value in (("axes", ["torque.x", "torque.y", "none"]), ("trigger", "measurement"),
+                        ("j_topic", "J2"), ("command_topic", "cmd2"), ("command_type", "vector3"),
+                        ("omega", 30.0), ("input_scale", [1.0, 1.0, 1.0]), ("start_enabled", False),
+                        ("frame_id", "odom")):
+        res = ros_probe.set_parameters(NODE, {name: value})
+        assert not res[0].successful, name
+        assert name in res[0].reason and "cannot be changed at run time" in res[0].reason, res[0].reason
+    got = ros_probe.get_parameters(NODE, ["rate_hz", "j_timeout_s", "timeout_action", "trigger"])
+    assert got == {"rate_hz": 100.0, "j_timeout_s": 0.8, "timeout_action": "hold_estimate", "trigger": "timer"}
+    assert p.poll() is None
+    assert spawn.stop(p) == 0
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"j_timeout_s": 0.0}, ["'escvs_controller.j_timeout_s'", "0.0", "allowed"]),
+    ({"timeout_action": "coast"}, ["'escvs_controller.timeout_action'", "'zero'", "'hold_estimate'"]),
+    ({"start_enabled": 1}, ["'escvs_controller.start_enabled'", "bool"]),
+    ({"rate_hz": 30.0}, ["'escvs_controller.rate_hz'", "samples per dither period", "rate_hz >= 39.8"]),
+    ({"j_topic": "1J"}, ["'escvs_controller.j_topic'", "digit"]),
+    ({"command_limit": [0.1, -0.1, 0.1]}, ["'escvs_controller.command_limit'", "allowed"]),
+    ({"diag_rate_error_fraction": 0.9}, ["diag_rate_error_fraction", "diag_rate_warn_fraction"]),
+], ids=["timeout_zero", "action", "enabled_int", "rate_dither", "topic", "limit_negative", "diag"])
+def test_bad_safety_parameters_fail_with_one_line(spawn, params_file, change, words):
+    pf = params_file(NODE, {**QUAD, **change})
+    p = spawn.node(CONTROLLER, "--params-file", str(pf))
+    assert spawn.wait_exit(p) == 2
+    err = spawn.stderr(p)
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], lines[0]
+    assert "Traceback" not in err
+
+
+def test_sigterm_publishes_one_final_zero(spawn, ros_probe, params_file):
+    p, cmd, state, _ = start(spawn, ros_probe, params_file, rate_hz=200.0)
+    feed = Feeder(ros_probe, rate_hz=200.0, value=3.0)
+    assert ros_probe.spin_until(lambda: cmd.last is not None and cmd_of(cmd.last) != [0.0, 0.0, 0.0],
+                                10.0, poll=feed.poll)
+    spin_feeding(ros_probe, feed, 0.3)
+    n_before = len(cmd)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=10) == 0, spawn.stderr(p)
+    ros_probe.spin_for(0.3)
+    assert len(cmd) > n_before
+    assert cmd_of(cmd.last) == [0.0, 0.0, 0.0]
+    # exactly one zero at the end: the one before it is a regular (non-zero) command
+    assert cmd_of(cmd.msgs[-2]) != [0.0, 0.0, 0.0]
+    assert "Traceback" not in spawn.stderr(p)
+
+
+def test_rclpy_shutdown_by_someone_else_publishes_one_final_zero(ros_probe, params_file, ros_ns):
+    """In-process: the controller's context is shut down by another party (as escvs-run
+    --single-process does); the final zero command must still go out, once."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+
+    from conftest import SESSION_DOMAIN_ID
+    from escvs_ros.nodes.controller import ControllerNode
+
+    pf = params_file(NODE, {**QUAD, "rate_hz": 200.0})
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=SESSION_DOMAIN_ID)
+    node = ControllerNode(context=ctx, use_global_arguments=False,
+                          cli_args=["--ros-args", "--params-file", str(pf), "-r", f"__ns:={ros_ns}"])
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(node)
+    cmd, _ = subscribe_controller(ros_probe)
+    feed = Feeder(ros_probe, rate_hz=200.0, value=3.0)
+    try:
+        def both():
+            ex.spin_once(timeout_sec=0.002)
+            feed.poll()
+        assert ros_probe.spin_until(lambda: cmd.last is not None and cmd_of(cmd.last) != [0.0] * 3,
+                                    15.0, poll=both)
+        end = time.monotonic() + 0.3
+        ros_probe.spin_until(lambda: time.monotonic() > end, 1.0, poll=both)
+        n_before = len(cmd)
+        rclpy.try_shutdown(context=ctx)          # someone else ends the process's ROS
+        assert not ctx.ok()
+        ros_probe.spin_for(0.5)
+        new = cmd.msgs[n_before:]
+        assert len(new) >= 1
+        zeros = [m for m in new if cmd_of(m) == [0.0, 0.0, 0.0]]
+        assert len(zeros) == 1 and new[-1] is zeros[0]
+    finally:
+        try:
+            ex.remove_node(node)
+            ex.shutdown()
+        except Exception:  # noqa: BLE001
+            pass
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_measurement_trigger_watchdog_publishes_safe_output(spawn, ros_probe, params_file):
+    """Measurement trigger: nothing before the first J; after J stops, the watchdog publishes
+    the safe output (zero) within j_timeout_s + one watchdog period."""
+    p, = [spawn.node(CONTROLLER, "--params-file",
+                     str(params_file(NODE, {**QUAD, "trigger": "measurement", "rate_hz": 1000.0,
+                                            "j_timeout_s": 0.3})))]
+    cmd, state = subscribe_controller(ros_probe)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
+    ros_probe.spin_for(0.6)
+    assert len(cmd) == 0, "measurement trigger published before the first J"
+    feed = Feeder(ros_probe, rate_hz=500.0, value=2.0)
+    feed.pub = jpub
+    assert ros_probe.spin_until(lambda: len(cmd) > 20, 10.0, poll=feed.poll)
+    spin_feeding(ros_probe, feed, 0.3)
+    assert sd(state.last)["stale"] == 0.0
+    t_stop = time.time_ns()
+    ros_probe.spin_until(lambda: sd(state.last)["stale"] == 1.0, 3.0)
+    st = sd(state.last)
+    assert st["stale"] == 1.0 and cmd_of(cmd.last) == [0.0, 0.0, 0.0]
+    first_stale = next(m for m in state.msgs if sd(m)["stale"] == 1.0)
+    reaction = (stamp_to_ns(first_stale.header.stamp) - t_stop) / 1e9
+    assert 0.25 < reaction < 0.3 + 0.03 + 0.15, reaction       # timeout + watchdog period + slack
+    print(f"\nFAULT measurement_watchdog: j_stop_to_safe_output_s={reaction:.4g} (j_timeout_s 0.3, "
+          f"watchdog period 0.03)")
+    n = len(cmd)
+    ros_probe.spin_for(0.5)
+    assert len(cmd) - n >= 5                                      # keeps publishing the safe output
+    assert spawn.stop(p) == 0
