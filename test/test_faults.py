@@ -126,7 +126,10 @@ def test_controller_killed_and_restarted(spawn, ros_probe, params_file):
     needle = "no command for 0.5 s: applying zero input"
     assert spawn.wait_stderr(plant, needle, 5.0), spawn.stderr(plant)
     plant_zero_s = log_time_s(log_lines(spawn.stderr(plant), needle)[-1]) - t_kill / 1e9
-    assert 0.4 < plant_zero_s < 0.5 + 0.2, plant_zero_s           # input_timeout_s + one plant tick
+    # never before input_timeout_s; the upper bound is wall time on a shared 2-core machine, where
+    # the plant's own timer can be starved for a few hundred ms (seen: 1.0 s with two other
+    # suites running), so it only guards against "never" / "much later"
+    assert 0.4 < plant_zero_s < 0.5 + 1.0, plant_zero_s
 
     # restart: the new controller starts from its initial state and only publishes fresh commands
     ros_probe.spin_for(0.3)
