@@ -291,10 +291,18 @@ def test_realtime_plant_holds_command_then_zero_after_timeout(spawn, ros_probe, 
     i_stop = len(state)
     r_peak = rate_at(i_stop - 1)
     assert r_peak > 0.25 * acc, f"rate {r_peak} did not grow under the held command"
-    # 3) after the timeout the input is zero: pure decay r' = -d r
-    ros_probe.spin_for(timeout + 0.3)
+    # 3) after the timeout the input is zero: pure decay r' = -d r. Wait for the plant's own
+    # stamps to pass the timeout (not a fixed wall time: on a loaded machine delivery lags).
+    def stamps():
+        return np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in state.msgs[i_stop:]])
+
+    def n_late():
+        t = stamps()
+        return int(np.sum(t > t[0] + timeout + 0.1)) if t.size else 0
+
+    ros_probe.spin_until(lambda: n_late() > 200, 10.0)
     seg = state.msgs[i_stop:]
-    t_s = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in seg])
+    t_s = stamps()[:len(seg)]
     r = np.array([s.position[rate_i] for s in seg])
     late = t_s > t_s[0] + timeout + 0.1
     assert late.sum() > 50
