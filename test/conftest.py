@@ -65,6 +65,19 @@ if FASTDDS_PROFILE.exists():
 #: Seconds to wait for a node process to come up and match (first start may compile numba).
 START_TIMEOUT_S = 30.0
 
+#: Controller parameters of the paper's quadcopter (Table 2), shared by the controller tests.
+QUAD_AXES = ["torque.x", "torque.y", "torque.z"]
+QUAD_SCALE = [0.0075, 0.0075, 0.013]
+QUAD_CONTROLLER = {
+    "C": [20.5333, 31.6, 14.2308],
+    "A": [6.6667e-4, 1.0e-3, 6.5385e-4],
+    "k": 3.95,
+    "omega": 25.0,
+    "e": 4.0,
+    "axes": QUAD_AXES,
+    "input_scale": QUAD_SCALE,
+}
+
 
 def make_ros_env(domain_id: int | None = None) -> dict[str, str]:
     """Environment for a ROS child process of this test session."""
@@ -211,6 +224,17 @@ class ProcessHarness:
     def wait_exit(self, p: subprocess.Popen, timeout: float = START_TIMEOUT_S) -> int:
         """Wait for the process to exit by itself; returns its exit code."""
         return p.wait(timeout=timeout)
+
+    def assert_config_error(self, p: subprocess.Popen, words: Sequence[str]) -> str:
+        """``p`` exits with code 2 and exactly one ``error:`` line containing every word, no traceback."""
+        assert self.wait_exit(p) == 2
+        err = self.stderr(p)
+        lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+        assert len(lines) == 1, err
+        for w in words:
+            assert w in lines[0], lines[0]
+        assert "Traceback" not in err
+        return err
 
     def stop(self, p: subprocess.Popen, timeout: float = 5.0) -> int | None:
         """Stop ``p`` now (SIGINT first) and return its exit code."""

@@ -15,19 +15,13 @@ from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.wrench import AxisReader
 
+from conftest import QUAD_AXES, QUAD_CONTROLLER
+
 CONTROLLER = "escvs_ros.nodes.controller"
 PLANT = "plant_sims.nodes"
 NODE = "escvs_controller"
-AXES = ["torque.x", "torque.y", "torque.z"]
-QUAD = {
-    "C": [20.5333, 31.6, 14.2308],
-    "A": [6.6667e-4, 1.0e-3, 6.5385e-4],
-    "k": 3.95,
-    "omega": 25.0,
-    "e": 4.0,
-    "axes": AXES,
-    "input_scale": [0.0075, 0.0075, 0.013],
-}
+AXES = QUAD_AXES
+QUAD = QUAD_CONTROLLER
 QUAD_PLANT = {
     "inertia": [0.0075, 0.0075, 0.013],
     "k_r": [0.1, 0.1, 0.15],

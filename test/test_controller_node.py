@@ -20,19 +20,13 @@ from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
 
+from conftest import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
+
 MODULE = "escvs_ros.nodes.controller"
 NODE = "escvs_controller"
-AXES = ["torque.x", "torque.y", "torque.z"]
-SCALE = [0.0075, 0.0075, 0.013]
-QUAD = {
-    "C": [20.5333, 31.6, 14.2308],
-    "A": [6.6667e-4, 1.0e-3, 6.5385e-4],
-    "k": 3.95,
-    "omega": 25.0,
-    "e": 4.0,
-    "axes": AXES,
-    "input_scale": SCALE,
-}
+AXES = QUAD_AXES
+SCALE = QUAD_SCALE
+QUAD = QUAD_CONTROLLER
 
 
 def _state(msg: JointState) -> dict[str, float]:
@@ -223,14 +217,7 @@ def test_bad_params_file_fails_with_one_line(spawn, params_file, change, words):
     params = {**QUAD, **change}
     params = {k: v for k, v in params.items() if v is not None}
     pf = params_file(NODE, params)
-    p = spawn.node(MODULE, "--params-file", str(pf))
-    assert spawn.wait_exit(p) == 2
-    err = spawn.stderr(p)
-    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, err
-    for w in words:
-        assert w in lines[0], lines[0]
-    assert "Traceback" not in err
+    spawn.assert_config_error(spawn.node(MODULE, "--params-file", str(pf)), words)
 
 
 def test_unknown_keys_are_reported(spawn, params_file):

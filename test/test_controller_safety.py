@@ -160,14 +160,7 @@ def test_rate_change_recreates_timer_and_structural_parameters_refused(spawn, ro
 ], ids=["timeout_zero", "action", "enabled_int", "rate_dither", "topic", "limit_negative", "diag"])
 def test_bad_safety_parameters_fail_with_one_line(spawn, params_file, change, words):
     pf = params_file(NODE, {**QUAD, **change})
-    p = spawn.node(CONTROLLER, "--params-file", str(pf))
-    assert spawn.wait_exit(p) == 2
-    err = spawn.stderr(p)
-    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, err
-    for w in words:
-        assert w in lines[0], lines[0]
-    assert "Traceback" not in err
+    spawn.assert_config_error(spawn.node(CONTROLLER, "--params-file", str(pf)), words)
 
 
 def test_sigterm_publishes_one_final_zero(spawn, ros_probe, params_file):
