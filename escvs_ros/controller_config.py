@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .health import HealthThresholds
-from .law import EscVsParams
+from .law import MAX_LPF_STAGES, EscVsParams
 from .params import ParamSpec, Schema, same_length
 from .safety import TIMEOUT_ACTIONS
 
@@ -102,6 +102,26 @@ CONTROLLER_SCHEMA = Schema(
                   min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "
                   "(N or N m); empty = none", allow_empty=True, min=0.0, dynamic=True),
+        # ---- robust options (escvs_ros/law.py, EscVsParams); all off by default = the paper's law
+        ParamSpec("kp", "double", 0.0,
+                  "proportional path gain kp [s]: u = C*(uhat + kp*z) + dither + bias, z an "
+                  "lpf_stages-stage low-pass of the demodulated signal (uhat's rate); 0 = off",
+                  min=0.0, max=1.0e4, dynamic=True),
+        ParamSpec("lpf_stages", "integer", 3,
+                  "stages of the proportional path's low-pass filter (1..4); used when kp > 0",
+                  min=1, max=MAX_LPF_STAGES),
+        ParamSpec("lpf_cutoff", "double", 0.5,
+                  "cutoff of each stage of the proportional path's low-pass [rad/s]; used when kp > 0",
+                  min=1.0e-4, max=1.0e4, dynamic=True),
+        ParamSpec("leak", "double", 0.0,
+                  "forgetting rate of uhat [1/s]: uhat' = k*(J - e*h)*omega*cos(...) - leak*uhat; 0 = off",
+                  min=0.0, max=1.0e3, dynamic=True),
+        ParamSpec("demod_phase", "double", 0.0,
+                  "phase of the demodulation carrier cos(omega t + demod_phase) relative to the "
+                  "dither [rad]; 0 = the paper's law", min=-math.pi, max=math.pi, dynamic=True),
+        ParamSpec("bias", "double_array", [],
+                  "constant generalized input per axis added to u (unit of u per axis, e.g. an "
+                  "angular acceleration that holds a spin); empty = zeros", allow_empty=True, dynamic=True),
         # ---- safety (escvs_ros/safety.py)
         ParamSpec("j_timeout_s", "double", 0.5,
                   "input timeout [s, node clock]: after this long without a good (finite, in-order) "
@@ -192,6 +212,9 @@ class ControllerConfig:
         if any(x <= 0.0 for x in lim):
             raise ConfigError(f"parameter '{NODE_NAME}.command_limit' = {lim}: entries must be > 0",
                               parameter="command_limit")
+        if v["bias"] and len(v["bias"]) != n:
+            raise ConfigError(f"parameter '{NODE_NAME}.bias' has length {len(v['bias'])}, "
+                              f"expected {n} (one entry per axis of C/A) or empty", parameter="bias")
         pub = [a for a in v["axes"] if a != "none"]
         if len(set(pub)) != len(pub):
             raise ConfigError(f"parameter '{NODE_NAME}.axes' = {v['axes']}: a wrench component is "
@@ -230,7 +253,9 @@ class ControllerConfig:
         law = EscVsParams(C=np.array(v["C"]), A=np.array(v["A"]), k=v["k"], omega=v["omega"],
                           e=v["e"], h0=v["h0"], uhat0=v["uhat0"], scale=np.array(scale),
                           uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
-                          hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0)
+                          hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0,
+                          kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
+                          leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]))
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],

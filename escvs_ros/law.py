@@ -65,7 +65,20 @@ S_N_CLAMP = 7       # count of steps with uhat clamped (anti-windup)
 S_N_SAT = 8         # count of steps with a saturated command
 S_N_BACKWARD = 9    # count of steps with time going backwards (ignored)
 S_PHASE = 10        # dither phase of the last output [rad], wrapped to [0, 2 pi)
-STATE_SIZE = 11
+#: Maximum number of stages of the proportional path's low-pass filter.
+MAX_LPF_STAGES = 4
+S_Z = 11            # low-pass filter stages z_1..z_n of the proportional path (MAX_LPF_STAGES slots)
+S_ZTMP = S_Z + MAX_LPF_STAGES   # scratch for the hold-compensated output (MAX_LPF_STAGES slots)
+STATE_SIZE = S_ZTMP + MAX_LPF_STAGES
+
+# Layout of the options vector (EscVsParams.options); all zero = the paper's law.
+O_KP = 0            # proportional gain kp [s] (0: no proportional path)
+O_NSTAGES = 1       # number of low-pass stages n (1..MAX_LPF_STAGES)
+O_WL = 2            # low-pass cutoff wl [rad/s]
+O_LEAK = 3          # leak (forgetting) of uhat [1/s]
+O_PHASE = 4         # demodulation phase [rad]
+O_ACTIVE = 5        # 1.0 if any option (incl. a nonzero bias) is on, else 0.0
+N_OPTIONS = 6
 
 #: Smallest nonzero high-pass filter gain [1/s] (time constant 1000 s).
 E_MIN = 1e-3
@@ -131,14 +144,127 @@ def advance_law(uhat: float, h: float, j0: float, j1: float, t0_rel: float, dt: 
 
 
 @njit(cache=True, nogil=True)
+def exp_cos_integrals(a: float, phi0: float, omega: float, dt: float) -> tuple[float, float]:
+    """Closed-form ``(I0, I1)`` with, for tau in [0, dt]::
+
+        I0 = int exp(-a tau) cos(phi0 + omega tau) dtau
+        I1 = int tau exp(-a tau) cos(phi0 + omega tau) dtau
+
+    ``a`` may have either sign (a = -leak gives the growing weight of a leaky integrator);
+    ``omega > 0`` keeps ``b = -a + i omega`` away from zero, so no case split is needed.
+    """
+    b = complex(-a, omega)
+    rot = complex(math.cos(phi0), math.sin(phi0))
+    ebt = complex(math.exp(-a * dt) * math.cos(omega * dt), math.exp(-a * dt) * math.sin(omega * dt))
+    em1 = ebt - 1.0
+    i0 = rot * em1 / b
+    i1 = rot * (dt * ebt / b - em1 / (b * b))
+    return i0.real, i1.real
+
+
+@njit(cache=True, nogil=True)
+def advance_leaky(x: float, h: float, j0: float, j1: float, t0_rel: float, dt: float,
+                  gain: float, omega: float, e: float, phase: float, leak: float) -> float:
+    """Exact step of ``x' = gain (J - e h) omega cos(omega t + phase) - leak x`` for J linear.
+
+    The same integrand as :func:`advance_law` (J linear from j0 to j1 over the step, the
+    high-pass filter integrated exactly), with a demodulation phase and an exponential
+    forgetting ``leak`` >= 0 [1/s]::
+
+        x1 = exp(-leak dt) [ x0 + gain omega int exp(leak tau) G(tau) cos(phi0 + omega tau) dtau ]
+        G(tau) = (j0 - e h0) exp(-e tau) + s r(tau)      (= j0 + s tau for e = 0)
+
+    Used for uhat with a leak or a phase (``gain = k``) and for the first low-pass stage of
+    the proportional path (``gain = k wl``, ``leak = wl``).
+    """
+    s = (j1 - j0) / dt
+    phi0 = omega * t0_rel + phase
+    if e == 0.0:
+        i0, i1 = exp_cos_integrals(-leak, phi0, omega, dt)
+        acc = j0 * i0 + s * i1
+    else:
+        ia, _ = exp_cos_integrals(e - leak, phi0, omega, dt)
+        ib, _ = exp_cos_integrals(-leak, phi0, omega, dt)
+        # exp(leak tau) G = (j0 - e h0) exp(-(e - leak) tau) + s (exp(leak tau) - exp(-(e - leak) tau)) / e
+        acc = (j0 - e * h) * ia + s * (ib - ia) / e
+    return math.exp(-leak * dt) * (x + gain * omega * acc)
+
+
+@njit(cache=True, nogil=True)
+def _foh_weight(x: float) -> float:
+    """``1 - (1 - exp(-x)) / x`` without cancellation (x >= 0)."""
+    if x < 1e-2:
+        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0)))
+    return 1.0 - (-math.expm1(-x)) / x
+
+
+@njit(cache=True, nogil=True)
+def advance_lpf_chain(z: np.ndarray, base: int, n: int, z1_new: float, wl: float, dt: float) -> None:
+    """Advance stages 2..n of the low-pass chain ``z_i' = wl (z_{i-1} - z_i)`` in place.
+
+    Stage 1 (``z1_new``, computed exactly by :func:`advance_leaky`) carries the dither ripple;
+    the later stages see a smooth input and are integrated exactly for that input linear over
+    the step (first-order hold, as J itself)::
+
+        z_i1 = E z_i0 + (1 - E) z_{i-1,0} + (z_{i-1,1} - z_{i-1,0}) w(wl dt),  E = exp(-wl dt)
+
+    with ``w(x) = 1 - (1 - exp(-x)) / x``.
+    """
+    x = wl * dt
+    decay = math.exp(-x)
+    w = _foh_weight(x)
+    prev_old = z[base]
+    z[base] = z1_new
+    for i in range(1, n):
+        old = z[base + i]
+        z[base + i] = decay * old + (1.0 - decay) * prev_old + (z[base + i - 1] - prev_old) * w
+        prev_old = old
+
+
+@njit(cache=True, nogil=True)
 def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: float,
              uhat_limit: float, c: np.ndarray, a: np.ndarray, scale: np.ndarray,
              cmd_limit: np.ndarray, hold: float, u_out: np.ndarray, cmd_out: np.ndarray) -> int:
+    """The paper's law: :func:`law_step_opts` with every option off (same numerics)."""
+    return law_step_opts(state, t, j, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold,
+                         np.zeros(N_OPTIONS), np.zeros(c.shape[0]), u_out, cmd_out)
+
+
+@njit(cache=True, nogil=True)
+def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: float, t0_rel: float,
+                       dt: float, k: float, omega: float, e: float, opts: np.ndarray,
+                       zbase: int) -> tuple[float, float]:
+    """Advance uhat, h and (kp > 0) the low-pass chain stored at ``state[zbase:]`` over one step."""
+    phase = opts[O_PHASE]
+    leak = opts[O_LEAK]
+    if leak == 0.0 and phase == 0.0:
+        uh1, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
+    else:
+        uh1 = advance_leaky(uh, h, j0, j1, t0_rel, dt, k, omega, e, phase, leak)
+        _u, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
+    if opts[O_KP] != 0.0:
+        wl = opts[O_WL]
+        z1 = advance_leaky(state[zbase], h, j0, j1, t0_rel, dt, k * wl, omega, e, phase, wl)
+        advance_lpf_chain(state, zbase, int(opts[O_NSTAGES]), z1, wl, dt)
+    return uh1, h1
+
+
+@njit(cache=True, nogil=True)
+def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float, e: float,
+                  uhat_limit: float, c: np.ndarray, a: np.ndarray, scale: np.ndarray,
+                  cmd_limit: np.ndarray, hold: float, opts: np.ndarray, bias: np.ndarray,
+                  u_out: np.ndarray, cmd_out: np.ndarray) -> int:
     """One controller step at time ``t`` [s] with the latest measurement ``j``.
 
-    Updates ``state`` in place and writes the generalized input ``u`` (C uhat + A omega cos,
-    averaged over the coming hold interval of ``hold`` seconds when ``hold > 0``) into
-    ``u_out`` and the physical command ``clip(scale * u, +-cmd_limit)`` into ``cmd_out``.
+    Updates ``state`` in place and writes the generalized input ``u`` into ``u_out`` and the
+    physical command ``clip(scale * u, +-cmd_limit)`` into ``cmd_out``::
+
+        u = C (uhat + kp z_n) + A omega cos(omega t) + bias
+
+    averaged over the coming hold interval of ``hold`` seconds when ``hold > 0`` (uhat and
+    z_n taken at the interval midpoint with J held, the dither averaged exactly). ``opts``
+    (layout ``O_*``, see :class:`EscVsParams`) holds the robust options; all zero and
+    ``bias = 0`` is the paper's law and takes exactly the paper's code path.
 
     * A non-finite ``j`` is never used: the previous good sample is held (flag, counter).
       Before the first good sample the output is zero (FLAG_NOT_STARTED).
@@ -151,6 +277,7 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
     """
     flags = 0
     n = c.shape[0]
+    active = opts[O_ACTIVE] != 0.0
     if not math.isfinite(j):
         flags |= FLAG_NONFINITE_J
         state[S_N_NONFINITE] += 1.0
@@ -168,8 +295,12 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
     else:
         dt = t - state[S_TPREV]
         if dt > 0.0:
-            uhat1, h1 = advance_law(state[S_UHAT], state[S_H], state[S_JPREV], j,
-                                    state[S_TPREV] - state[S_T0], dt, k, omega, e)
+            if active:
+                uhat1, h1 = _advance_estimates(state, state[S_UHAT], state[S_H], state[S_JPREV], j,
+                                               state[S_TPREV] - state[S_T0], dt, k, omega, e, opts, S_Z)
+            else:
+                uhat1, h1 = advance_law(state[S_UHAT], state[S_H], state[S_JPREV], j,
+                                        state[S_TPREV] - state[S_T0], dt, k, omega, e)
             state[S_UHAT] = uhat1
             state[S_H] = h1
             state[S_TPREV] = t
@@ -193,10 +324,22 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
     t_rel = t - state[S_T0]
     phase = omega * t_rel
     state[S_PHASE] = phase % (2.0 * math.pi)
+    kp = opts[O_KP]
+    nst = int(opts[O_NSTAGES])
+    zn = state[S_Z + nst - 1] if kp != 0.0 else 0.0
     if hold > 0.0:
         # average of the continuous law over [t, t + hold] (J held at its latest sample)
-        uh, _h = advance_law(uh, state[S_H], state[S_JPREV], state[S_JPREV], t_rel, 0.5 * hold,
-                             k, omega, e)
+        if active:
+            if kp != 0.0:
+                for i in range(nst):
+                    state[S_ZTMP + i] = state[S_Z + i]
+            uh, _h = _advance_estimates(state, uh, state[S_H], state[S_JPREV], state[S_JPREV], t_rel,
+                                        0.5 * hold, k, omega, e, opts, S_ZTMP)
+            if kp != 0.0:
+                zn = state[S_ZTMP + nst - 1]
+        else:
+            uh, _h = advance_law(uh, state[S_H], state[S_JPREV], state[S_JPREV], t_rel, 0.5 * hold,
+                                 k, omega, e)
         if uh > uhat_limit:
             uh = uhat_limit
         elif uh < -uhat_limit:
@@ -206,7 +349,10 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
         dither = omega * math.cos(phase)
     sat = False
     for i in range(n):
-        ui = c[i] * uh + a[i] * dither
+        if active:
+            ui = c[i] * (uh + kp * zn) + a[i] * dither + bias[i]
+        else:
+            ui = c[i] * uh + a[i] * dither
         u_out[i] = ui
         ci = scale[i] * ui
         lim = cmd_limit[i]
@@ -253,6 +399,25 @@ class EscVsParams:
         command_limit: Per-axis bound on |B * u|, default inf.
         hold_s: Hold compensation horizon [s]: the output is the law averaged over the coming
             hold interval of this length (normally one nominal period); 0 outputs u(t_k).
+
+    Robust options (all off by default; off, the law is the paper's, bit for bit)::
+
+        u      = C (uhat + kp z_n) + A omega cos(omega t) + bias
+        uhat'  = k (J - e h) omega cos(omega t + demod_phase) - leak uhat
+        z_1'   = wl (k (J - e h) omega cos(omega t + demod_phase) - z_1),   z_i' = wl (z_{i-1} - z_i)
+
+    ``z_n`` is an n-stage low-pass of the demodulated signal, i.e. of uhat's rate: the
+    proportional path adds ``kp * uhat'`` (kp in seconds), the ``s`` term the paper's
+    averaged loop lacks (see :mod:`escvs_ros.averaging`).
+
+    Attributes:
+        kp: Proportional gain [s] (>= 0; 0 disables the path).
+        lpf_stages: Stages n of the proportional path's low-pass (1..MAX_LPF_STAGES).
+        lpf_cutoff: Cutoff wl of each stage [rad/s] (> 0).
+        leak: Forgetting rate of uhat [1/s] (>= 0).
+        demod_phase: Phase of the demodulation carrier relative to the dither [rad], in [-pi, pi].
+        bias: Constant generalized input per axis (added to u), length n; default zeros.
+        options: The options packed for the kernel (layout ``O_*``), read-only.
     """
 
     C: np.ndarray
@@ -266,7 +431,14 @@ class EscVsParams:
     uhat_limit: float = math.inf
     command_limit: np.ndarray | None = None
     hold_s: float = 0.0
+    kp: float = 0.0
+    lpf_stages: int = 1
+    lpf_cutoff: float = 1.0
+    leak: float = 0.0
+    demod_phase: float = 0.0
+    bias: np.ndarray | None = None
     n: int = field(init=False)
+    options: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         c = _vector("C", self.C)
@@ -312,6 +484,42 @@ class EscVsParams:
         object.__setattr__(self, "uhat0", float(self.uhat0))
         object.__setattr__(self, "uhat_limit", ul)
         object.__setattr__(self, "n", n)
+        kp = float(self.kp)
+        if not (math.isfinite(kp) and kp >= 0.0):
+            raise ConfigError(f"kp = {kp!r}: must be finite and >= 0 (0: no proportional path)", parameter="kp")
+        ns = self.lpf_stages
+        if isinstance(ns, bool) or int(ns) != ns or not (1 <= int(ns) <= MAX_LPF_STAGES):
+            raise ConfigError(f"lpf_stages = {ns!r}: must be an integer in [1, {MAX_LPF_STAGES}]",
+                              parameter="lpf_stages")
+        wl = float(self.lpf_cutoff)
+        if not (math.isfinite(wl) and wl > 0.0):
+            raise ConfigError(f"lpf_cutoff = {wl!r}: must be finite and > 0 rad/s", parameter="lpf_cutoff")
+        leak = float(self.leak)
+        if not (math.isfinite(leak) and leak >= 0.0):
+            raise ConfigError(f"leak = {leak!r}: must be finite and >= 0 1/s", parameter="leak")
+        ph = float(self.demod_phase)
+        if not (math.isfinite(ph) and abs(ph) <= math.pi):
+            raise ConfigError(f"demod_phase = {ph!r}: must be in [-pi, pi] rad", parameter="demod_phase")
+        bias = np.zeros(n) if self.bias is None or np.asarray(self.bias).size == 0 else _vector("bias", self.bias, n)
+        bias.setflags(write=False)
+        active = kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0))
+        opts = np.zeros(N_OPTIONS)
+        if active:
+            opts[O_KP] = kp
+            opts[O_NSTAGES] = float(int(ns))
+            opts[O_WL] = wl
+            opts[O_LEAK] = leak
+            opts[O_PHASE] = ph
+            opts[O_ACTIVE] = 1.0
+        opts.setflags(write=False)
+        for name, val in (("kp", kp), ("lpf_stages", int(ns)), ("lpf_cutoff", wl), ("leak", leak),
+                          ("demod_phase", ph), ("bias", bias), ("options", opts)):
+            object.__setattr__(self, name, val)
+
+    @property
+    def robust(self) -> bool:
+        """True if any robust option is on (else the law is the paper's)."""
+        return bool(self.options[O_ACTIVE])
 
     @property
     def dither_period_s(self) -> float:
@@ -347,9 +555,14 @@ class EscVsLaw:
         if params.n != self._params.n:
             raise ConfigError(f"cannot change the number of axes at run time ({self._params.n} -> {params.n})",
                               parameter="C")
+        old = self._params
         self._params = params
         lim = params.uhat_limit
         self._state[S_UHAT] = min(max(self._state[S_UHAT], -lim), lim)
+        if params.kp == 0.0 or old.kp == 0.0 or params.lpf_stages != old.lpf_stages:
+            # the low-pass chain only runs while kp > 0: restart it from zero when the path is
+            # switched on (no stale filter state from an earlier episode) or re-shaped
+            self._state[S_Z:S_Z + MAX_LPF_STAGES] = 0.0
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""
@@ -390,9 +603,9 @@ class EscVsLaw:
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""
         p = self._params
-        self.last_flags = int(law_step(self._state, float(t_s), float(J), p.k, p.omega, p.e,
-                                       p.uhat_limit, p.C, p.A, p.scale, p.command_limit,
-                                       p.hold_s, self._u, self._cmd))
+        self.last_flags = int(law_step_opts(self._state, float(t_s), float(J), p.k, p.omega, p.e,
+                                            p.uhat_limit, p.C, p.A, p.scale, p.command_limit,
+                                            p.hold_s, p.options, p.bias, self._u, self._cmd))
         return self._u.copy()
 
     @property
@@ -409,6 +622,12 @@ class EscVsLaw:
     def uhat(self) -> float:
         """Control estimate."""
         return float(self._state[S_UHAT])
+
+    @property
+    def z(self) -> float:
+        """Output z_n of the proportional path's low-pass chain (0 while kp = 0)."""
+        p = self._params
+        return float(self._state[S_Z + p.lpf_stages - 1]) if p.kp != 0.0 else 0.0
 
     @property
     def h(self) -> float:

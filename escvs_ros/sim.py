@@ -173,7 +173,7 @@ class Experiment:
 
 @njit(cache=True, nogil=True)
 def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, a, scale, cmd_limit,
-                 hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise, noise_period, record_every,
+                 hold, opts, bias, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise, noise_period, record_every,
                  rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
     """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps."""
     nx = x.shape[0]
@@ -196,7 +196,8 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
             if ni >= noise.shape[0]:
                 ni = noise.shape[0] - 1
             jm = jm + noise[ni]
-        lawmod.law_step(lstate, t, jm, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold, u, cmd)
+        lawmod.law_step_opts(lstate, t, jm, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold, opts, bias,
+                             u, cmd)
         for j in range(nu):
             tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
         if kk % record_every == 0:
@@ -218,7 +219,7 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_limit, c, a, scale,
-                       cmd_limit, hold, in_index, delay_s, dcap, noise, noise_period, record_every,
+                       cmd_limit, hold, opts, bias, in_index, delay_s, dcap, noise, noise_period, record_every,
                        rec_j, status_out):
     """Batch of independent runs (one per noise row), parallel over runs; records J only."""
     runs = noise.shape[0]
@@ -237,7 +238,7 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_li
         rc = np.zeros((nrec, c.shape[0]))
         rj = np.zeros(nrec)
         st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omega, e, uhat_limit, c, a, scale,
-                                  cmd_limit, hold, in_index, delay_s, dbt, dbv, dm, noise[rr], noise_period,
+                                  cmd_limit, hold, opts, bias, in_index, delay_s, dbt, dbv, dm, noise[rr], noise_period,
                                   record_every, rt, rj, rjm, ru, rh, rx, rc)
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
@@ -313,7 +314,8 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             f"controller steps once per plant step, so rate_hz must be 1/dt = {1.0 / dt_s!r}",
             parameter="rate_hz")
     return (lp.k, lp.omega, lp.e, lp.uhat_limit, np.ascontiguousarray(lp.C), np.ascontiguousarray(lp.A),
-            np.ascontiguousarray(lp.scale), np.ascontiguousarray(lp.command_limit), lp.hold_s)
+            np.ascontiguousarray(lp.scale), np.ascontiguousarray(lp.command_limit), lp.hold_s,
+            np.ascontiguousarray(lp.options), np.ascontiguousarray(lp.bias))
 
 
 def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:

@@ -172,7 +172,7 @@ def _invalid_for(name: str):
     """Strategy of invalid values for one controller parameter."""
     spec = CONTROLLER_SCHEMA.spec(name)
     k = spec.kind
-    if name in ("C", "A", "input_scale", "command_limit"):
+    if name in ("C", "A", "input_scale", "command_limit", "bias"):
         wrong_len = st.lists(st.floats(0.1, 1.0), min_size=1, max_size=2)
         bad_num = st.sampled_from([math.nan, -math.inf]) if name == "command_limit" else nonfinite
         bad_el = st.tuples(st.just(1.0), st.just(1.0), st.one_of(bad_num, st.integers(1, 3))).map(list)
@@ -200,6 +200,9 @@ def _invalid_for(name: str):
         if name == "j_timeout_s":
             cands.append(st.floats(min_value=1e-3, max_value=1.999e-3))   # < 2 / rate_hz
         return st.one_of(*cands)
+    if k == "integer":
+        return st.one_of(st.floats(allow_nan=True), st.text(max_size=3), st.booleans(),
+                         st.integers(max_value=spec.min - 1), st.integers(min_value=spec.max + 1))
     if k == "bool":
         return st.one_of(st.integers(0, 1), st.text(max_size=4))
     if k == "string":
