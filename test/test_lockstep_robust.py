@@ -1,0 +1,30 @@
+"""The robust law options over real DDS: the lockstep loop (plant, delay, noise and controller
+processes) stays bit-identical to the offline simulator with every option on."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from test_lockstep import QUAD, assert_same_as_offline, run_lockstep  # noqa: E402
+
+from escvs_ros.sim import Experiment, simulate  # noqa: E402
+
+ROBUST = {"kp": 10.0, "lpf_stages": 3, "lpf_cutoff": 0.5, "leak": 0.01, "demod_phase": 0.1,
+          "bias": [1e-3, -1e-3, 0.0]}
+
+
+def test_lockstep_with_robust_options_equals_offline(spawn, ros_probe, tmp_path):
+    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5,
+                                controller=ROBUST)
+    assert exp.controller.law.robust
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
+    off = simulate(exp)
+    assert_same_as_offline(online, off)
+    # the options acted: the paper's law gives a different command on the same run
+    paper = simulate(Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5))
+    assert not (paper.command == off.command).all()
+    assert math.isfinite(float(off.J[-1]))
