@@ -13,6 +13,24 @@ physics implies. ``M22 A`` is the second directional derivative of f along A (ce
 differences: exact for f quadratic in qd, assumption A2). ``grad_q J . A`` is the rate of J
 when the velocities equal A: ``dJ/ds`` along ``g' = kinematics(g, A)``. The high-pass filter
 does not change the first-order average (its state is slow), so it is not part of it.
+
+Robust options (:class:`escvs_ros.law.EscVsParams`) in the averaged system, at first order::
+
+    qd'   += C kp z_n + bias
+    uhat' = cos(phi) G - leak uhat,           G = -(k/2) grad_q J . A
+    z_1'  = wl (cos(phi) G - z_1),   z_i' = wl (z_{i-1} - z_i)
+
+(phi: demodulation phase; the quadrature part of the demodulated J is taken to average to zero
+at this order, an assumption the simulations check only at phi = 0 and pi). For one
+configuration direction with curvature, linearised ``x'' = -d x' + c u`` and ``G = -g x / c``
+(g = k a c times the curvature of J), the characteristic polynomial of the loop is::
+
+    s^2 (s + d) (1 + s/wl)^n + g [ (1 + s/wl)^n cos(phi) + kp s cos(phi) ] + leak (...)
+
+Without the filter (wl -> inf) and without leak: ``s^3 + d s^2 + g kp s + g`` (phi = 0), which
+is Hurwitz iff ``d kp > 1`` (Routh); the paper's law (kp = 0) has no s term and is never
+asymptotically stable. The filter's lag bounds kp from above; :func:`linearise_at_optimum`
+computes the eigenvalues of the full linearisation, filter stages included.
 """
 
 from __future__ import annotations
@@ -136,6 +154,18 @@ def effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     return G @ sc, G @ sa
 
 
+def _effective_bias(exp: Experiment) -> np.ndarray:
+    """G (B * bias): the generalized bias input the plant receives (zeros when off)."""
+    plant = exp.plant()
+    cfg = exp.controller
+    G = plant.input_matrix()
+    sb = np.zeros(len(exp.input_map))
+    for j, i in enumerate(exp.input_map):
+        if i >= 0:
+            sb[j] = cfg.law.scale[i] * cfg.law.bias[i]
+    return G @ sb
+
+
 def initial_averaged_state(exp: Experiment) -> np.ndarray:
     """z(0) = [x(0), uhat(0)] (same initial condition as the full system)."""
     plant = exp.plant()
@@ -204,7 +234,11 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     """
     plant = exp.plant()
     ceff, aeff = effective_gains(exp)
-    k = exp.controller.law.k
+    lp = exp.controller.law
+    k = lp.k
+    beff = _effective_bias(exp)
+    nz = lp.lpf_stages if lp.kp != 0.0 else 0
+    cphi = math.cos(lp.demod_phase)
     pid = plant.PLANT_ID
     ng = plant.n_config
     nx = plant.x0.size
@@ -215,16 +249,29 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
 
     def field(w: np.ndarray) -> np.ndarray:
         g = plant.from_chart(w[:nc])
-        z = np.concatenate([g, w[nc:nc + nq], [w[-1]]])
+        uh = w[nc + nq]
+        zs = w[nc + nq + 1:]
+        z = np.concatenate([g, w[nc:nc + nq], [uh]])
         out = np.zeros(z.size)
         tmp = np.zeros((4, z.size))
         averaged_rhs(pid, z, plant.p, ceff, aeff, k, out, tmp)
         gdot = out[:ng]
         h = 1e-7
         cdot = (plant.to_chart(g + h * gdot) - plant.to_chart(g - h * gdot)) / (2 * h)
-        return np.concatenate([cdot, out[ng:nx], [out[nx]]])
+        acc = out[ng:nx].copy()
+        grad = out[nx]
+        if nz:
+            acc += ceff * lp.kp * zs[-1]
+        acc += beff
+        udot = cphi * grad - lp.leak * uh
+        zdot = np.zeros(nz)
+        prev = cphi * grad
+        for i in range(nz):
+            zdot[i] = lp.lpf_cutoff * (prev - zs[i])
+            prev = zs[i]
+        return np.concatenate([cdot, acc, [udot], zdot])
 
-    w0 = np.concatenate([zc0, np.zeros(nq), [0.0]])
+    w0 = np.concatenate([zc0, np.zeros(nq), [0.0], np.zeros(nz)])
     f0 = field(w0)
     n = w0.size
     Jm = np.zeros((n, n))
@@ -236,7 +283,7 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     names = [f"chart{i}" for i in range(nc)] if nc != ng else list(plant.STATE_NAMES[:ng])
     if plant.NAME == "satellite":
         names = ["Q1", "Q2", "Q3"]
-    coords = names + list(plant.STATE_NAMES[ng:]) + ["uhat"]
+    coords = names + list(plant.STATE_NAMES[ng:]) + ["uhat"] + [f"z{i + 1}" for i in range(nz)]
     scale = max(1.0, float(np.max(np.abs(ev))))
     return Linearisation(system=plant.NAME, coordinates=coords, jacobian=Jm, eigenvalues=ev,
                          residual=float(np.linalg.norm(f0)),

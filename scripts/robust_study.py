@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""Paper law against the robust configs, on the same runs (offline simulator, escvs-sim kernels).
+
+Usage::
+
+    .venv/bin/python scripts/robust_study.py --out docs/robust_study [--figures docs/figures]
+
+Writes ``results.json`` and ``table.md`` into --out and one figure per case (J on a log axis,
+paper against robust) into --figures. Every row of the table carries the ``escvs-sim``
+command that reproduces it. Runs one simulation at a time (modest CPU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from escvs_ros.averaging import linearise_at_optimum
+from escvs_ros.sim import Experiment, simulate
+
+REPO = Path(__file__).resolve().parent.parent
+CFG = REPO / "config"
+QUAD_I = [0.0075, 0.0075, 0.013]
+
+
+def _cmd(cfg: str, duration: float, extra: str = "") -> str:
+    return f"escvs-sim config/{cfg}.yaml --duration {duration:g}{extra} --out /tmp/run"
+
+
+def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, noise=None, seed=1,
+        record_every: int = 10):
+    kw = {}
+    if delay is not None:
+        kw["delay_s"] = delay
+    if noise is not None:
+        kw["noise_std"] = noise
+        kw["seed"] = seed
+    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], duration_s=duration, controller=controller or {},
+                                plant=plant or {}, **kw)
+    res = simulate(exp, record_every=record_every)
+    m = res.metrics()
+    j0 = m["J0"]
+    out = {"t_1pct_s": m["t_1pct_s"], "t_10pct_s": m["t_10pct_s"],
+           "J_tail_mean_rel": m["J_tail_mean"] / j0 if m["J_tail_mean"] is not None else None,
+           "J_tail_max_rel": m["J_tail_max"] / j0 if m["J_tail_max"] is not None else None,
+           "completed": res.completed, "error": res.error}
+    if not all(math.isfinite(v) for v in res.J):
+        out["J_tail_mean_rel"] = out["J_tail_max_rel"] = math.inf
+    tail = res.t >= 0.8 * duration
+    if noise:
+        ratio = np.abs(res.J_measured[tail] - res.J[tail]) / res.J[tail]
+        out["noise_over_J_tail_median"] = float(np.median(ratio))
+        out["noise_over_J_tail_p90"] = float(np.percentile(ratio, 90))
+    if exp.system == "satellite":
+        out["wheel_max_rad_s"] = float(np.max(np.abs(res.x[:, 7:10])))
+    if exp.system == "unicycle":
+        d = np.sqrt(res.J)
+        out["dist_60s_m"] = float(np.interp(60.0, res.t, d))
+        out["dist_end_m"] = float(d[-1])
+    return out, res
+
+
+def eig(cfg: str, controller=None):
+    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], controller=controller or {})
+    lin = linearise_at_optimum(exp)
+    s = lin.summary()
+    return {"eigenvalues": s["eigenvalues"], "n_zero": s["n_zero"], "n_unstable": s["n_unstable"],
+            "max_real": max(e[0] for e in s["eigenvalues"])}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--figures", default=None)
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = []
+    series: dict[str, list] = {}
+
+    def add(case, law, cfg, duration, cmd_extra="", fig=None, **kw):
+        r, res = run(cfg, duration, **kw)
+        r.update(case=case, law=law, command=_cmd(cfg, duration, cmd_extra))
+        rows.append(r)
+        print(json.dumps(r), flush=True)
+        if fig:
+            series.setdefault(fig, []).append((f"{law}: {case}", res.t, res.J / res.J[0]))
+        return r
+
+    # quadcopter: nominal and +-30 % inertia (controller unchanged)
+    for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
+        add("quad nominal", law, cfg, 60.0, fig="quad")
+        for s in (0.7, 1.3):
+            add(f"quad inertia x{s}", law, cfg, 60.0, cmd_extra=f"  # + quadcopter_sim.inertia x{s}",
+                plant={"inertia": [x * s for x in QUAD_I]}, fig="quad_inertia")
+    # quadcopter: known delay, dither-period rule omega = 2 pi / tau_est
+    for tau in (0.05, 0.1):
+        add(f"quad delay {tau} s", "paper", "quad", 60.0, f" --delay {tau}", delay=tau, fig="quad_delay")
+        for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
+            for est, label in ((1.0, "omega=2pi/tau"), (0.8, "omega=2pi/(0.8 tau)"),
+                               (1.2, "omega=2pi/(1.2 tau)"), (0.5, "omega*tau=pi")):
+                w = 2 * math.pi / (est * tau)
+                add(f"quad delay {tau} s, {label}", law, cfg, 60.0,
+                    f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau,
+                    controller={"omega": w}, fig="quad_delay" if est == 1.0 else None)
+    # quadcopter: noise (uniform, std as a fraction of J0 = 0.14283785)
+    j0 = 0.14283785
+    for frac in (0.0005, 0.001, 0.005, 0.01, 0.05, 0.25):
+        for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
+            add(f"quad noise {100 * frac:g} % J0", law, cfg, 60.0, f" --noise-std {frac * j0:.6g} --seed 1",
+                noise=frac * j0, fig="quad_noise" if frac in (0.005, 0.25) else None)
+    # satellite, unicycle
+    for law, cfg in (("paper", "satellite"), ("robust", "satellite_robust")):
+        add("satellite", law, cfg, 100.0, fig="satellite")
+    for law, cfg in (("paper", "unicycle"), ("robust", "unicycle_robust")):
+        add("unicycle", law, cfg, 200.0, fig="unicycle")
+    eigs = {}
+    for cfg in ("quad", "quad_robust", "satellite", "satellite_robust", "unicycle", "unicycle_robust"):
+        try:
+            eigs[cfg] = eig(cfg)
+        except Exception as exc:  # noqa: BLE001 - reported, not hidden
+            eigs[cfg] = {"error": str(exc)}
+        print(cfg, json.dumps(eigs[cfg]), flush=True)
+    (out / "results.json").write_text(json.dumps({"rows": rows, "eigenvalues": eigs}, indent=1))
+    lines = ["| case | law | t_1pct [s] | J_tail mean / J0 | J_tail max / J0 | extra | command |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        extra = []
+        if "wheel_max_rad_s" in r:
+            extra.append(f"wheels max {r['wheel_max_rad_s']:.0f} rad/s")
+        if "dist_60s_m" in r:
+            extra.append(f"{r['dist_60s_m']:.2f} m at 60 s, {r['dist_end_m']:.2f} m at 200 s")
+        if "noise_over_J_tail_median" in r:
+            extra.append(f"|noise|/J tail median {r['noise_over_J_tail_median']:.2g}, "
+                         f"p90 {r['noise_over_J_tail_p90']:.2g}")
+        if r["error"]:
+            extra.append("error: " + r["error"][:60])
+        t1 = "-" if r["t_1pct_s"] is None else f"{r['t_1pct_s']:.2f}"
+        fmt = lambda v: "-" if v is None else f"{v:.2g}"  # noqa: E731
+        lines.append(f"| {r['case']} | {r['law']} | {t1} | {fmt(r['J_tail_mean_rel'])} | "
+                     f"{fmt(r['J_tail_max_rel'])} | {'; '.join(extra)} | `{r['command']}` |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    if args.figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fdir = Path(args.figures)
+        fdir.mkdir(parents=True, exist_ok=True)
+        for name, curves in series.items():
+            fig, ax = plt.subplots(figsize=(7, 4))
+            for label, t, jr in curves:
+                ax.semilogy(t, np.maximum(jr, 1e-12), label=label, lw=1.0,
+                            ls="--" if label.startswith("paper") else "-")
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel("J / J0")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7)
+            ax.set_title(f"{name}: paper law (dashed) vs robust (solid)")
+            fig.tight_layout()
+            fig.savefig(fdir / f"robust_{name}.png", dpi=110)
+            plt.close(fig)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
