@@ -97,12 +97,21 @@ def main() -> int:
         for s in (0.7, 1.3):
             add(f"quad inertia x{s}", law, cfg, 60.0, cmd_extra=f"  # + quadcopter_sim.inertia x{s}",
                 plant={"inertia": [x * s for x in QUAD_I]}, fig="quad_inertia")
+    # the averaged condition against simulation: variants of the proportional path
+    for label, extra, ctrl in (("kp=30, wl=0.5 (averaged: unstable)", "kp 30.0, lpf_cutoff 0.5",
+                                {"kp": 30.0, "lpf_cutoff": 0.5}),
+                               ("kp=3 (averaged: stable)", "kp 3.0", {"kp": 3.0}),
+                               ("1 stage, kp*wl=7 (averaged: stable)", "lpf_stages 1",
+                                {"lpf_stages": 1})):
+        r = add(f"quad {label}", "robust", "quad_robust", 60.0, f"  # + escvs_controller.{extra}",
+                controller=ctrl)
+        r["averaged"] = eig("quad_robust", ctrl)
     # quadcopter: known delay, dither-period rule omega = 2 pi / tau_est
     for tau in (0.05, 0.1):
         add(f"quad delay {tau} s", "paper", "quad", 60.0, f" --delay {tau}", delay=tau, fig="quad_delay")
         for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
             for est, label in ((1.0, "omega=2pi/tau"), (0.8, "omega=2pi/(0.8 tau)"),
-                               (1.2, "omega=2pi/(1.2 tau)"), (0.5, "omega*tau=pi")):
+                               (1.2, "omega=2pi/(1.2 tau)"), (2.0, "omega*tau=pi"), (0.5, "omega*tau=4pi")):
                 w = 2 * math.pi / (est * tau)
                 add(f"quad delay {tau} s, {label}", law, cfg, 60.0,
                     f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau,
