@@ -116,6 +116,13 @@ def main() -> int:
                 add(f"quad delay {tau} s, {label}", law, cfg, 60.0,
                     f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau,
                     controller={"omega": w}, fig="quad_delay" if est == 1.0 else None)
+        # the carrier shifted by the delay instead (either sign), default omega
+        for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
+            for sgn in (1, -1):
+                ph = (sgn * 25.0 * tau + math.pi) % (2 * math.pi) - math.pi
+                add(f"quad delay {tau} s, demod_phase {ph:+.2f} (carrier shift)", law, cfg, 60.0,
+                    f" --delay {tau}  # + escvs_controller.demod_phase {ph:.4f}", delay=tau,
+                    controller={"demod_phase": ph})
     # quadcopter: noise (uniform, std as a fraction of J0 = 0.14283785)
     j0 = 0.14283785
     for frac in (0.0005, 0.001, 0.005, 0.01, 0.05, 0.25):
