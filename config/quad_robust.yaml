@@ -6,6 +6,8 @@
 # one stage the ripple k J omega * wl / omega enters u unattenuated and the loop blows up
 # whenever kp * wl >~ 1; three stages attenuate it by (wl/omega)^3. kp is bounded above by the
 # filter's lag (kp = 20 at 1 rad/s diverges; see README "Robust law" for the measured table).
+# No leak: leak = 0.2 1/s lowers the 60 s tail (6e-6 J0) but J re-rises to 13 % of J0 after its
+# first 1 % crossing, and in real time over DDS it ended at 29 % of J0 (README table).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.
 escvs_controller:

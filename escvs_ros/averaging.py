@@ -23,13 +23,15 @@ Robust options (:class:`escvs_ros.law.EscVsParams`) in the averaged system, at f
 (phi: demodulation phase; the quadrature part of the demodulated J is taken to average to zero
 at this order, an assumption the simulations check only at phi = 0 and pi). For one
 configuration direction with curvature, linearised ``x'' = -d x' + c u`` and ``G = -g x / c``
-(g = k a c times the curvature of J), the characteristic polynomial of the loop is::
+(g = k a c times the curvature of J, phi = 0), uhat = G / (s + leak) and z_n = G / (1 + s/wl)^n
+give the characteristic polynomial of the loop::
 
-    s^2 (s + d) (1 + s/wl)^n + g [ (1 + s/wl)^n cos(phi) + kp s cos(phi) ] + leak (...)
+    s (s + d) (s + leak) (1 + s/wl)^n + g [ (1 + s/wl)^n + kp (s + leak) ] = 0
 
-Without the filter (wl -> inf) and without leak: ``s^3 + d s^2 + g kp s + g`` (phi = 0), which
-is Hurwitz iff ``d kp > 1`` (Routh); the paper's law (kp = 0) has no s term and is never
-asymptotically stable. The filter's lag bounds kp from above; :func:`linearise_at_optimum`
+Without the filter (wl -> inf): ``s^3 + (d + leak) s^2 + (d leak + g kp) s + g (1 + kp leak)``,
+Hurwitz iff ``(d + leak)(d leak + g kp) > g (1 + kp leak)`` (Routh); with leak = 0 that is
+``d kp > 1``. The paper's law (kp = leak = 0) has no s term and is never asymptotically
+stable; kp or the leak each supply one. The filter's lag bounds kp from above; :func:`linearise_at_optimum`
 computes the eigenvalues of the full linearisation, filter stages included.
 """
 

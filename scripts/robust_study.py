@@ -48,6 +48,10 @@ def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, n
            "J_tail_mean_rel": m["J_tail_mean"] / j0 if m["J_tail_mean"] is not None else None,
            "J_tail_max_rel": m["J_tail_max"] / j0 if m["J_tail_max"] is not None else None,
            "completed": res.completed, "error": res.error}
+    above = np.nonzero(~(res.J < 0.01 * j0))[0]
+    # settling: the last time J was at or above 1 % of J0 (None: never below after it)
+    out["t_settle_1pct_s"] = (None if len(above) and above[-1] == len(res.J) - 1
+                              else float(res.t[above[-1] + 1]) if len(above) else 0.0)
     if not all(math.isfinite(v) for v in res.J):
         out["J_tail_mean_rel"] = out["J_tail_max_rel"] = math.inf
     tail = res.t >= 0.8 * duration
@@ -97,10 +101,18 @@ def main() -> int:
         for s in (0.7, 1.3):
             add(f"quad inertia x{s}", law, cfg, 60.0, cmd_extra=f"  # + quadcopter_sim.inertia x{s}",
                 plant={"inertia": [x * s for x in QUAD_I]}, fig="quad_inertia")
+    # the leak variant (not in the config: see its header)
+    add("quad nominal, + leak 0.2", "robust", "quad_robust", 60.0, "  # + escvs_controller.leak 0.2",
+        controller={"leak": 0.2})
+    for s in (0.7, 1.3):
+        add(f"quad inertia x{s}, + leak 0.2", "robust", "quad_robust", 60.0,
+            f"  # + quadcopter_sim.inertia x{s}, escvs_controller.leak 0.2",
+            controller={"leak": 0.2}, plant={"inertia": [x * s for x in QUAD_I]})
     # the averaged condition against simulation: variants of the proportional path
     for label, extra, ctrl in (("kp=30, wl=0.5 (averaged: unstable)", "kp 30.0, lpf_cutoff 0.5",
                                 {"kp": 30.0, "lpf_cutoff": 0.5}),
                                ("kp=3 (averaged: stable)", "kp 3.0", {"kp": 3.0}),
+                               ("leak only, kp=0 (averaged: stable)", "kp 0.0, leak 0.2", {"kp": 0.0, "leak": 0.2}),
                                ("1 stage, kp*wl=7 (averaged: stable)", "lpf_stages 1",
                                 {"lpf_stages": 1})):
         r = add(f"quad {label}", "robust", "quad_robust", 60.0, f"  # + escvs_controller.{extra}",
@@ -142,8 +154,8 @@ def main() -> int:
             eigs[cfg] = {"error": str(exc)}
         print(cfg, json.dumps(eigs[cfg]), flush=True)
     (out / "results.json").write_text(json.dumps({"rows": rows, "eigenvalues": eigs}, indent=1))
-    lines = ["| case | law | t_1pct [s] | J_tail mean / J0 | J_tail max / J0 | extra | command |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| case | law | t_1pct [s] | stays < 1 % from [s] | J_tail mean / J0 | J_tail max / J0 | extra | command |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         extra = []
         if "wheel_max_rad_s" in r:
@@ -157,7 +169,8 @@ def main() -> int:
             extra.append("error: " + r["error"][:60])
         t1 = "-" if r["t_1pct_s"] is None else f"{r['t_1pct_s']:.2f}"
         fmt = lambda v: "-" if v is None else f"{v:.2g}"  # noqa: E731
-        lines.append(f"| {r['case']} | {r['law']} | {t1} | {fmt(r['J_tail_mean_rel'])} | "
+        ts = "-" if r["t_settle_1pct_s"] is None else f"{r['t_settle_1pct_s']:.2f}"
+        lines.append(f"| {r['case']} | {r['law']} | {t1} | {ts} | {fmt(r['J_tail_mean_rel'])} | "
                      f"{fmt(r['J_tail_max_rel'])} | {'; '.join(extra)} | `{r['command']}` |")
     (out / "table.md").write_text("\n".join(lines) + "\n")
     if args.figures:
