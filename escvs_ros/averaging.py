@@ -96,14 +96,46 @@ def averaged_rhs(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff:
 
 
 @njit(cache=True, nogil=True)
-def _integrate(pid, z, p, ceff, aeff, k, dt, n_steps, record_every, rec):
+def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff: np.ndarray, k: float,
+                      opt: np.ndarray, beff: np.ndarray, nst: int, out: np.ndarray, tmp: np.ndarray,
+                      base: np.ndarray) -> None:
+    """Averaged field with the robust options at z = [g, qd, uhat, z_1..z_nst].
+
+    ``opt`` = (kp, wl, leak, cos(demod_phase)); ``beff`` the effective bias; ``nst`` the number
+    of filter stages carried (0 when kp = 0). With every option off this is :func:`averaged_rhs`.
+    """
+    n1 = z.shape[0] - nst
+    nx = n1 - 1
+    ng = pk.config_size(pid)
+    averaged_rhs(pid, z[:n1], p, ceff, aeff, k, base, tmp)
+    for i in range(n1):
+        out[i] = base[i]
+    kp = opt[0]
+    wl = opt[1]
+    leak = opt[2]
+    cphi = opt[3]
+    zn = z[n1 + nst - 1] if nst > 0 else 0.0
+    for i in range(nx - ng):
+        out[ng + i] += ceff[i] * kp * zn + beff[i]
+    grad = cphi * base[nx]
+    out[nx] = grad - leak * z[nx]
+    prev = grad
+    for i in range(nst):
+        out[n1 + i] = wl * (prev - z[n1 + i])
+        prev = z[n1 + i]
+
+
+@njit(cache=True, nogil=True)
+def _integrate(pid, z, p, ceff, aeff, k, opt, beff, nst, dt, n_steps, record_every, rec):
     nz = z.shape[0]
+    nx = nz - 1 - nst
     k1 = np.zeros(nz)
     k2 = np.zeros(nz)
     k3 = np.zeros(nz)
     k4 = np.zeros(nz)
     zs = np.zeros(nz)
     tmp = np.zeros((4, nz))
+    base = np.zeros(nx + 1)
     r = 0
     for kk in range(n_steps + 1):
         if kk % record_every == 0 and r < rec.shape[0]:
@@ -112,16 +144,16 @@ def _integrate(pid, z, p, ceff, aeff, k, dt, n_steps, record_every, rec):
             r += 1
         if kk == n_steps:
             break
-        averaged_rhs(pid, z, p, ceff, aeff, k, k1, tmp)
+        averaged_rhs_opts(pid, z, p, ceff, aeff, k, opt, beff, nst, k1, tmp, base)
         for i in range(nz):
             zs[i] = z[i] + 0.5 * dt * k1[i]
-        averaged_rhs(pid, zs, p, ceff, aeff, k, k2, tmp)
+        averaged_rhs_opts(pid, zs, p, ceff, aeff, k, opt, beff, nst, k2, tmp, base)
         for i in range(nz):
             zs[i] = z[i] + 0.5 * dt * k2[i]
-        averaged_rhs(pid, zs, p, ceff, aeff, k, k3, tmp)
+        averaged_rhs_opts(pid, zs, p, ceff, aeff, k, opt, beff, nst, k3, tmp, base)
         for i in range(nz):
             zs[i] = z[i] + dt * k3[i]
-        averaged_rhs(pid, zs, p, ceff, aeff, k, k4, tmp)
+        averaged_rhs_opts(pid, zs, p, ceff, aeff, k, opt, beff, nst, k4, tmp, base)
         for i in range(nz):
             z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if pid == pk.SATELLITE:
@@ -132,12 +164,13 @@ def _integrate(pid, z, p, ceff, aeff, k, dt, n_steps, record_every, rec):
         for i in range(nz):
             if not math.isfinite(z[i]):
                 ok = False
-        if not ok or pk.check_state(pid, z[:nz - 1]) != pk.OK:
+        if not ok or pk.check_state(pid, z[:nx]) != pk.OK:
             return r
     return r
 
 
 depend_on(averaged_rhs, pk)
+depend_on(averaged_rhs_opts, pk)
 depend_on(_integrate, pk)
 
 
@@ -187,17 +220,22 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     if t_eval is not None and len(t_eval):
         dur = max(dur, float(np.max(t_eval)))
     n_steps = int(math.ceil(dur / dt_s - 1e-9))
-    z = initial_averaged_state(exp)
+    lp = exp.controller.law
+    nst = lp.lpf_stages if lp.kp != 0.0 else 0
+    opt = np.array([lp.kp, lp.lpf_cutoff, lp.leak, math.cos(lp.demod_phase)])
+    z = np.concatenate([initial_averaged_state(exp), np.zeros(nst)])
     rec = np.full((n_steps + 1, z.size), np.nan)
-    nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, exp.controller.law.k, dt_s, n_steps, 1, rec)
+    nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, lp.k, opt, _effective_bias(exp), nst, dt_s,
+                    n_steps, 1, rec)
     t = np.arange(n_steps + 1) * dt_s
     rec = rec[:nr]
     t = t[:nr]
-    J = np.array([plant.objective(row[:-1]) for row in rec]) if nr else np.zeros(0)
+    nx = plant.x0.size
+    J = np.array([plant.objective(np.ascontiguousarray(row[:nx])) for row in rec]) if nr else np.zeros(0)
     cols: dict[str, np.ndarray] = {"t": t}
     for i, name in enumerate(plant.STATE_NAMES):
         cols[name] = rec[:, i]
-    cols["uhat"] = rec[:, -1]
+    cols["uhat"] = rec[:, nx]
     cols["J"] = J
     if t_eval is not None:
         te = np.asarray(t_eval, dtype=np.float64)

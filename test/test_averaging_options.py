@@ -52,3 +52,17 @@ def test_bias_enters_the_averaged_field():
     lin = linearise_at_optimum(exp)
     # a constant torque is not an equilibrium at the optimum: the residual is the bias itself
     assert np.isclose(lin.residual, 0.01, rtol=1e-3)
+
+
+def test_simulated_averaged_system_carries_the_options():
+    """The nonlinear averaged system (used by escvs-sim --averaged and the bag analysis) with the
+    proportional path decays where the paper's averaged system keeps oscillating."""
+    from escvs_ros.averaging import simulate_averaged
+
+    t = np.linspace(0.0, 60.0, 61)
+    paper = simulate_averaged(Experiment.from_files([QUAD]), t)
+    inert = simulate_averaged(Experiment.from_files([QUAD], controller={"lpf_stages": 2, "lpf_cutoff": 3.0}), t)
+    np.testing.assert_array_equal(paper["J"], inert["J"])        # options off: the same system
+    robust = simulate_averaged(Experiment.from_files([QUAD_ROBUST]), t)
+    j0 = paper["J"][0]
+    assert robust["J"][-1] < 1e-2 * j0 and np.max(paper["J"][40:]) > 1e-2 * j0
