@@ -1,15 +1,19 @@
 # Acceleration-controlled unicycle, source seeking, ROBUST law ("spin" mode): the paper's Table 3
 # plant values (exactly as in config/unicycle.yaml). Design after Zhang, Arnold, Ghods,
-# Siranosian & Krstic (2007): keep the vehicle turning at a constant rate and seek on the
+# Siranosian & Krstic (2007): keep the vehicle turning at a constant rate Omega and seek on the
 # forward channel only.
-#   angular axis: C = A = 0 and bias = d_omega * Omega = 0.1 * 3.0 = 0.3 rad/s^2, which holds
-#                 the spin at its initial Omega = 3 rad/s (W' = -d_omega W + bias);
-#   linear axis:  ESC-VS with the Table 3 values, demodulation phase pi.
-# The phase is chosen by measurement, not yet derived from the averaged system (README "Robust
-# law", open point): phi = 0 ends 3.3 m away at 200 s; phi = +-(pi - 0.24) and +-pi/2 diverge;
-# phi = pi converges (0.69 m at 60 s, 0.20 m at 200 s: the targets 0.5 m / 0.1 m are not met).
-# Reading: entry 1 (a1, c1) drives the angular acceleration (torque.z), entry 2 (a2, c2) the
-# linear acceleration (force.x), in the order of the paper's q = [W, v]. Unit inertia and mass.
+#   angular axis: C = A = 0 and bias = d_omega * Omega = 0.1 * 2.0 = 0.2 rad/s^2, which holds
+#                 the turn at Omega = 2 rad/s (W' = -d_omega W + bias; from W(0) = 3 rad/s it
+#                 settles with the time constant 1/d_omega = 10 s);
+#   linear axis:  ESC-VS with the Table 3 values (c2, a2, k, omega), demodulation phase pi.
+# Averaging (README "Robust law"): the dither displaces the vehicle along its heading h(t),
+# which turns at Omega, so the demodulated J is -(k a/2) grad J . h(t), a sinusoid at Omega.
+# uhat integrates it (-90 deg) and the forward speed integrates c*uhat (another
+# atan(Omega/d_v) ~ 84 deg): v comes back ~180 deg late, +grad J . h, and the mean drift
+# <v h> = +(k a c / (4 Omega^2)) grad J climbs J. demod_phase = pi reverses that lag:
+#   p' = -(k a c / (4 Omega^2)) grad J,  i.e. |p - p*| ~ exp(-k a c t / (2 Omega^2)).
+# Omega trades speed against the averaging: the rate grows as 1/Omega^2 (Omega = 3: 8.7e-3 1/s,
+# too slow for the targets; Omega = 2: 2.0e-2 1/s), and Omega = 1 no longer converges.
 escvs_controller:
   ros__parameters:
     C: [0.0, 2.4]                            # angular channel not seeking (Table 3: c1 = 0.4)
@@ -24,7 +28,7 @@ escvs_controller:
     rate_hz: 1000.0
     frame_id: base_link
     # robust options (off in config/unicycle.yaml)
-    bias: [0.3, 0.0]                         # holds the spin at 3 rad/s
+    bias: [0.2, 0.0]                         # holds the turn at Omega = 2 rad/s
     demod_phase: 3.141592653589793           # [rad]
 
 unicycle_sim:

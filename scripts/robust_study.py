@@ -146,6 +146,15 @@ def main() -> int:
         add("satellite", law, cfg, 100.0, fig="satellite")
     for law, cfg in (("paper", "unicycle"), ("robust", "unicycle_robust")):
         add("unicycle", law, cfg, 200.0, fig="unicycle")
+    # unicycle spin mode: turn rate Omega (bias = d_omega * Omega) and demodulation phase
+    for W in (3.0, 1.5, 1.0):
+        r = add(f"unicycle spin Omega={W:g}", "robust", "unicycle_robust", 200.0,
+                f"  # + escvs_controller.bias [{0.1 * W:g}, 0.0]", controller={"bias": [0.1 * W, 0.0]})
+        r["averaged_rate_1_s"] = 12.5 * 5.2e-3 * 2.4 / (2 * W * W)
+    rows[-4]["averaged_rate_1_s"] = 12.5 * 5.2e-3 * 2.4 / (2 * 2.0 * 2.0)   # the config itself
+    for ph in (0.0, math.pi / 2, math.pi - 0.24):
+        add(f"unicycle spin demod_phase={ph:.2f}", "robust", "unicycle_robust", 200.0,
+            f"  # + escvs_controller.demod_phase {ph:.4f}", controller={"demod_phase": ph})
     eigs = {}
     for cfg in ("quad", "quad_robust", "satellite", "satellite_robust", "unicycle", "unicycle_robust"):
         try:
@@ -161,7 +170,11 @@ def main() -> int:
         if "wheel_max_rad_s" in r:
             extra.append(f"wheels max {r['wheel_max_rad_s']:.0f} rad/s")
         if "dist_60s_m" in r:
-            extra.append(f"{r['dist_60s_m']:.2f} m at 60 s, {r['dist_end_m']:.2f} m at 200 s")
+            extra.append(f"{r['dist_60s_m']:.3g} m at 60 s, {r['dist_end_m']:.3g} m at 200 s")
+        if "averaged_rate_1_s" in r:
+            rate = r["averaged_rate_1_s"]
+            extra.append(f"averaged: rate {rate:.3g} 1/s, {math.sqrt(2) * math.exp(-60 * rate):.2g} m at 60 s, "
+                         f"{math.sqrt(2) * math.exp(-200 * rate):.2g} m at 200 s")
         if "noise_over_J_tail_median" in r:
             extra.append(f"|noise|/J tail median {r['noise_over_J_tail_median']:.2g}, "
                          f"p90 {r['noise_over_J_tail_p90']:.2g}")
