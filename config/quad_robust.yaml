@@ -2,10 +2,11 @@
 # config/quad.yaml) plus the proportional path of escvs_ros/law.py:
 #   u = C*(uhat + kp*z) + A*omega*cos(omega t),  z = 3-stage low-pass (0.7 rad/s) of uhat's rate.
 # Why: the paper's averaged loop s^2 (s + d) + k a c has no s term (a marginal pair of poles);
-# kp supplies it (kp * k a c * s). The low-pass keeps the dither ripple out of that path: with
-# one stage the ripple k J omega * wl / omega enters u unattenuated and the loop blows up
-# whenever kp * wl >~ 1; three stages attenuate it by (wl/omega)^3. kp is bounded above by the
-# filter's lag (kp = 20 at 1 rad/s diverges; see README "Robust law" for the measured table).
+# kp supplies it (kp * k a c * s). The low-pass keeps the dither ripple (amplitude ~ k J omega at
+# omega) out of that path: each stage passes about wl/omega of it, so one stage leaves a ripple
+# of ~ k J wl in z (measured: kp = 10 with one stage at 0.7 rad/s diverges), three stages
+# ~ k J omega (wl/omega)^3. kp is bounded above by the filter's lag (kp = 30 at 0.5 rad/s is
+# unstable in the averaged system and in simulation; see README "Robust law").
 # No leak: leak = 0.2 1/s lowers the 60 s tail (6e-6 J0) but J re-rises to 13 % of J0 after its
 # first 1 % crossing, and in real time over DDS it ended at 29 % of J0 (README table).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
