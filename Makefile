@@ -21,7 +21,7 @@ PKG     := escvs_ros
 
 # Console scripts declared in setup.py (kept in sync by test/test_packaging.py).
 EXECUTABLES := controller delay_injector noise_injector recorder \
-               satellite_sim quadcopter_sim unicycle_sim \
+               satellite_sim quadcopter_sim unicycle_sim mujoco_sim \
                escvs-sim escvs-run escvs-analyze escvs-sweep
 
 # ---- ROS environment for every ROS process started from here ------------------------------

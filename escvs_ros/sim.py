@@ -147,7 +147,7 @@ class Experiment:
     def input_map(self) -> np.ndarray:
         """For each plant input, the controller entry that drives it (-1: none)."""
         cfg = self.controller
-        plant_axes = self.plant_cls.INPUT_AXES
+        plant_axes = self.plant().INPUT_AXES
         idx = np.full(len(plant_axes), -1, dtype=np.int64)
         for i, axis in cfg.published_axes:
             if axis not in plant_axes:
@@ -321,11 +321,19 @@ def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:
     return np.array(law.raw_state)
 
 
+def _require_kernel_plant(plant: Plant) -> None:
+    """ConfigError for a plant without a compiled kernel (the MuJoCo plant runs only as a node)."""
+    if plant.PLANT_ID not in pk.DIMS:
+        raise ConfigError(f"the {plant.NAME} plant ({plant.NODE_NAME}) has no compiled kernel and runs "
+                          "only as a ROS node: use escvs-run (over DDS), not the offline simulator")
+
+
 def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     """Run one closed loop; a plant failure (e.g. singularity) ends the run and sets ``error``."""
     if record_every < 1:
         raise ConfigError(f"record_every = {record_every!r}: must be >= 1")
     plant = exp.plant()
+    _require_kernel_plant(plant)
     cfg = exp.controller
     n_steps = exp.n_steps
     nrec = (n_steps + record_every - 1) // record_every
@@ -380,6 +388,7 @@ def simulate_batch(exp: Experiment, seeds: Iterable[int], *, record_every: int =
     if not seeds:
         raise ConfigError("simulate_batch needs at least one seed")
     plant = exp.plant()
+    _require_kernel_plant(plant)
     cfg = exp.controller
     n_steps = exp.n_steps
     nrec = (n_steps + record_every - 1) // record_every

@@ -1,4 +1,6 @@
-"""plant_sims: ROS-free rigid-body plant models of the paper's three case studies.
+"""plant_sims: ROS-free rigid-body plant models of the paper's three case studies, and a
+plant on the MuJoCo physics engine for any MJCF model (:mod:`plant_sims.mujoco_plant`; the
+``mujoco`` package is imported only when such a plant is built).
 
 The rclpy simulator nodes live in :mod:`plant_sims.nodes`.
 """
@@ -10,11 +12,12 @@ from typing import Any, Mapping
 from escvs_ros.errors import ConfigError
 
 from .base import Plant
+from .mujoco_plant import MujocoPlant
 from .quadcopter import Quadcopter
 from .satellite import Satellite
 from .unicycle import Unicycle
 
-PLANTS: dict[str, type[Plant]] = {c.NODE_NAME: c for c in (Satellite, Quadcopter, Unicycle)}
+PLANTS: dict[str, type[Plant]] = {c.NODE_NAME: c for c in (Satellite, Quadcopter, Unicycle, MujocoPlant)}
 
 
 def plant_class_for_sections(sections: Mapping[str, Mapping[str, Any]]) -> type[Plant]:
@@ -26,4 +29,4 @@ def plant_class_for_sections(sections: Mapping[str, Mapping[str, Any]]) -> type[
     return found[0]
 
 
-__all__ = ["PLANTS", "Plant", "Quadcopter", "Satellite", "Unicycle", "plant_class_for_sections"]
+__all__ = ["PLANTS", "MujocoPlant", "Plant", "Quadcopter", "Satellite", "Unicycle", "plant_class_for_sections"]

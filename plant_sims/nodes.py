@@ -1,7 +1,10 @@
-"""rclpy plant simulator nodes: ``satellite_sim``, ``quadcopter_sim``, ``unicycle_sim``.
+"""rclpy plant simulator nodes: ``satellite_sim``, ``quadcopter_sim``, ``unicycle_sim``, ``mujoco_sim``.
 
 One generic :class:`PlantNode` is parameterised by a plant class of :mod:`plant_sims`
-(:class:`~plant_sims.Satellite`, :class:`~plant_sims.Quadcopter`, :class:`~plant_sims.Unicycle`).
+(:class:`~plant_sims.Satellite`, :class:`~plant_sims.Quadcopter`, :class:`~plant_sims.Unicycle`,
+:class:`~plant_sims.mujoco_plant.MujocoPlant`: any MJCF model; its odometry comes from
+:mod:`plant_sims.mujoco_node`). The node reads the state names, input axes and J from the plant
+instance (``plant.STATE_NAMES``, ``plant.INPUT_AXES``, ``plant.objective(x)``).
 Its parameters are the plant's :attr:`~plant_sims.base.Plant.SCHEMA` (physical values and
 :data:`~plant_sims.base.COMMON_SPECS`) plus the node-only :data:`NODE_SPECS` below, declared
 with :func:`escvs_ros.ros.node_params.declare_schema`.
@@ -119,7 +122,6 @@ from escvs_ros.ros.wrench import AxisReader
 from escvs_ros.timeconv import ns_to_s, s_to_ns
 
 from . import PLANTS, Plant, Quadcopter, Satellite, Unicycle
-from . import kernels
 
 #: Exit code of a plant node stopped by a PlantError (singularity, non-finite state).
 EXIT_PLANT_ERROR = 3
@@ -333,8 +335,8 @@ class PlantNode(Node):
         dur = values["duration_s"]
         self.n_steps = int(round(dur / self.dt_s)) if dur > 0 else 0
         self.telemetry_every = values["telemetry_every"]
-        self._reader = AxisReader(self.plant_cls.INPUT_AXES, values["command_type"])
-        self._tau_zero = [0.0] * len(self.plant_cls.INPUT_AXES)
+        self._reader = AxisReader(self.plant.INPUT_AXES, values["command_type"])
+        self._tau_zero = [0.0] * len(self.plant.INPUT_AXES)
         self._wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
 
         # /clock first: endpoints are announced in creation order, so a node that has matched
@@ -344,14 +346,14 @@ class PlantNode(Node):
         # messages are allocated once and mutated
         self._j_msg = Float64()
         self._state_msg = JointState()
-        self._state_msg.name = list(self.plant_cls.STATE_NAMES)
+        self._state_msg.name = list(self.plant.STATE_NAMES)
         self._j_pub = self.create_publisher(Float64, values["j_topic"], DEEP_PUB_QOS)
         self._state_pub = self.create_publisher(JointState, "~/state", DEEP_PUB_QOS)
         self._setup_telemetry(values["frame_id"], values["child_frame_id"])
         #: In-process consumer of every published state: ``on_state(stamp_ns, x_list)``
         #: (escvs-run --single-process reads the exact states without a DDS round trip).
         self.on_state: Callable[[int, list[float]], None] | None = None
-        self._state_cdr = JointStateCdr(self.plant_cls.STATE_NAMES, "", self.plant.x.size)
+        self._state_cdr = JointStateCdr(self.plant.STATE_NAMES, "", self.plant.x.size)
         self._raw = self._state_cdr.check(self.plant.x.tolist())
         if not self._raw:
             self.get_logger().warning("hand-serialized CDR does not round-trip here; publishing "
@@ -361,7 +363,7 @@ class PlantNode(Node):
 
         cmd_type = WrenchStamped if values["command_type"] == "wrench" else Vector3Stamped
         self._payload = "wrench" if cmd_type is WrenchStamped else "vector"
-        self._cmd_cdr = CommandCdr(values["command_type"], self.plant_cls.INPUT_AXES)
+        self._cmd_cdr = CommandCdr(values["command_type"], self.plant.INPUT_AXES)
         self._raw_cmd = self._raw and self._cmd_cdr.check()
         self.k = 0
         self.t_ns = 0
@@ -447,7 +449,7 @@ class PlantNode(Node):
         self._batch_last_ns = -1
         if not n:
             return
-        names = ["sec", "nanosec", "J", *self.plant_cls.STATE_NAMES]
+        names = ["sec", "nanosec", "J", *self.plant.STATE_NAMES]
         self._batch_width = len(names)
         self._batch_msg = Float64MultiArray()
         self._batch_msg.layout.dim = [MultiArrayDimension(label="steps", size=0, stride=0),
@@ -481,7 +483,7 @@ class PlantNode(Node):
         """Publish Clock (lockstep) first, then J, then the state and the telemetry."""
         sec, nsec = divmod(stamp_ns, 1_000_000_000)
         x = self.plant.x
-        j = float(kernels.objective(self.plant.PLANT_ID, x, self.plant.p))
+        j = self.plant.objective(x)
         if self._raw:            # hand-serialized CDR: no Python -> C message conversion
             if clock:
                 self._clock_pub.publish(CDR_LE + _TIME.pack(sec, nsec))
@@ -779,12 +781,25 @@ def _plant_class(name: str) -> type[Plant]:
                       f"{', '.join(c.NAME for c in PLANTS.values())})")
 
 
+def plant_node_class(plant_cls: type[Plant]) -> type[PlantNode]:
+    """The node class of a plant: :class:`PlantNode`, or the subclass named by the plant's
+    ``NODE_CLASS`` (``"module:Class"``, e.g. the MuJoCo plant's odometry publisher)."""
+    ref = getattr(plant_cls, "NODE_CLASS", None)
+    if not ref:
+        return PlantNode
+    import importlib
+
+    mod, _, name = ref.partition(":")
+    return getattr(importlib.import_module(mod), name)
+
+
 def run_plant(plant_cls: type[Plant], argv: Sequence[str] | None = None) -> int:
     """Run one plant node until stopped (or done); returns the process exit code."""
     holder: list[PlantNode] = []
+    node_cls = plant_node_class(plant_cls)
 
     def factory() -> PlantNode:
-        node = PlantNode(plant_cls)
+        node = node_cls(plant_cls)
         holder.append(node)
         return node
 
@@ -809,11 +824,16 @@ def unicycle_main(argv: Sequence[str] | None = None) -> int:
     return run_plant(Unicycle, argv)
 
 
+def mujoco_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point ``mujoco_sim`` (a MuJoCo model, :mod:`plant_sims.mujoco_plant`)."""
+    return run_plant(PLANTS["mujoco_sim"], argv)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m plant_sims.nodes {satellite|quadcopter|unicycle} [--ros-args ...]``."""
+    """``python -m plant_sims.nodes {satellite|quadcopter|unicycle|mujoco} [--ros-args ...]``."""
     args = list(sys.argv if argv is None else argv)
     if len(args) < 2 or args[1].startswith("-"):
-        print("usage: python -m plant_sims.nodes {satellite|quadcopter|unicycle} [--ros-args ...]",
+        print("usage: python -m plant_sims.nodes {satellite|quadcopter|unicycle|mujoco} [--ros-args ...]",
               file=sys.stderr)
         return 2
     try:

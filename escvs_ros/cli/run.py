@@ -453,12 +453,12 @@ def _result_from_probe(exp, probe: Probe, *, lockstep: bool, error: str | None):
         missing["plant"] = max(0, expected - len(have))
         missing["controller"] = len(have) - len(stamps)
         t = np.array([s / 1e9 for s in stamps], dtype=np.float64)
-        X = _rows([pstate[s] for s in stamps], len(pcls.STATE_NAMES))
+        X = _rows([pstate[s] for s in stamps], len(plant.STATE_NAMES))
         cx = _rows([ctrl[s] for s in stamps], len(names))
     else:
         t0 = p_stamps[0] if p_stamps else 0
         t = np.array([(s - t0) / 1e9 for s in p_stamps], dtype=np.float64)
-        X = _rows([pstate[s] for s in p_stamps], len(pcls.STATE_NAMES))
+        X = _rows([pstate[s] for s in p_stamps], len(plant.STATE_NAMES))
         cx = _rows([ctrl[s] for s in c_stamps], len(names))
     J = np.array([plant.objective(np.ascontiguousarray(x)) for x in X], dtype=np.float64)
     flags = cx[:, i_flags].astype(np.int64) if len(cx) else np.zeros(0, dtype=np.int64)
@@ -466,7 +466,7 @@ def _result_from_probe(exp, probe: Probe, *, lockstep: bool, error: str | None):
                 "saturated": int(np.count_nonzero(flags & 4))}
     res = SimResult(experiment=exp, t=t, J=J, J_measured=cx[:, i_j] if lockstep else np.zeros(0),
                     uhat=cx[:, i_uhat], h=cx[:, i_h] if lockstep else np.zeros(0), x=X,
-                    command=cx[:, cmd_cols], state_names=pcls.STATE_NAMES, axes=cfg.axes,
+                    command=cx[:, cmd_cols], state_names=plant.STATE_NAMES, axes=cfg.axes,
                     error=error, counters=counters)
     return res, missing
 
@@ -724,7 +724,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
     """All nodes in this process, one EventsExecutor (escvs_ros.ros.spin.run_nodes)."""
     from rclpy.node import Node
 
-    from plant_sims.nodes import PlantNode
+    from plant_sims.nodes import plant_node_class
 
     from ..ros.spin import run_nodes
 
@@ -743,7 +743,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
     def factory(spec: NodeSpec) -> Callable[[], Any]:
         def make():
             if spec.role == "plant":
-                n = PlantNode(exp.plant_cls, **cli(spec))
+                n = plant_node_class(exp.plant_cls)(exp.plant_cls, **cli(spec))
                 n.shutdown_on_finish = False        # the probe ends the run once it has every sample
                 n.on_state = holder["probe"].add_plant      # exact states, no DDS round trip
             elif spec.role == "controller":

@@ -1,0 +1,96 @@
+"""The ``mujoco_sim`` node: :class:`plant_sims.nodes.PlantNode` driving a
+:class:`~plant_sims.mujoco_plant.MujocoPlant`.
+
+Everything but the odometry is the generic plant node (lockstep protocol owning ``/clock``,
+realtime mode, ``J_true``, ``~/state``, ``~/state_batch``, start gate, re-send/drain: see
+:mod:`plant_sims.nodes`). This subclass only publishes ``odom`` for one body of the model:
+
+``odom`` (nav_msgs/Odometry): header.frame_id = ``frame_id`` (world), child_frame_id =
+    ``child_frame_id``; pose = the body frame's position and orientation (``xpos``, ``xquat``
+    as x, y, z, w); twist = the body's linear and angular velocity in the body frame. The body
+    is ``odom_body`` (default: ``objective_body``, else the input ``body``, else the first body
+    with a free joint; none: no odometry).
+
+Run: ``mujoco_sim --ros-args --params-file config/mujoco_quad.yaml`` or
+``python -m plant_sims.nodes mujoco --ros-args ...``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from nav_msgs.msg import Odometry
+
+from escvs_ros.errors import ConfigError
+from escvs_ros.ros.qos import TELEMETRY_QOS
+
+from .nodes import PlantNode
+
+
+class MujocoPlantNode(PlantNode):
+    """Plant node for a MuJoCo model (odometry of one body)."""
+
+    def _setup_telemetry(self, frame_id: str, child: str) -> None:
+        self._odom_msg = Odometry()
+        self._odom_msg.header.frame_id = frame_id
+        self._odom_msg.child_frame_id = child
+        self._odom_pub = self.create_publisher(Odometry, "odom", TELEMETRY_QOS)
+        self._euler_pub = self._wheel_pub = None
+        plant = self.plant
+        mj, m = plant._mj, plant.model
+        v = plant.values
+        name = v["odom_body"] or v["objective_body"] or v["body"]
+        self._odom_body = -1
+        self._odom_free_dof = -1
+        if name:
+            b = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, name)
+            if b < 0:
+                raise ConfigError(f"parameter 'mujoco_sim.odom_body': body {name!r} does not exist",
+                                  parameter="odom_body")
+            self._odom_body = b
+        else:
+            for j in range(m.njnt):
+                if int(m.jnt_type[j]) == mj.mjtJoint.mjJNT_FREE:
+                    self._odom_body = int(m.jnt_bodyid[j])
+                    break
+        if self._odom_body >= 0:
+            b = self._odom_body
+            for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+                if int(m.jnt_type[j]) == mj.mjtJoint.mjJNT_FREE:
+                    self._odom_free_dof = int(m.jnt_dofadr[j])
+        self._vel6 = np.zeros(6)
+
+    def _publish_telemetry(self, sec: int, nsec: int, x: list[float]) -> None:
+        if self._odom_body < 0 or not self._listen_odom:
+            return
+        plant = self.plant
+        mj, m, d = plant._mj, plant.model, plant.data
+        b = self._odom_body
+        od = self._odom_msg
+        od.header.stamp.sec, od.header.stamp.nanosec = sec, nsec
+        pose = od.pose.pose
+        p = d.xpos[b]
+        pose.position.x, pose.position.y, pose.position.z = float(p[0]), float(p[1]), float(p[2])
+        qw, qx, qy, qz = d.xquat[b]
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = float(qx), float(qy), float(qz), float(qw)
+        tw = od.twist.twist
+        if self._odom_free_dof >= 0:                 # free body: qvel = [v world, w body]
+            i = self._odom_free_dof
+            w = d.qvel[i + 3:i + 6]
+            lin = d.xmat[b].reshape(3, 3).T @ d.qvel[i:i + 3]
+        else:
+            mj.mj_comPos(m, d)
+            mj.mj_comVel(m, d)
+            mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, b, self._vel6, 1)
+            w, lin = self._vel6[0:3], self._vel6[3:6]
+        tw.linear.x, tw.linear.y, tw.linear.z = float(lin[0]), float(lin[1]), float(lin[2])
+        tw.angular.x, tw.angular.y, tw.angular.z = float(w[0]), float(w[1]), float(w[2])
+        self._odom_pub.publish(od)
+
+
+def describe(node: Any) -> str:  # pragma: no cover - debugging aid
+    """One line: model, inputs, objective."""
+    p = node.plant
+    return f"{p.model_path.name}: inputs {list(p.input_names)}, objective {[t.kind for t in p.objective_fn.terms]}"
