@@ -40,6 +40,7 @@ DEFAULT_TOPICS: tuple[str, ...] = (
     "satellite_sim/state",
     "quadcopter_sim/state",
     "unicycle_sim/state",
+    "mujoco_sim/state",
     "odom",
     "euler",
     "wheel_speeds",
