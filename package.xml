@@ -37,6 +37,8 @@
        install it with pip (pip install -r requirements.txt). If a key is added upstream:
   <exec_depend>python3-rosbags-pip</exec_depend>
   -->
+  <!-- mujoco (the MuJoCo physics engine of the mujoco_sim plant, pinned in requirements.txt
+       with the packages its wheel requires): install it with pip as well. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -20,6 +20,8 @@ from .params import ParamSpec, Schema, same_length
 from .safety import TIMEOUT_ACTIONS
 
 NODE_NAME = "escvs_controller"
+#: Command messages: WrenchStamped, Vector3Stamped, std_msgs/Float64MultiArray (ros2_control).
+COMMAND_TYPES = ("wrench", "vector3", "float64_multi_array")
 
 #: Wrench components a controller axis can drive; ``none`` computes the entry but publishes nothing.
 AXIS_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z", "none")
@@ -92,8 +94,14 @@ CONTROLLER_SCHEMA = Schema(
                   "'measurement' (each J message; deterministic lockstep simulation)",
                   choices=("timer", "measurement")),
         ParamSpec("command_type", "string", "wrench",
-                  "published message: 'wrench' (geometry_msgs/WrenchStamped) or 'vector3' "
-                  "(geometry_msgs/Vector3Stamped, torque axes only)", choices=("wrench", "vector3")),
+                  "published message: 'wrench' (geometry_msgs/WrenchStamped), 'vector3' "
+                  "(geometry_msgs/Vector3Stamped, torque axes only) or 'float64_multi_array' "
+                  "(std_msgs/Float64MultiArray, one entry per joint of 'joints', like a ros2_control "
+                  "forward_command_controller's commands; no stamp)", choices=COMMAND_TYPES),
+        ParamSpec("joints", "string_array", [],
+                  "command_type float64_multi_array: joint name of each published entry (axis not "
+                  "'none'), in the order of the array; the forward_command_controller's 'joints' list",
+                  allow_empty=True),
         ParamSpec("frame_id", "string", "base_link", "frame_id of the published command"),
         ParamSpec("j_topic", "string", "J", "objective input topic (std_msgs/Float64)",
                   check=_topic_check),
@@ -158,6 +166,8 @@ class ControllerConfig:
     start_enabled: bool = True
     diagnostics_period_s: float = 1.0
     health: HealthThresholds = HealthThresholds()
+    #: command_type float64_multi_array: joint of each published entry, in array order.
+    joints: tuple[str, ...] = ()
 
     @property
     def n(self) -> int:
@@ -202,6 +212,19 @@ class ControllerConfig:
         if v["command_type"] == "vector3" and any(not a.startswith("torque.") for a in pub):
             raise ConfigError(f"parameter '{NODE_NAME}.axes' = {v['axes']}: command_type 'vector3' "
                               "publishes torque only; use 'wrench' for force axes", parameter="axes")
+        joints = list(v["joints"])
+        if v["command_type"] == "float64_multi_array":
+            if len(joints) != len(pub):
+                raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: {len(joints)} joints for "
+                                  f"{len(pub)} published entries (axes {v['axes']}): one joint per entry "
+                                  "whose axis is not 'none'", parameter="joints")
+            if len(set(joints)) != len(joints) or any(not j.strip() for j in joints):
+                raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: joint names must be "
+                                  "distinct and non-empty", parameter="joints")
+        elif joints:
+            raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: only used with command_type "
+                              f"'float64_multi_array' (command_type is {v['command_type']!r})",
+                              parameter="joints")
         samples = v["rate_hz"] * 2.0 * math.pi / v["omega"]
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:
             raise ConfigError(
@@ -235,4 +258,5 @@ class ControllerConfig:
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
                    timeout_action=v["timeout_action"], start_enabled=v["start_enabled"],
-                   diagnostics_period_s=v["diagnostics_period_s"], health=health)
+                   diagnostics_period_s=v["diagnostics_period_s"], health=health,
+                   joints=tuple(joints))

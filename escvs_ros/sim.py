@@ -147,6 +147,11 @@ class Experiment:
     def input_map(self) -> np.ndarray:
         """For each plant input, the controller entry that drives it (-1: none)."""
         cfg = self.controller
+        if cfg.command_type == "float64_multi_array":
+            raise ConfigError(f"parameter '{CONTROLLER_NODE}.command_type' = 'float64_multi_array': the "
+                              "plant simulators take a stamped WrenchStamped/Vector3Stamped (lockstep "
+                              "matches commands by stamp); float64_multi_array is for ros2_control robots",
+                              parameter="command_type")
         plant_axes = self.plant().INPUT_AXES
         idx = np.full(len(plant_axes), -1, dtype=np.int64)
         for i, axis in cfg.published_axes:

@@ -11,7 +11,7 @@ import signal
 import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 from escvs_ros.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.nodes.controller import state_names
@@ -163,6 +163,39 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     assert spawn.stop(p) == 0
 
 
+def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_file):
+    """ros2_control shape: std_msgs/Float64MultiArray, one entry per joint, entries with axis
+    'none' left out, in entry order (= the order of ``joints``)."""
+    axes = ["torque.z", "none", "torque.x"]
+    pf = params_file(NODE, {**QUAD, "axes": axes, "trigger": "measurement",
+                            "command_type": "float64_multi_array", "joints": ["rotor_a", "rotor_b"],
+                            "command_topic": "effort_controller/commands"})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    cmd = ros_probe.subscribe(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
+    connect(ros_probe, jpub, cmd)
+    cmd.clear()
+    state.clear()
+    n = 30
+    for i in range(n):
+        jpub.publish(Float64(data=0.5 + 0.02 * i))
+        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+    ros_probe.spin_for(0.3)
+    assert len(cmd) == n and len(state) == n
+    nonzero = 0
+    for c, s in zip(cmd.msgs, state.msgs):
+        sd = _state(s)
+        assert list(c.data) == [sd["cmd.torque.z"], sd["cmd.torque.x"]]
+        assert len(c.layout.dim) == 0 and c.layout.data_offset == 0
+        nonzero += any(v != 0.0 for v in c.data)
+    assert nonzero == n
+    assert spawn.stop(p) == 0
+    # the final zero command on shutdown has the same shape
+    assert ros_probe.spin_until(lambda: list(cmd.last.data) == [0.0, 0.0], 5.0), list(cmd.last.data)
+
+
 def test_runtime_parameters(spawn, ros_probe, params_file):
     pf = params_file(NODE, {**QUAD, "trigger": "measurement"})
     p = spawn.node(MODULE, "--params-file", str(pf))
@@ -212,7 +245,12 @@ def test_runtime_parameters(spawn, ros_probe, params_file):
     ({"A": [6.6667e-4, 1.0e-3]}, ["same length", "C has 3", "A has 2"]),
     ({"omega": None}, ["'escvs_controller.omega'", "required"]),
     ({"axes": ["torque.x", "torque.y", "torque.w"]}, ["axes", "torque.w"]),
-], ids=["k_negative", "k_integer", "C_A_lengths", "omega_missing", "bad_axis"])
+    ({"command_type": "float64_multi_array", "joints": ["j1", "j2"]},
+     ["'escvs_controller.joints'", "2 joints for 3 published entries"]),
+    ({"command_type": "float64_multi_array"}, ["'escvs_controller.joints'", "0 joints"]),
+    ({"joints": ["j1", "j2", "j3"]}, ["'escvs_controller.joints'", "only used with command_type"]),
+], ids=["k_negative", "k_integer", "C_A_lengths", "omega_missing", "bad_axis", "joints_count",
+        "joints_missing", "joints_without_array"])
 def test_bad_params_file_fails_with_one_line(spawn, params_file, change, words):
     params = {**QUAD, **change}
     params = {k: v for k, v in params.items() if v is not None}

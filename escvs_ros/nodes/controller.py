@@ -16,6 +16,11 @@ Topics and services (relative names, remappable)
         step (the exact integer-ns time the law was evaluated at), ``header.frame_id`` =
         ``frame_id``. Entry ``i`` of the command goes to component ``axes[i]``; entries with
         axis ``none`` and unmapped components are 0.
+        ``command_type: float64_multi_array``: std_msgs/Float64MultiArray, the shape of a
+        ros2_control ``forward_command_controller`` command (``/<controller>/commands``):
+        ``data`` = the entries whose axis is not ``none``, in entry order, one per name of
+        ``joints`` (same order as that controller's ``joints``); empty layout; no stamp or
+        frame (so it cannot drive a lockstep plant, which matches commands by stamp).
     ``~/state`` (sensor_msgs/JointState, out)
         One message per output, same stamp as the command. ``velocity`` and ``effort`` are
         empty; ``name[i]`` labels ``position[i]`` (:func:`state_names`):
@@ -112,7 +117,7 @@ from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
@@ -123,7 +128,7 @@ from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from ..ros.spin import run_node
-from ..ros.wrench import AxisWriter
+from ..ros.wrench import ArrayWriter, AxisWriter
 from ..safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
 
 #: Fixed leading entries of ``~/state``.
@@ -184,14 +189,22 @@ class ControllerNode(Node):
         self._watchdog = None
         self._diag_timer = None
 
+        #: the command message has a header (stamp, frame_id): not so for float64_multi_array
+        self._stamped = cfg.command_type != "float64_multi_array"
         if cfg.command_type == "vector3":
             self._cmd_msg = Vector3Stamped()
             self._cmd_payload = self._cmd_msg.vector
+        elif cfg.command_type == "float64_multi_array":
+            self._cmd_msg = Float64MultiArray()
+            self._cmd_payload = self._cmd_msg
         else:
             self._cmd_msg = WrenchStamped()
             self._cmd_payload = self._cmd_msg.wrench
-        self._cmd_msg.header.frame_id = cfg.frame_id
-        self._writer = AxisWriter(cfg.axes, cfg.command_type)
+        if self._stamped:
+            self._cmd_msg.header.frame_id = cfg.frame_id
+            self._writer = AxisWriter(cfg.axes, cfg.command_type)
+        else:
+            self._writer = ArrayWriter(cfg.axes)
         self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_QOS)
 
         self._state_msg = JointState()
@@ -307,7 +320,8 @@ class ControllerNode(Node):
     def _publish(self, t_ns: int, flags: int) -> None:
         core, law = self.core, self.law
         cmd = core.cmd.tolist()
-        set_stamp(self._cmd_msg.header.stamp, t_ns)
+        if self._stamped:
+            set_stamp(self._cmd_msg.header.stamp, t_ns)
         self._writer.write(self._cmd_payload, cmd)
         self._cmd_pub.publish(self._cmd_msg)
         self.health.on_output(t_ns, flags)
@@ -395,7 +409,8 @@ class ControllerNode(Node):
                 t.cancel()
         self.core.zero()
         t_ns = self._clock.now().nanoseconds
-        set_stamp(self._cmd_msg.header.stamp, t_ns)
+        if self._stamped:
+            set_stamp(self._cmd_msg.header.stamp, t_ns)
         self._writer.zero(self._cmd_payload)
         self._cmd_pub.publish(self._cmd_msg)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.5))

@@ -91,6 +91,28 @@ class AxisWriter:
             setattr(msg if group is None else getattr(msg, group), comp, 0.0)
 
 
+class ArrayWriter:
+    """Write the published entries of a value vector into a std_msgs/Float64MultiArray.
+
+    ``msg.data`` gets the entries whose axis is not ``none``, in entry order (one per joint of
+    a ros2_control forward_command_controller); the layout stays empty, as that controller
+    expects. Same ``write``/``zero`` interface as :class:`AxisWriter`.
+    """
+
+    def __init__(self, axes: Sequence[str]) -> None:
+        self.axes = tuple(axes)
+        self._idx = tuple(i for i, a in enumerate(self.axes) if a != "none")
+        self._zeros = [0.0] * len(self._idx)
+
+    def write(self, msg, values: Sequence[float]) -> None:
+        """``msg.data`` = the published entries of ``values``."""
+        msg.data = [float(values[i]) for i in self._idx]
+
+    def zero(self, msg) -> None:
+        """``msg.data`` = zeros."""
+        msg.data = self._zeros
+
+
 class AxisReader:
     """Read components of a Wrench or Vector3 into a list, by axis name (for plant nodes).
 
