@@ -41,30 +41,41 @@ DEMO_CONFIG ?= config/quad.yaml
 DEMO_ARGS   ?= --duration 60
 DEMO_DIR    ?= runs/demo
 
-.PHONY: setup test demo bench clean distclean
+.PHONY: setup register test demo bench clean distclean
 
-setup: $(STAMP)
+setup: $(STAMP) register
 
 # The editable install is forced through PEP 517/660 (--use-pep517): pip then writes the
 # console scripts into .venv/bin. Without it, pip falls back to the legacy `setup.py develop`
 # whenever the `wheel` package happens to be installed, and setup.cfg's [develop] script_dir
 # (needed by colcon) would send the scripts to .venv/lib/escvs_ros instead of .venv/bin.
 # The editable wheel installs no data_files, so the package is then registered in the venv's
-# ament index by hand (symlinks into the source tree), which makes the venv look like a
-# colcon install prefix too: share/escvs_ros/{package.xml,config,launch} and
-# lib/escvs_ros/<executable> -> ../../bin/<executable>. (The launch link dangles until a
-# launch/ folder exists.)
+# ament index by hand (`register`, run by every `make setup`), which makes the venv look like
+# a colcon install prefix too: share/escvs_ros/package.xml, share/escvs_ros/{config,launch,models}
+# as REAL directories holding one symlink per source file (ros2 launch's package lookup walks
+# the share directory with os.walk, which does not enter symlinked directories), and
+# lib/escvs_ros/<executable> -> ../../bin/<executable>. Links of deleted files are removed.
+SHARE      := $(VENV)/share/$(PKG)
+SHARE_DATA := $(wildcard config/*.yaml config/*.xml launch/*.launch.py) \
+              $(patsubst plant_sims/%,%,$(wildcard plant_sims/models/*.xml))
+
 $(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON_BOOTSTRAP) -m venv $(VENV)
 	$(PIP) install -r requirements-dev.txt
 	$(PIP) install --no-deps --use-pep517 -e .
-	@mkdir -p $(VENV)/share/ament_index/resource_index/packages $(VENV)/share/$(PKG) $(VENV)/lib/$(PKG)
-	@touch $(VENV)/share/ament_index/resource_index/packages/$(PKG)
-	@ln -sfn $(CURDIR)/package.xml $(VENV)/share/$(PKG)/package.xml
-	@ln -sfn $(CURDIR)/config $(VENV)/share/$(PKG)/config
-	@ln -sfn $(CURDIR)/launch $(VENV)/share/$(PKG)/launch
-	@for exe in $(EXECUTABLES); do ln -sfn ../../bin/$$exe $(VENV)/lib/$(PKG)/$$exe; done
 	@touch $@
+
+register: $(STAMP)
+	@mkdir -p $(VENV)/share/ament_index/resource_index/packages $(SHARE) $(VENV)/lib/$(PKG)
+	@touch $(VENV)/share/ament_index/resource_index/packages/$(PKG)
+	@ln -sfn $(CURDIR)/package.xml $(SHARE)/package.xml
+	@for d in config launch models; do \
+	  if [ -L $(SHARE)/$$d ]; then rm -f $(SHARE)/$$d; fi; mkdir -p $(SHARE)/$$d; \
+	  find $(SHARE)/$$d -maxdepth 1 -type l ! -exec test -e {} \; -delete; done
+	@for f in $(SHARE_DATA); do \
+	  case $$f in models/*) src=plant_sims/$$f;; *) src=$$f;; esac; \
+	  ln -sfn $(CURDIR)/$$src $(SHARE)/$$f; done
+	@for exe in $(EXECUTABLES); do ln -sfn ../../bin/$$exe $(VENV)/lib/$(PKG)/$$exe; done
 
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)

@@ -5,13 +5,16 @@
     ros2 launch escvs_ros escvs.launch.py config:=/path/to/my.yaml delay:=0.05 noise_std:=0.001 seed:=3
 
 Arguments
-    ``config``     params file: a path, or a name (``quad``, ``satellite``, ``unicycle``) looked up in
-                   this package's share/config. Its plant section (``satellite_sim``,
-                   ``quadcopter_sim`` or ``unicycle_sim``) selects the plant executable.
+    ``config``     params file: a path, or a name (``quad``, ``satellite``, ``unicycle``,
+                   ``mujoco_quad``, ``mujoco_satellite``) looked up in this package's share/config.
+                   Its plant section (``satellite_sim``, ``quadcopter_sim``, ``unicycle_sim`` or
+                   ``mujoco_sim``) selects the plant executable.
     ``mode``       ``lockstep`` (default: the plant owns /clock, every other node on sim time, the
                    controller with ``trigger: measurement``) or ``realtime`` (wall clock).
     ``duration``   lockstep: stop the plant after this much simulated time [s] ('' = the config's
-                   duration_s). The other nodes keep running until the launch is stopped.
+                   duration_s). When the plant exits (the run completed, or a plant error) the
+                   whole launch is shut down (OnProcessExit -> Shutdown): every other node gets
+                   SIGINT and ``ros2 launch`` returns 0 after a completed run.
     ``delay``, ``noise_std``, ``noise_dist``, ``seed``: measurement-chain overrides ('' = config).
     ``full_chain`` ``true``: start both injectors even when they are the identity.
 
@@ -29,7 +32,8 @@ import os
 
 import yaml
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, RegisterEventHandler, Shutdown
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -38,9 +42,11 @@ PLANT_EXECUTABLES = {
     'satellite_sim': 'satellite_sim',
     'quadcopter_sim': 'quadcopter_sim',
     'unicycle_sim': 'unicycle_sim',
+    'mujoco_sim': 'mujoco_sim',
 }
 CONFIG_NAMES = {'quad': 'quad.yaml', 'quadcopter': 'quad.yaml', 'satellite': 'satellite.yaml',
-                'unicycle': 'unicycle.yaml'}
+                'unicycle': 'unicycle.yaml', 'mujoco_quad': 'mujoco_quad.yaml',
+                'mujoco_satellite': 'mujoco_satellite.yaml'}
 
 
 def _chain_remaps(delay, noise):
@@ -117,15 +123,36 @@ def _launch_setup(context):
             plant_over['duration_s'] = float(arg('duration'))
     else:
         plant_over['duration_s'] = 0.0
-    actions.append(Node(package=PACKAGE, executable=PLANT_EXECUTABLES[plant], name=plant,
-                        parameters=[config, plant_over], remappings=remaps['plant'], output='screen'))
+    plant_node = Node(package=PACKAGE, executable=PLANT_EXECUTABLES[plant], name=plant,
+                      parameters=[config, plant_over], remappings=remaps['plant'], output='screen')
+    actions.append(plant_node)
+    if lockstep and _lockstep_duration(arg('duration'), _section(doc, plant)) > 0.0:
+        # the run ends with the plant: shut the whole launch down (controller, injectors too)
+        actions.append(RegisterEventHandler(OnProcessExit(target_action=plant_node,
+                                                          on_exit=_on_plant_exit)))
     return actions
+
+
+def _lockstep_duration(arg_duration, plant_section):
+    """Simulated run length [s] of a lockstep launch (0: runs until stopped)."""
+    if arg_duration:
+        return float(arg_duration)
+    return float(plant_section.get('duration_s', 0.0) or 0.0)
+
+
+def _on_plant_exit(event, context):
+    """OnProcessExit of the lockstep plant: log its exit code, then Shutdown the launch."""
+    rc = event.returncode
+    what = 'run completed' if rc == 0 else f'plant exited with code {rc} (3: plant error, see its log)'
+    return [LogInfo(msg=f'escvs: lockstep {what}; shutting the launch down'),
+            Shutdown(reason=f'lockstep plant exited ({rc})')]
 
 
 def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('config', default_value='quad',
-                              description='params file path, or quad | satellite | unicycle'),
+                              description='params file path, or quad | satellite | unicycle | '
+                                          'mujoco_quad | mujoco_satellite'),
         DeclareLaunchArgument('mode', default_value='lockstep', choices=['lockstep', 'realtime'],
                               description='lockstep (plant owns /clock) or realtime (wall clock)'),
         DeclareLaunchArgument('duration', default_value='',

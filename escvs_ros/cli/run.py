@@ -85,6 +85,7 @@ RECORDER_MODULE = "escvs_ros.nodes.recorder"
 #: Console-script executable and module of each node (launch files use the executables).
 EXECUTABLES = {
     "satellite_sim": "satellite_sim", "quadcopter_sim": "quadcopter_sim", "unicycle_sim": "unicycle_sim",
+    "mujoco_sim": "mujoco_sim",
     CONTROLLER: "controller", DELAY: "delay_injector", NOISE: "noise_injector", RECORDER: "recorder",
 }
 MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.delay_injector",
