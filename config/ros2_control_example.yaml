@@ -41,4 +41,4 @@ escvs_controller:
     command_type: float64_multi_array
     joints: [rw_x_joint, rw_y_joint, rw_z_joint]       # = wheel_effort_controller.joints
     command_topic: /wheel_effort_controller/commands
-    command_limit: [0.5, 0.5, 0.5, 1.0e6, 1.0e6, 1.0e6]    # [N m] your motors' limits
+    command_limit: [0.5, 0.5, 0.5, 1000000.0, 1000000.0, 1000000.0]   # [N m] your motors' limits

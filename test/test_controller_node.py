@@ -196,6 +196,42 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
     assert ros_probe.spin_until(lambda: list(cmd.last.data) == [0.0, 0.0], 5.0), list(cmd.last.data)
 
 
+def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros_probe, tmp_path):
+    """config/ros2_control_example.yaml: our joints = the forward_command_controller's joints, the
+    command goes to /<controller>/commands, one entry per joint, over DDS."""
+    import yaml
+
+    from conftest import REPO
+    from escvs_ros.controller_config import ControllerConfig
+
+    path = REPO / "config" / "ros2_control_example.yaml"
+    doc = yaml.safe_load(path.read_text())
+    fcc = doc["wheel_effort_controller"]["ros__parameters"]
+    cm = doc["controller_manager"]["ros__parameters"]
+    assert cm["wheel_effort_controller"]["type"] == "forward_command_controller/ForwardCommandController"
+    assert fcc["interface_name"] == "effort"
+    cfg = ControllerConfig.from_values(doc[NODE]["ros__parameters"])
+    assert cfg.command_type == "float64_multi_array"
+    assert list(cfg.joints) == fcc["joints"]
+    assert cfg.command_topic == "/wheel_effort_controller/commands"
+    # the node, from that very file (absolute command topic: outside the test namespace)
+    pf = spawn.ns_params(path)
+    p = spawn.node(MODULE, "--params-file", str(pf), "-p", "trigger:=measurement")
+    cmd = ros_probe.subscribe(Float64MultiArray, "/wheel_effort_controller/commands", COMMAND_QOS)
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
+    connect(ros_probe, jpub, cmd, value=0.3)
+    cmd.clear()
+    state.clear()
+    jpub.publish(Float64(data=0.31))
+    assert ros_probe.spin_until(lambda: len(cmd) > 0 and len(state) > 0, 5.0)
+    sd = _state(state.last)
+    assert len(cmd.last.data) == len(fcc["joints"]) == 3
+    assert list(cmd.last.data) == [sd[f"cmd.{a}"] for a in ("torque.x", "torque.y", "torque.z")]
+    assert spawn.stop(p) == 0
+
+
 def test_runtime_parameters(spawn, ros_probe, params_file):
     pf = params_file(NODE, {**QUAD, "trigger": "measurement"})
     p = spawn.node(MODULE, "--params-file", str(pf))
