@@ -276,3 +276,14 @@ def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(tm
     assert rows[0]["J0"] == m["J0"]
     # the bag's J series may miss samples under load (recorder), the metrics agree loosely
     assert rows[0]["J_tail_mean"] == pytest.approx(m["J_tail_mean"], rel=0.05)
+
+
+def test_realtime_mode_over_dds(tmp_path, ros_ns):
+    """mujoco_sim in realtime mode (wall clock, fixed dt substeps), driven by the controller."""
+    p = _escvs_run([MJ_QUAD, "--realtime", "--duration", "2"], ros_ns)
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout)
+    assert m["run"]["mode"] == "realtime" and m["system"] == "mujoco"
+    assert m["completed"] is True and m["samples"] > 300       # J and state every timer tick
+    assert m["uhat_peak"] is not None and m["uhat_peak"] > 0.0
+    assert m["J0"] == pytest.approx(MujocoPlant(mj_values(MJ_QUAD)).objective(), rel=1e-12)
