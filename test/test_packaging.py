@@ -35,6 +35,7 @@ CONSOLE_SCRIPTS = {
     'satellite_sim': 'plant_sims.nodes:satellite_main',
     'quadcopter_sim': 'plant_sims.nodes:quadcopter_main',
     'unicycle_sim': 'plant_sims.nodes:unicycle_main',
+    'mujoco_sim': 'plant_sims.nodes:mujoco_main',
     'escvs-sim': 'escvs_ros.cli.sim:main',
     'escvs-run': 'escvs_ros.cli.run:main',
     'escvs-analyze': 'escvs_ros.cli.analyze:main',

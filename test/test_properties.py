@@ -183,6 +183,8 @@ def _invalid_for(name: str):
         return st.one_of(st.just(["torque.x", "torque.y"]), st.just(["torque.x", "torque.y", "torque.w"]),
                          st.just(["torque.x", "torque.x", "torque.z"]), st.just(["none", "none", "none"]),
                          st.just("torque.x"))
+    if name == "joints":       # command_type wrench here: any joint list is refused, as is a non-list
+        return st.one_of(st.just(["j1", "j2", "j3"]), st.just(["j1"]), st.just("j1"), st.just([1, 2, 3]))
     if k == "double":
         cands = [wrong_type.filter(lambda v: not isinstance(v, float)), st.just(math.nan)]
         if spec.min is not None:
