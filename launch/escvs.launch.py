@@ -14,7 +14,8 @@ Arguments
     ``duration``   lockstep: stop the plant after this much simulated time [s] ('' = the config's
                    duration_s). When the plant exits (the run completed, or a plant error) the
                    whole launch is shut down (OnProcessExit -> Shutdown): every other node gets
-                   SIGINT and ``ros2 launch`` returns 0 after a completed run.
+                   SIGINT; a Shutdown is a normal end, so a completed run should exit 0 (not
+                   run in this project's tests: launch is not on PyPI).
     ``delay``, ``noise_std``, ``noise_dist``, ``seed``: measurement-chain overrides ('' = config).
     ``full_chain`` ``true``: start both injectors even when they are the identity.
 
