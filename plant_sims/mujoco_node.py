@@ -29,7 +29,37 @@ from .nodes import PlantNode
 
 
 class MujocoPlantNode(PlantNode):
-    """Plant node for a MuJoCo model (odometry of one body)."""
+    """Plant node for a MuJoCo model (odometry of one body; optional Float64MultiArray input)."""
+
+    def _setup_lockstep(self, values: dict[str, Any], cmd_type: type) -> None:
+        if values["actuator_array_topic"]:
+            raise ConfigError("parameter 'mujoco_sim.actuator_array_topic' is set in lockstep mode: a "
+                              "Float64MultiArray carries no stamp, lockstep matches commands by stamp "
+                              "(use mode: realtime, or leave it empty)", parameter="actuator_array_topic")
+        super()._setup_lockstep(values, cmd_type)
+
+    def _setup_realtime(self, values: dict[str, Any], cmd_type: type) -> None:
+        super()._setup_realtime(values, cmd_type)
+        topic = values["actuator_array_topic"]
+        self.rejected_arrays = 0
+        if topic:
+            from std_msgs.msg import Float64MultiArray
+
+            from escvs_ros.ros.qos import J_QOS
+
+            self._array_sub = self.create_subscription(Float64MultiArray, topic, self._on_array, J_QOS)
+
+    def _on_array(self, msg) -> None:
+        """A per-input vector (realtime): applied like a wrench command, or rejected with the reason."""
+        data = list(msg.data)
+        n = len(self.plant.INPUT_AXES)
+        if len(data) != n or not all(np.isfinite(data)):
+            self.rejected_arrays += 1
+            why = (f"{len(data)} entries, expected {n} ({', '.join(self.plant.input_names)})"
+                   if len(data) != n else "non-finite entry")
+            self.get_logger().warning(f"actuator array rejected: {why}", throttle_duration_sec=2.0)
+            return
+        self._command_realtime(data)
 
     def _setup_telemetry(self, frame_id: str, child: str) -> None:
         self._odom_msg = Odometry()

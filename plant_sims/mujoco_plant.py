@@ -110,6 +110,10 @@ SCHEMA = Schema(
         ParamSpec("objective_site", "string", "", "site of the site_distance term"),
         ParamSpec("target_point", "double_array", [0.0, 0.0, 0.0],
                   "site_distance term: target point in the world frame [m]", length=3, check=finite),
+        ParamSpec("actuator_array_topic", "string", "",
+                  "realtime mode: also take std_msgs/Float64MultiArray commands on this topic, one entry "
+                  "per plant input (input_axes order), the shape of a ros2_control "
+                  "forward_command_controller command ('' = off; lockstep needs stamped commands)"),
         ParamSpec("odom_body", "string", "", "body published on odom ('' = objective_body, else the "
                   "input body, else the first body with a free joint)"),
         ParamSpec("keyframe", "string", "", "initial state from this MJCF keyframe ('' = the "

@@ -287,3 +287,47 @@ def test_realtime_mode_over_dds(tmp_path, ros_ns):
     assert m["completed"] is True and m["samples"] > 300       # J and state every timer tick
     assert m["uhat_peak"] is not None and m["uhat_peak"] > 0.0
     assert m["J0"] == pytest.approx(MujocoPlant(mj_values(MJ_QUAD)).objective(), rel=1e-12)
+
+
+def test_ros2_control_shaped_loop_in_realtime(spawn, ros_probe, tmp_path):
+    """Controller with command_type float64_multi_array -> mujoco_sim (realtime) reading the
+    Float64MultiArray on actuator_array_topic: the body moves only through those commands; an
+    array of the wrong length is rejected with the reason."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    doc = yaml.safe_load(MJ_QUAD.read_text())
+    ctrl = dict(doc["escvs_controller"]["ros__parameters"], command_type="float64_multi_array",
+                joints=["tau_x", "tau_y", "tau_z"], command_topic="effort_controller/commands",
+                j_topic="J_true")
+    plant = dict(doc["mujoco_sim"]["ros__parameters"], mode="realtime", duration_s=0.0,
+                 actuator_array_topic="effort_controller/commands")
+    pf = tmp_path / "rt.yaml"
+    pf.write_text(yaml.safe_dump({"/**/escvs_controller": {"ros__parameters": ctrl},
+                                  "/**/mujoco_sim": {"ros__parameters": plant}}))
+    st = ros_probe.subscribe(JointState, "mujoco_sim/state")
+    cmd = ros_probe.subscribe(Float64MultiArray, "effort_controller/commands")
+    pm = spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r", f"__ns:={spawn.namespace}",
+                "--params-file", str(pf)], name="mujoco_rt")
+    assert ros_probe.spin_until(lambda: len(st) > 0, 30.0), spawn.stderr(pm)
+    names = list(st.last.name)
+    iw = [names.index(n) for n in ("root.wx", "root.wy", "root.wz")]
+    assert all(st.last.position[i] == 0.0 for i in iw)           # no command yet: at rest
+    pc = spawn.node("escvs_ros.nodes.controller", "--params-file", str(pf), clock=False)
+    assert ros_probe.spin_until(lambda: len(cmd) > 50, 30.0), spawn.stderr(pc)
+    assert len(cmd.last.data) == 3
+    assert ros_probe.spin_until(lambda: any(st.last.position[i] != 0.0 for i in iw), 10.0), spawn.stderr(pm)
+    bad = ros_probe.publisher(Float64MultiArray, "effort_controller/commands")
+    ros_probe.spin_for(0.5)
+    bad.publish(Float64MultiArray(data=[1.0, 2.0]))
+    assert spawn.wait_stderr(pm, "actuator array rejected: 2 entries, expected 3", 10.0), spawn.stderr(pm)
+    assert spawn.stop(pc) == 0 and spawn.stop(pm) == 0
+
+
+def test_actuator_array_topic_refused_in_lockstep(spawn, tmp_path):
+    values = mj_values(MJ_QUAD, actuator_array_topic="effort_controller/commands")
+    pf = tmp_path / "ls.yaml"
+    pf.write_text(yaml.safe_dump({"/**/mujoco_sim": {"ros__parameters": values}}))
+    p = spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r",
+               f"__ns:={spawn.namespace}", "--params-file", str(pf)], name="ls")
+    spawn.assert_config_error(p, ["actuator_array_topic", "lockstep"])
