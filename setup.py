@@ -53,6 +53,7 @@ setup(
             'escvs-run = escvs_ros.cli.run:main',
             'escvs-analyze = escvs_ros.cli.analyze:main',
             'escvs-sweep = escvs_ros.cli.sweep:main',
+            'escvs-tune = escvs_ros.cli.tune:main',
         ],
     },
 )

@@ -1,0 +1,144 @@
+"""escvs-tune: robust tuning of the ESC-VS controller with Optuna, on the offline simulator.
+
+    escvs-tune CONFIG.yaml [CONFIG2.yaml ...] --out DIR [--trials N] [--jobs J] [--storage URL]
+               [--study NAME] [--space FILE] [--scenarios FILE] [--objective tail|t1pct|multi]
+               [--quantile Q] [--max-wheel-speed RAD_S] [--max-command X] [--max-tail X]
+               [--duration S] [--timeout S] [--seed N] [--sampler tpe|random|nsga2]
+
+Each trial runs the whole scenario batch (:mod:`escvs_ros.tuning.scenarios`) and is scored by
+:mod:`escvs_ros.tuning.objective`. The study lives in ``sqlite:///DIR/study.db`` unless
+``--storage`` names another SQLAlchemy URL (PostgreSQL, MySQL: Optuna's distributed mode);
+the same command run again adds ``--trials`` more trials to it. Outputs in DIR: ``best.yaml``,
+``scenarios/sNN.yaml``, ``best_metrics.json``, ``trials.csv``, ``report.md`` and PNGs.
+
+Exit codes: 0 done (a feasible set was found), 1 done but no trial is feasible,
+2 configuration or usage error (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+PROG = "escvs-tune"
+EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG = 0, 1, 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="Robust ESC-VS gain tuning with Optuna on the offline simulator.")
+    p.add_argument("configs", nargs="+", metavar="CONFIG.yaml", help="params file(s) (e.g. config/quad.yaml); later win")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (holds the SQLite study by default)")
+    p.add_argument("--trials", type=int, default=50, metavar="N", help="new trials in this run (default 50)")
+    p.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes on the study (default 1)")
+    p.add_argument("--storage", metavar="URL", help="Optuna storage URL (default sqlite:///DIR/study.db)")
+    p.add_argument("--study", metavar="NAME", help="study name (default escvs-<config stem>-<objective>)")
+    p.add_argument("--space", metavar="FILE", help="search space YAML (default: derived from the controller schema)")
+    p.add_argument("--scenarios", metavar="FILE", help="scenario batch YAML (default: 8 runs, +-30 %% plant, "
+                   "delay 0-20 ms, noise std 0-0.1 %% of J0, Latin hypercube)")
+    p.add_argument("--n-scenarios", type=int, metavar="N", help="override the batch's count")
+    p.add_argument("--objective", choices=("tail", "t1pct", "multi"), default="tail",
+                   help="tail (default): J_tail_mean/J0 + time_weight*t_10pct/T; t1pct: t_1pct; "
+                   "multi: (t_1pct, J_tail_mean/J0) Pareto")
+    p.add_argument("--quantile", type=float, default=1.0, metavar="Q", help="quantile over the batch (1: worst case)")
+    p.add_argument("--time-weight", type=float, default=0.02, metavar="W", help="weight of t_10pct/T in 'tail'")
+    p.add_argument("--max-wheel-speed", type=float, metavar="RAD_S", help="constraint: peak wheel speed (satellite)")
+    p.add_argument("--max-command", type=float, metavar="X", help="constraint: peak |command| on every axis")
+    p.add_argument("--max-tail", type=float, metavar="X", help="constraint: quantile of J_tail_mean/J0")
+    p.add_argument("--prune-factor", type=float, default=10.0, metavar="F",
+                   help="a run whose J exceeds F*J0 makes the trial hopeless (pruned); default 10")
+    p.add_argument("--duration", type=float, metavar="S", help="run length [s] (default: the config's duration_s)")
+    p.add_argument("--timeout", type=float, metavar="S", help="stop starting trials after S seconds")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="sampler seed (default 0)")
+    p.add_argument("--sampler", choices=("tpe", "random", "nsga2"), default="tpe")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--report-only", action="store_true", help="run no trial; rewrite the outputs from the study")
+    return p
+
+
+def _settings(args: argparse.Namespace):
+    from dataclasses import replace
+
+    from ..config import find_config
+    from ..errors import ConfigError
+    from ..sim import Experiment
+    from ..tuning.objective import ObjectiveSettings
+    from ..tuning.scenarios import ScenarioSpec, load_spec
+    from ..tuning.space import default_space, load_space
+    from ..tuning.study import TuneSettings
+
+    if args.trials < 0:
+        raise ConfigError(f"--trials = {args.trials}: must be >= 0", parameter="trials")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs = {args.jobs}: must be >= 1", parameter="jobs")
+    if not 0.0 < args.quantile <= 1.0:
+        raise ConfigError(f"--quantile = {args.quantile}: must be in (0, 1]", parameter="quantile")
+    if args.prune_factor <= 1.0:
+        raise ConfigError(f"--prune-factor = {args.prune_factor}: must be > 1", parameter="prune_factor")
+    configs = tuple(str(find_config(c)) for c in args.configs)
+    base = Experiment.from_files(list(configs))
+    if args.max_wheel_speed is not None and base.system != "satellite":
+        raise ConfigError(f"--max-wheel-speed: the {base.system} has no reaction wheels", parameter="max_wheel_speed")
+    duration = float(args.duration) if args.duration is not None else base.duration_s
+    if not duration > 0:
+        raise ConfigError(f"--duration = {duration}: must be > 0", parameter="duration")
+    space = load_space(args.space, base.controller_values) if args.space else default_space(base.controller_values)
+    spec = load_spec(args.scenarios) if args.scenarios else ScenarioSpec()
+    if args.n_scenarios is not None:
+        if args.n_scenarios < 1:
+            raise ConfigError(f"--n-scenarios = {args.n_scenarios}: must be >= 1", parameter="n_scenarios")
+        spec = replace(spec, count=args.n_scenarios)
+    obj = ObjectiveSettings(objective=args.objective, quantile=args.quantile, time_weight=args.time_weight,
+                            max_wheel_speed=args.max_wheel_speed, max_command=args.max_command,
+                            max_tail=args.max_tail, prune_factor=args.prune_factor)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    storage = args.storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    name = args.study or f"escvs-{Path(configs[0]).stem}-{args.objective}"
+    return TuneSettings(configs=configs, space=space.describe(), scenarios=spec, objective=obj, duration_s=duration,
+                        study_name=name, storage=storage, sampler=args.sampler, seed=args.seed), out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``escvs-tune``; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+    from ..errors import ConfigError
+    from ..tuning.report import write_outputs
+    from ..tuning.study import Problem, open_study, run
+
+    command = [PROG, *(argv if argv is not None else sys.argv[1:])]
+    try:
+        settings, out = _settings(args)
+        Problem.build(settings)      # scenario errors (e.g. an unknown plant parameter) fail here
+        if args.report_only:
+            study, wall, n_new = open_study(settings), 0.0, 0
+        else:
+            res = run(settings, args.trials, args.jobs, args.timeout, progress=not args.no_progress)
+            study, wall, n_new = res["study"], res["wall_s"], res["n_new"]
+        summary = write_outputs(out, study, settings, command=command, wall_s=wall, n_new=n_new)
+    except ConfigError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    except OSError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    print(f"{PROG}: study '{settings.study_name}': {summary['n_trials']} trials "
+          f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); {n_new} new in {wall:.1f} s")
+    if not summary["feasible"]:
+        print(f"{PROG}: no feasible trial yet; see {out / 'report.md'}")
+        return EXIT_INFEASIBLE
+    print(f"  best trial {summary['best_trial']}: {', '.join(f'{v:.4g}' for v in summary['values'])}")
+    for label, a in summary["per_set"].items():
+        print(f"  {label}: worst J_tail_mean/J0 = {a['tail_worst']:.4g}, worst t_1pct = {a['t1pct_worst']}"
+              + (f", worst wheel peak = {a['wheel_worst']:.4g} rad/s" if "wheel_worst" in a else ""))
+    print(f"  wrote {out / 'best.yaml'}, {out / 'report.md'}, {out / 'trials.csv'}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""One trial: run the scenario batch with the offline simulator and score it.
+
+Every run goes through :func:`escvs_ros.sim.simulate` (the compiled closed loop that
+``escvs-sim`` runs), so the metrics of a trial are exactly those ``escvs-sim`` reports for the
+same files. Scores, over the batch, with ``Q`` the ``quantile`` (1.0: worst case):
+
+* ``tail`` (default): ``Q(J_tail_mean/J0 + time_weight * t_10pct/duration)`` (``t_10pct`` never
+  reached counts as 2 * duration);
+* ``t1pct``: ``Q(t_1pct)`` [s] (never reached: 2 * duration);
+* ``multi``: the pair ``(Q(t_1pct), Q(J_tail_mean/J0))``, both minimised (Pareto front).
+
+Constraints (feasible when <= 0; Optuna constraints, not penalties): peak wheel speed
+(satellite), peak |command| per axis, and ``Q(J_tail_mean/J0)``, each against its limit.
+A run whose J leaves ``prune_factor * J0`` or whose plant stops makes the trial hopeless.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..sim import Experiment, simulate
+from .scenarios import Scenario
+
+OBJECTIVES = ("tail", "t1pct", "multi")
+
+
+@dataclass(frozen=True)
+class ObjectiveSettings:
+    """What a trial minimises and what it must satisfy."""
+
+    objective: str = "tail"
+    quantile: float = 1.0
+    time_weight: float = 0.02
+    max_wheel_speed: float | None = None     # [rad/s], satellite only
+    max_command: float | None = None         # [N or N m], every published axis
+    max_tail: float | None = None            # on Q(J_tail_mean / J0)
+    prune_factor: float = 10.0               # J > prune_factor * J0 in a run: hopeless
+
+    def describe(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+    @property
+    def n_objectives(self) -> int:
+        return 2 if self.objective == "multi" else 1
+
+    @property
+    def directions(self) -> list[str]:
+        return ["minimize"] * self.n_objectives
+
+    def constraint_names(self) -> list[str]:
+        out = []
+        if self.max_wheel_speed is not None:
+            out.append("wheel_speed_peak")
+        if self.max_command is not None:
+            out.append("command_peak")
+        if self.max_tail is not None:
+            out.append("tail")
+        return out
+
+
+def run_metrics(exp: Experiment, record_every: int = 1) -> dict[str, Any]:
+    """Simulate one run and return the metrics the tuner uses (plus escvs-sim's own)."""
+    r = simulate(exp, record_every=record_every)
+    m = r.metrics()
+    J = r.J
+    finite = bool(J.size and np.all(np.isfinite(J)))
+    j0 = m["J0"]
+    out: dict[str, Any] = {
+        "J0": j0, "t_10pct_s": m["t_10pct_s"], "t_1pct_s": m["t_1pct_s"],
+        "J_tail_mean": m["J_tail_mean"], "J_tail_max": m["J_tail_max"], "J_final": m["J_final"],
+        "uhat_peak": m["uhat_peak"], "completed": r.completed, "error": r.error, "finite": finite,
+        "J_peak_over_J0": float(np.max(J) / j0) if finite and j0 else math.inf,
+        "command_peak_max": max(m["command_peak"].values()) if m["command_peak"] else 0.0,
+    }
+    ok = finite and r.completed and j0 and out["J_tail_mean"] is not None and math.isfinite(out["J_tail_mean"])
+    out["tail_over_J0"] = float(out["J_tail_mean"] / j0) if ok else math.inf
+    if exp.system == "satellite" and len(r.x):
+        idx = [r.state_names.index(n) for n in ("Wrw_x", "Wrw_y", "Wrw_z")]
+        out["wheel_speed_peak"] = float(np.max(np.abs(r.x[:, idx])))
+    return out
+
+
+def quantile(values: Sequence[float], q: float) -> float:
+    """``q``-quantile (linear interpolation; inf propagates as the upper values)."""
+    a = np.sort(np.asarray(values, dtype=np.float64))
+    if q >= 1.0:
+        return float(a[-1])
+    a = np.where(np.isfinite(a), a, 1e300)
+    v = float(np.quantile(a, q))
+    return math.inf if v >= 1e300 else v
+
+
+def _t(v: float | None, duration: float) -> float:
+    return 2.0 * duration if v is None else float(v)
+
+
+def run_score(m: Mapping[str, Any], s: ObjectiveSettings, duration: float) -> float:
+    """Score of one run for the single objectives (lower is better)."""
+    if s.objective == "t1pct":
+        return _t(m["t_1pct_s"], duration) if math.isfinite(m["tail_over_J0"]) else math.inf
+    return m["tail_over_J0"] + s.time_weight * _t(m["t_10pct_s"], duration) / duration
+
+
+def is_hopeless(m: Mapping[str, Any], s: ObjectiveSettings) -> bool:
+    """J left prune_factor * J0, went non-finite, or the plant stopped."""
+    return (not m["completed"]) or (not m["finite"]) or m["J_peak_over_J0"] > s.prune_factor
+
+
+def aggregate(per_run: Sequence[Mapping[str, Any]], s: ObjectiveSettings, duration: float) -> dict[str, Any]:
+    """Batch summary: objective value(s), constraint values and the headline figures."""
+    q = s.quantile
+    tails = [m["tail_over_J0"] for m in per_run]
+    t1 = [_t(m["t_1pct_s"], duration) for m in per_run]
+    t10 = [_t(m["t_10pct_s"], duration) for m in per_run]
+    agg: dict[str, Any] = {
+        "tail_q": quantile(tails, q), "tail_worst": max(tails), "tail_max_worst": max(
+            (m["J_tail_max"] / m["J0"]) if m["finite"] and m["J0"] else math.inf for m in per_run),
+        "t1pct_q": quantile(t1, q), "t1pct_worst": max(t1), "t10pct_q": quantile(t10, q),
+        "command_peak_worst": max(m["command_peak_max"] for m in per_run),
+    }
+    if all("wheel_speed_peak" in m for m in per_run):
+        agg["wheel_speed_peak_worst"] = max(m["wheel_speed_peak"] for m in per_run)
+    if s.objective == "multi":
+        values = [agg["t1pct_q"], agg["tail_q"]]
+    else:
+        values = [quantile([run_score(m, s, duration) for m in per_run], q)]
+    cons = []
+    if s.max_wheel_speed is not None:
+        cons.append(agg.get("wheel_speed_peak_worst", 0.0) - s.max_wheel_speed)
+    if s.max_command is not None:
+        cons.append(agg["command_peak_worst"] - s.max_command)
+    if s.max_tail is not None:
+        cons.append(agg["tail_q"] - s.max_tail)
+    # Optuna needs finite numbers: cap
+    agg["values"] = [min(float(v), 1e12) for v in values]
+    agg["constraints"] = [min(float(c), 1e12) for c in cons]
+    agg["feasible"] = all(c <= 0.0 for c in cons)
+    return agg
+
+
+def experiment_for(base: Experiment, controller: Mapping[str, Any], sc: Scenario, duration_s: float,
+                   noise_distribution: str) -> Experiment:
+    """The experiment of one scenario with the controller overrides (same as ``escvs-sim
+    best.yaml scenario.yaml``)."""
+    return base.with_overrides(duration_s=duration_s, delay_s=sc.delay_s, noise_std=sc.noise_std, seed=sc.seed,
+                               noise_distribution=noise_distribution, controller=dict(controller),
+                               plant={**dict(sc.plant), "duration_s": float(duration_s)})

@@ -1,0 +1,333 @@
+"""Outputs of ``escvs-tune`` in DIR: best.yaml, scenario files, trials.csv, report.md, PNGs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shlex
+import sys
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from ..averaging import linearise_at_optimum
+from ..config import load_params_files
+from ..controller_config import NODE_NAME as CONTROLLER_NODE
+from ..sim import Experiment, simulate
+from .scenarios import write_scenario_file
+from .study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
+
+#: Keys of escvs-sim's metrics.json that the report quotes (and the tests compare exactly).
+SIM_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
+
+
+def _num(v: Any, nd: int = 3) -> str:
+    if v is None:
+        return "never"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.{nd}g}" if math.isfinite(v) else "inf"
+    return str(v)
+
+
+def best_params_doc(configs: Sequence[str], controller: Mapping[str, Any]) -> dict[str, Any]:
+    """The merged params document of ``configs`` with the controller values replaced."""
+    sections = load_params_files(configs)
+    doc: dict[str, Any] = {}
+    for node, params in sections.items():
+        key = "/**" if node == "*" else node
+        doc[key] = {"ros__parameters": dict(params)}
+    doc.setdefault(CONTROLLER_NODE, {"ros__parameters": {}})
+    doc[CONTROLLER_NODE]["ros__parameters"].update({k: v for k, v in controller.items()})
+    return doc
+
+
+def write_best_yaml(path: Path, configs: Sequence[str], controller: Mapping[str, Any], header: Sequence[str]) -> Path:
+    doc = best_params_doc(configs, controller)
+    text = "".join(f"# {h}\n" for h in header) + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    path.write_text(text)
+    return path
+
+
+def write_trials_csv(path: Path, study, settings: TuneSettings) -> Path:
+    """One row per trial: number, state, values, params, headline attributes."""
+    trials = study.get_trials(deepcopy=False)
+    pnames = sorted({k for t in trials for k in t.params})
+    nobj = settings.objective.n_objectives
+    vnames = ["value"] if nobj == 1 else ["t1pct_q_s", "tail_q"]
+    attrs = ["feasible", "tail_worst", "tail_max_worst", "t1pct_worst", "t10pct_q", "wheel_speed_peak_worst",
+             "command_peak_worst", "wall_s", "pruned_reason"]
+    cons = [f"constraint_{c}" for c in settings.objective.constraint_names()]
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["number", "state", *vnames, *pnames, *attrs, *cons, "datetime_start", "duration_s"])
+        for t in trials:
+            vals = list(t.values) if t.values is not None else [""] * nobj
+            dur = (t.datetime_complete - t.datetime_start).total_seconds() if t.datetime_complete and t.datetime_start else ""
+            c = t.user_attrs.get("constraints") or [""] * len(cons)
+            w.writerow([t.number, t.state.name, *vals, *[t.params.get(p, "") for p in pnames],
+                        *[t.user_attrs.get(a, "") for a in attrs], *c,
+                        t.datetime_start.isoformat() if t.datetime_start else "", dur])
+    return path
+
+
+def _plots(out: Path, study, settings: TuneSettings) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+
+    written = []
+    trials = study.get_trials(deepcopy=False)
+    done = [t for t in trials if t.state == optuna.trial.TrialState.COMPLETE]
+    # history
+    fig, ax = plt.subplots(figsize=(7, 4))
+    nobj = settings.objective.n_objectives
+    for feas, col, lab in ((True, "tab:blue", "feasible"), (False, "tab:red", "infeasible")):
+        pts = [(t.number, t.values[0]) for t in done if bool(t.user_attrs.get("feasible")) == feas]
+        if pts:
+            ax.scatter(*zip(*pts), s=12, c=col, label=lab)
+    pr = [t.number for t in trials if t.state == optuna.trial.TrialState.PRUNED]
+    if pr:
+        for n in pr:
+            ax.axvline(n, color="0.85", lw=0.6, zorder=0)
+    fe = sorted((t for t in done if t.user_attrs.get("feasible")), key=lambda t: t.number)
+    if fe:
+        best, xs, ys = math.inf, [], []
+        for t in fe:
+            best = min(best, t.values[0])
+            xs.append(t.number)
+            ys.append(best)
+        ax.step(xs, ys, where="post", color="k", label="best feasible")
+    if any(t.values[0] > 0 for t in done):
+        ax.set_yscale("log")
+    ax.set_xlabel("trial (grey lines: pruned)")
+    ax.set_ylabel("objective" if nobj == 1 else "t_1pct quantile [s]")
+    ax.set_title(f"optimisation history: {settings.study_name}")
+    if done:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    p = out / "history.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    written.append(p)
+    # importances
+    try:
+        from optuna.importance import get_param_importances
+
+        imp = get_param_importances(study, target=(lambda t: t.values[0]) if nobj > 1 else None)
+    except Exception:  # noqa: BLE001 - too few trials or a single parameter
+        imp = {}
+    if imp:
+        fig, ax = plt.subplots(figsize=(6, 0.5 + 0.4 * len(imp)))
+        names = list(imp)[::-1]
+        ax.barh(names, [imp[n] for n in names])
+        ax.set_xlabel("importance (PED-ANOVA, first objective)")
+        fig.tight_layout()
+        p = out / "importances.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+    if nobj > 1 and done:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        feas = feasible_complete(study)
+        front = pareto_front(feas)
+        ax.scatter([t.values[0] for t in done], [t.values[1] for t in done], s=10, c="0.7", label="trials")
+        if front:
+            fs = sorted(front, key=lambda t: t.values[0])
+            ax.plot([t.values[0] for t in fs], [t.values[1] for t in fs], "o-", c="tab:red", label="Pareto front (feasible)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("t_1pct quantile over the batch [s]")
+        ax.set_ylabel("J_tail_mean / J0 quantile")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = out / "pareto.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+    return written
+
+
+def _j_plot(out: Path, problem: Problem, sets: Mapping[str, Mapping[str, Any]]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 4), sharey=True, squeeze=False)
+    for ax, (label, ctl) in zip(axes[0], sets.items()):
+        for sc in problem.scenarios:
+            r = simulate(problem.experiment(ctl, sc), record_every=10)
+            ax.semilogy(r.t, np.maximum(r.J / r.J[0], 1e-12), lw=0.7)
+        ax.set_title(label)
+        ax.set_xlabel("t [s]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("J / J0 (every scenario)")
+    fig.tight_layout()
+    p = out / "best_J.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def _eig_row(exp: Experiment) -> dict[str, Any]:
+    try:
+        return linearise_at_optimum(exp).summary()
+    except Exception as exc:  # noqa: BLE001 - reported, not fatal
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _eig_text(s: Mapping[str, Any]) -> str:
+    if "error" in s:
+        return s["error"]
+    return ", ".join(f"{a:.4g}{'+' if b >= 0 else '-'}{abs(b):.4g}j" if abs(b) > 1e-12 else f"{a:.4g}"
+                     for a, b in s["eigenvalues"])
+
+
+def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence[str], wall_s: float,
+                  n_new: int, variants: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """Write every output; returns a summary (best trial, paths, feasibility)."""
+    import optuna
+
+    problem = Problem.build(settings)
+    out.mkdir(parents=True, exist_ok=True)
+    sdir = out / "scenarios"
+    sdir.mkdir(exist_ok=True)
+    plant_node = problem.base.plant_cls.NODE_NAME
+    sfiles = [write_scenario_file(sdir / f"s{sc.index:02d}.yaml", sc, plant_node, settings.duration_s,
+                                  problem.noise_distribution) for sc in problem.scenarios]
+    written: list[Path] = [write_trials_csv(out / "trials.csv", study, settings)]
+    written += _plots(out, study, settings)
+    trials = study.get_trials(deepcopy=False)
+    states = {s.name: sum(1 for t in trials if t.state == s) for s in optuna.trial.TrialState}
+    best = pick_best(study, settings)
+    summary: dict[str, Any] = {"n_trials": len(trials), "states": {k: v for k, v in states.items() if v},
+                               "best_trial": None, "feasible": best is not None}
+    if best is None:   # no feasible trial: report the least violating one, but write no best.yaml
+        lines = [f"# escvs-tune report: {settings.study_name}", "", f"{len(trials)} trials, none feasible "
+                 "(every completed trial violates a constraint or all were pruned). No best.yaml written.", ""]
+        (out / "report.md").write_text("\n".join(lines))
+        return summary
+    controller = dict(best.user_attrs["controller"])
+    header = [f"escvs-tune: trial {best.number} of study '{settings.study_name}' ({settings.storage}),",
+              f"  objective '{settings.objective.objective}' = {', '.join(f'{v:.6g}' for v in best.values)} "
+              f"(quantile {settings.objective.quantile:g} over {len(problem.scenarios)} scenarios, {settings.duration_s:g} s runs),",
+              f"  constraints: {', '.join(settings.objective.constraint_names()) or 'none'}; from "
+              f"{', '.join(settings.configs)}; {len(trials)} trials.",
+              f"  command: {' '.join(shlex.quote(c) for c in command)}",
+              "  tuned: " + ", ".join(f"{k} = {v!r}" for k, v in controller.items()),
+              "  rerun one scenario: escvs-sim best.yaml scenarios/sNN.yaml --out DIR"]
+    bpath = write_best_yaml(out / "best.yaml", settings.configs, controller, header)
+    written.append(bpath)
+    # rerun the best set from best.yaml + scenario files (what escvs-sim runs) and the paper's values
+    sets: dict[str, Mapping[str, Any]] = {"config (paper)": {}, "tuned": controller}
+    for name, ctl in (variants or {}).items():
+        sets[name] = ctl
+    per_set: dict[str, list[dict[str, Any]]] = {}
+    for label, ctl in sets.items():
+        rows = []
+        for sc, sf in zip(problem.scenarios, sfiles):
+            files = [str(bpath), str(sf)] if label == "tuned" else [*settings.configs, str(sf)]
+            exp = Experiment.from_files(files)
+            if label not in ("tuned", "config (paper)"):
+                exp = exp.with_overrides(controller=ctl)
+            r = simulate(exp, record_every=settings.record_every)
+            m = r.metrics()
+            row = {k: m[k] for k in SIM_KEYS}
+            row["completed"] = r.completed
+            row["tail_over_J0"] = (m["J_tail_mean"] / m["J0"]) if r.completed and m["J_tail_mean"] is not None and math.isfinite(m["J_tail_mean"]) else math.inf
+            if exp.system == "satellite" and len(r.x):
+                idx = [r.state_names.index(n) for n in ("Wrw_x", "Wrw_y", "Wrw_z")]
+                row["wheel_speed_peak"] = float(np.max(np.abs(r.x[:, idx])))
+            row["scenario_file"] = str(sf.relative_to(out))
+            rows.append(row)
+        per_set[label] = rows
+    lin = {label: _eig_row(Experiment.from_files([str(bpath)]) if label == "tuned" else
+                           Experiment.from_files(list(settings.configs)).with_overrides(controller=ctl or None))
+           for label, ctl in sets.items()}
+    written.append(_j_plot(out, problem, sets))
+    metrics_doc = {"study": settings.study_name, "storage": settings.storage, "best_trial": best.number,
+                   "values": list(best.values), "controller": controller,
+                   "scenarios": [{"index": sc.index, "label": sc.label(), "file": str(sf.relative_to(out))}
+                                 for sc, sf in zip(problem.scenarios, sfiles)],
+                   "metrics": per_set, "eigenvalues": lin, "trial_runs": best.user_attrs.get("runs")}
+    (out / "best_metrics.json").write_text(json.dumps(metrics_doc, indent=1, default=lambda o: None))
+    written.append(out / "best_metrics.json")
+    summary.update(best_trial=best.number, values=list(best.values), controller=controller, best_yaml=str(bpath),
+                   per_set={k: _agg(v) for k, v in per_set.items()})
+    # report.md
+    walls = [t.user_attrs.get("wall_s") for t in trials if t.user_attrs.get("wall_s")]
+    L = [f"# escvs-tune report: {settings.study_name}", "",
+         f"Command: `{' '.join(shlex.quote(c) for c in command)}`", "",
+         f"- config: {', '.join(settings.configs)} ({problem.base.system}); storage `{settings.storage}`",
+         f"- trials: {len(trials)} in the study ({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); "
+         f"{n_new} in this run, wall time {wall_s:.1f} s"
+         + (f" ({wall_s / n_new:.2f} s per trial)" if n_new else ""),
+         f"- simulation time per trial (batch of {len(problem.scenarios)} runs of {settings.duration_s:g} s): "
+         + (f"median {np.median(walls):.2f} s" if walls else "n/a"),
+         f"- objective: `{settings.objective.objective}`, quantile {settings.objective.quantile:g}, "
+         f"time weight {settings.objective.time_weight:g}; constraints: "
+         + (", ".join(f"{n} <= {v}" for n, v in (("wheel speed", settings.objective.max_wheel_speed),
+                                                  ("|command|", settings.objective.max_command),
+                                                  ("J_tail_mean/J0 quantile", settings.objective.max_tail)) if v is not None) or "none"),
+         f"- best trial: {best.number}, value(s) {', '.join(f'{v:.4g}' for v in best.values)}", "",
+         "## Search space", "", "| parameter | kind | range / choices | config value | best |", "|---|---|---|---|---|"]
+    for d in problem.space.dims:
+        rng = (", ".join(map(str, d.choices)) if d.kind == "categorical" else
+               f"{d.low:.4g} .. {d.high:.4g}{' (log)' if d.log else ''}")
+        base_v = problem.base.controller_values.get(d.name)
+        L.append(f"| {d.name} | {d.kind} | {rng} | {base_v} | {best.params.get(d.optuna_name)!r} |")
+    L += ["", "## Scenario batch", "", f"{json.dumps(settings.scenarios.describe())}", "",
+          "| # | scenario | file |", "|---|---|---|"]
+    for sc, sf in zip(problem.scenarios, sfiles):
+        L.append(f"| {sc.index} | {sc.label()} | `{sf.relative_to(out)}` |")
+    L += ["", "## Metrics per scenario", "",
+          "Each row is `escvs-sim <params> scenarios/sNN.yaml` (tuned: `best.yaml`; config: the input config).", ""]
+    sat = problem.base.system == "satellite"
+    head = "| set | # | t_10pct [s] | t_1pct [s] | J_tail_mean/J0 | J_tail_max/J0 | J_final/J0 | uhat_peak |" + (" wheel peak [rad/s] |" if sat else "")
+    L += [head, "|" + "---|" * (head.count("|") - 1)]
+    for label, rows in per_set.items():
+        for r in rows:
+            j0 = r["J0"]
+            L.append(f"| {label} | {r['scenario_file'][-7:-5]} | {_num(r['t_10pct_s'])} | {_num(r['t_1pct_s'])} | "
+                     f"{_num(r['tail_over_J0'])} | {_num(r['J_tail_max'] / j0 if r['J_tail_max'] is not None else None)} | "
+                     f"{_num(r['J_final'] / j0 if r['J_final'] is not None else None)} | {_num(r['uhat_peak'])} |"
+                     + (f" {_num(r.get('wheel_speed_peak'))} |" if sat else ""))
+    L += ["", "Over the batch (worst case):", "",
+          "| set | worst J_tail_mean/J0 | worst t_1pct [s] | worst t_10pct [s] | runs with J < 1 % J0 reached |" + (" worst wheel peak [rad/s] |" if sat else ""),
+          "|---|---|---|---|---|" + ("---|" if sat else "")]
+    for label, rows in per_set.items():
+        a = _agg(rows)
+        L.append(f"| {label} | {_num(a['tail_worst'])} | {_num(a['t1pct_worst'])} | {_num(a['t10pct_worst'])} | "
+                 f"{a['n_reached_1pct']}/{len(rows)} |" + (f" {_num(a.get('wheel_worst'))} |" if sat else ""))
+    L += ["", "## Averaged (VOC) system at the optimum", "", "| set | eigenvalues | zero | unstable |", "|---|---|---|---|"]
+    for label, s in lin.items():
+        L.append(f"| {label} | {_eig_text(s)} | {s.get('n_zero', '-')} | {s.get('n_unstable', '-')} |")
+    L += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in written if p.suffix == ".png"]
+    L += ["", f"Files: {', '.join(p.name for p in written)}, scenarios/*.yaml", ""]
+    (out / "report.md").write_text("\n".join(L))
+    summary["written"] = [str(p) for p in written] + [str(out / "report.md")]
+    return summary
+
+
+def _agg(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    dur_never = math.inf
+    t1 = [r["t_1pct_s"] if r["t_1pct_s"] is not None else dur_never for r in rows]
+    t10 = [r["t_10pct_s"] if r["t_10pct_s"] is not None else dur_never for r in rows]
+    a = {"tail_worst": max(r["tail_over_J0"] for r in rows), "t1pct_worst": max(t1), "t10pct_worst": max(t10),
+         "n_reached_1pct": sum(1 for r in rows if r["t_1pct_s"] is not None)}
+    if all("wheel_speed_peak" in r for r in rows):
+        a["wheel_worst"] = max(r["wheel_speed_peak"] for r in rows)
+    a["t1pct_worst"] = None if not math.isfinite(a["t1pct_worst"]) else a["t1pct_worst"]
+    a["t10pct_worst"] = None if not math.isfinite(a["t10pct_worst"]) else a["t10pct_worst"]
+    return a
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("use escvs-tune")

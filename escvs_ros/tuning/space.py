@@ -1,0 +1,257 @@
+"""Search space of the tuner, derived from the controller's parameter schema.
+
+A dimension names a controller parameter of :data:`escvs_ros.controller_config.CONTROLLER_SCHEMA`.
+
+* a ``double`` parameter is searched in ``[low, high]`` (absolute values), or, with
+  ``relative: true``, as a factor of the config's value;
+* a ``double_array`` parameter (``C``, ``A``, ...) is searched as one common factor of the
+  config's array (``relative`` is implied): the Optuna parameter is ``<name>_scale``;
+* a ``bool`` or ``string`` parameter (or any parameter with ``choices``) is categorical.
+
+The default space (:func:`default_space`) lists the law parameters the schema offers, with
+ranges chosen from the config's own values (:data:`DEFAULT_RULES`); a law option that the
+schema gains later is tuned as soon as a rule with its name is added there, or by naming it in
+a ``--space`` file::
+
+    params:
+      k:     {low: 0.1, high: 100.0, log: true}
+      omega: {low: 10.0, high: 300.0, log: true}
+      A:     {low: 0.1, high: 10.0, log: true}      # factor of the config's A
+      e:     {low: 0.0, high: 20.0}
+      hold_compensation: {choices: [true, false]}
+
+``C`` is not in the default space: only the product k*C shapes the trajectory
+((k, C) -> (lk, C/l) gives the same run), so tuning both is one knob twice.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from ..controller_config import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
+from ..errors import ConfigError
+
+#: Controller parameters that are never tuned (wiring, topics, safety, diagnostics, initial states).
+NOT_TUNABLE = frozenset({
+    "axes", "input_scale", "rate_hz", "trigger", "command_type", "frame_id", "j_topic", "command_topic",
+    "j_timeout_s", "timeout_action", "start_enabled", "diagnostics_period_s", "h0", "uhat0",
+}) | frozenset(n for n in CONTROLLER_SCHEMA.names if n.startswith("diag_"))
+
+_KEYS = {"low", "high", "log", "relative", "choices"}
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One searched parameter.
+
+    Attributes:
+        name: controller parameter name (schema name).
+        kind: ``float`` (absolute value), ``scale`` (factor of the config's value or array) or
+            ``categorical``.
+        low, high: bounds (value or factor).
+        log: sample on a log scale.
+        choices: categorical values.
+    """
+
+    name: str
+    kind: str
+    low: float = 0.0
+    high: float = 0.0
+    log: bool = False
+    choices: tuple[Any, ...] = ()
+
+    @property
+    def optuna_name(self) -> str:
+        """Name of the Optuna parameter (``<name>_scale`` for factors)."""
+        return f"{self.name}_scale" if self.kind == "scale" else self.name
+
+    def describe(self) -> dict[str, Any]:
+        """Plain-dict form (stored in the study, written in the report)."""
+        d: dict[str, Any] = {"kind": self.kind}
+        if self.kind == "categorical":
+            d["choices"] = list(self.choices)
+        else:
+            d.update(low=self.low, high=self.high, log=self.log)
+        return d
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """The dimensions of a study plus the config values they apply to."""
+
+    dims: tuple[Dimension, ...]
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(d.name for d in self.dims)
+
+    def describe(self) -> dict[str, Any]:
+        return {d.name: d.describe() for d in self.dims}
+
+    def suggest(self, trial: Any) -> dict[str, Any]:
+        """Optuna parameters of ``trial`` (``{optuna_name: value}``)."""
+        out: dict[str, Any] = {}
+        for d in self.dims:
+            if d.kind == "categorical":
+                out[d.optuna_name] = trial.suggest_categorical(d.optuna_name, list(d.choices))
+            else:
+                out[d.optuna_name] = trial.suggest_float(d.optuna_name, d.low, d.high, log=d.log)
+        return out
+
+    def controller_values(self, base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
+        """Controller overrides for Optuna ``params`` applied to the config values ``base``.
+
+        ``e`` below the schema's 1e-3 floor maps to 0 (filter off).
+        """
+        resolved = CONTROLLER_SCHEMA.resolve(base)
+        out: dict[str, Any] = {}
+        for d in self.dims:
+            v = params[d.optuna_name]
+            if d.kind == "categorical":
+                out[d.name] = v
+            elif d.kind == "scale":
+                b = resolved[d.name]
+                out[d.name] = [float(x) * float(v) for x in b] if isinstance(b, list) else float(b) * float(v)
+            else:
+                out[d.name] = float(v)
+            if d.name == "e" and out[d.name] < 1e-3:
+                out[d.name] = 0.0
+        return out
+
+
+def _spec_or_error(name: str, where: str):
+    if name not in CONTROLLER_SCHEMA.names:
+        tunable = ", ".join(n for n in CONTROLLER_SCHEMA.names if n not in NOT_TUNABLE)
+        raise ConfigError(f"{where}: unknown controller parameter '{name}' (tunable: {tunable})", parameter=name)
+    if name in NOT_TUNABLE:
+        raise ConfigError(f"{where}: parameter '{name}' is not tunable (wiring, safety or initial state)",
+                          parameter=name)
+    return CONTROLLER_SCHEMA.spec(name)
+
+
+def _omega_max(base: Mapping[str, Any]) -> float:
+    rate = float(CONTROLLER_SCHEMA.resolve(base)["rate_hz"])
+    return 2.0 * math.pi * rate / MIN_SAMPLES_PER_DITHER_PERIOD
+
+
+def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any], *, where: str) -> Dimension:
+    """Build and check one dimension from a space-file entry."""
+    spec = _spec_or_error(name, where)
+    if not isinstance(entry, Mapping):
+        raise ConfigError(f"{where}: entry of '{name}' must be a mapping (low/high/log/relative or choices), "
+                          f"got {entry!r}", parameter=name)
+    bad = sorted(set(entry) - _KEYS)
+    if bad:
+        raise ConfigError(f"{where}: parameter '{name}': unknown key(s) {', '.join(bad)} "
+                          f"(allowed: {', '.join(sorted(_KEYS))})", parameter=name)
+    if "choices" in entry:
+        ch = entry["choices"]
+        if not isinstance(ch, (list, tuple)) or not ch:
+            raise ConfigError(f"{where}: parameter '{name}': choices must be a non-empty list", parameter=name)
+        for c in ch:   # each choice must be a valid value of the parameter
+            try:
+                spec.coerce(c, node=NODE_NAME)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: parameter '{name}': choice {c!r} is invalid: {exc}",
+                                  parameter=name) from None
+        return Dimension(name, "categorical", choices=tuple(ch))
+    if spec.kind not in ("double", "double_array"):
+        raise ConfigError(f"{where}: parameter '{name}' is a {spec.kind}: give 'choices'", parameter=name)
+    for key in ("low", "high"):
+        if key not in entry:
+            raise ConfigError(f"{where}: parameter '{name}': '{key}' is required", parameter=name)
+        v = entry[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise ConfigError(f"{where}: parameter '{name}': {key} = {v!r} is not a finite number", parameter=name)
+    low, high = float(entry["low"]), float(entry["high"])
+    log = bool(entry.get("log", False))
+    if not low < high:
+        raise ConfigError(f"{where}: parameter '{name}': low = {low!r} must be < high = {high!r}", parameter=name)
+    if log and low <= 0.0:
+        raise ConfigError(f"{where}: parameter '{name}': log scale needs low > 0 (low = {low!r})", parameter=name)
+    relative = spec.kind == "double_array" or bool(entry.get("relative", False))
+    kind = "scale" if relative else "float"
+    if relative:
+        resolved = CONTROLLER_SCHEMA.resolve(base)
+        b = resolved.get(name)
+        if b is None or (isinstance(b, list) and not b) or (not isinstance(b, list) and not math.isfinite(b)):
+            raise ConfigError(f"{where}: parameter '{name}' is searched as a factor but the config has no "
+                              f"finite value for it ({b!r})", parameter=name)
+    else:  # absolute bounds must be allowed by the schema
+        for v in (low, high):
+            try:
+                spec.coerce(float(v), node=NODE_NAME)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: parameter '{name}': bound {v!r}: {exc}", parameter=name) from None
+    if name == "omega":
+        top = high * (float(CONTROLLER_SCHEMA.resolve(base)["omega"]) if relative else 1.0)
+        wmax = _omega_max(base)
+        if top > wmax * (1 + 1e-12):
+            raise ConfigError(f"{where}: parameter 'omega': high = {top:g} rad/s exceeds "
+                              f"2*pi*rate_hz/{MIN_SAMPLES_PER_DITHER_PERIOD} = {wmax:g} rad/s", parameter=name)
+    return Dimension(name, kind, low, high, log)
+
+
+#: Default range per law parameter, from its config value v (``None``: not in the default space).
+#: Each rule returns a space-file entry.
+DEFAULT_RULES: dict[str, Any] = {
+    "k": lambda v, base: {"low": v / 30.0, "high": v * 30.0, "log": True},
+    "omega": lambda v, base: {"low": v / 2.0, "high": min(v * 8.0, _omega_max(base)), "log": True},
+    "A": lambda v, base: {"low": 0.1, "high": 10.0, "log": True},
+    "e": lambda v, base: {"low": 0.0, "high": max(4.0 * v, 5.0)},
+}
+
+
+def default_space(base: Mapping[str, Any]) -> SearchSpace:
+    """The default space for controller values ``base``: every :data:`DEFAULT_RULES` entry
+    whose parameter the schema declares."""
+    resolved = CONTROLLER_SCHEMA.resolve(base)
+    dims = []
+    for name, rule in DEFAULT_RULES.items():
+        if name not in CONTROLLER_SCHEMA.names:
+            continue
+        v = resolved[name]
+        entry = rule(v, base)
+        if entry is None:
+            continue
+        dims.append(make_dimension(name, entry, base, where="default space"))
+    return SearchSpace(tuple(dims))
+
+
+def load_space(path: str | Path, base: Mapping[str, Any]) -> SearchSpace:
+    """Read a ``--space`` YAML file (see the module docstring).
+
+    Raises:
+        ConfigError: naming the file and the bad parameter or key.
+    """
+    p = Path(path)
+    where = f"space file '{p}'"
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where} is not valid YAML: {exc}") from None
+    if not isinstance(doc, Mapping) or set(doc) - {"params"} or not isinstance(doc.get("params"), Mapping):
+        raise ConfigError(f"{where}: expected a mapping with one key 'params: {{name: {{low, high, log}}, ...}}'")
+    if not doc["params"]:
+        raise ConfigError(f"{where}: 'params' is empty")
+    dims = [make_dimension(str(n), e, base, where=where) for n, e in doc["params"].items()]
+    return SearchSpace(tuple(dims))
+
+
+def space_from_description(desc: Mapping[str, Mapping[str, Any]]) -> SearchSpace:
+    """Inverse of :meth:`SearchSpace.describe` (for workers that read it from the study)."""
+    dims = []
+    for name, d in desc.items():
+        if d["kind"] == "categorical":
+            dims.append(Dimension(name, "categorical", choices=tuple(d["choices"])))
+        else:
+            dims.append(Dimension(name, d["kind"], float(d["low"]), float(d["high"]), bool(d["log"])))
+    return SearchSpace(tuple(dims))
+
+
