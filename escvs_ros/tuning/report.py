@@ -120,6 +120,8 @@ def _plots(out: Path, study, settings: TuneSettings) -> list[Path]:
     try:
         from optuna.importance import get_param_importances
 
+        if len(done) < 8 or len(done[0].params) < 2:
+            raise ValueError("too few trials or parameters for importances")
         imp = get_param_importances(study, target=(lambda t: t.values[0]) if nobj > 1 else None)
     except Exception:  # noqa: BLE001 - too few trials or a single parameter
         imp = {}

@@ -137,7 +137,7 @@ def load_spec(path: str | Path) -> ScenarioSpec:
     except OSError as exc:
         raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{where} is not valid YAML: {exc}") from None
+        raise ConfigError(f"{where} is not valid YAML: {' '.join(str(exc).split())}") from None
     return spec_from_mapping(doc or {}, where=where)
 
 

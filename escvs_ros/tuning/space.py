@@ -17,7 +17,7 @@ a ``--space`` file::
       k:     {low: 0.1, high: 100.0, log: true}
       omega: {low: 10.0, high: 300.0, log: true}
       A:     {low: 0.1, high: 10.0, log: true}      # factor of the config's A
-      e:     {low: 0.0, high: 20.0}
+      e:     {low: -5.0, high: 20.0, zero_below: 0.001}   # below 0.001: e = 0 (filter off)
       hold_compensation: {choices: [true, false]}
 
 ``C`` is not in the default space: only the product k*C shapes the trajectory
@@ -42,7 +42,7 @@ NOT_TUNABLE = frozenset({
     "j_timeout_s", "timeout_action", "start_enabled", "diagnostics_period_s", "h0", "uhat0",
 }) | frozenset(n for n in CONTROLLER_SCHEMA.names if n.startswith("diag_"))
 
-_KEYS = {"low", "high", "log", "relative", "choices"}
+_KEYS = {"low", "high", "log", "relative", "choices", "zero_below"}
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,7 @@ class Dimension:
     high: float = 0.0
     log: bool = False
     choices: tuple[Any, ...] = ()
+    zero_below: float | None = None
 
     @property
     def optuna_name(self) -> str:
@@ -77,6 +78,8 @@ class Dimension:
             d["choices"] = list(self.choices)
         else:
             d.update(low=self.low, high=self.high, log=self.log)
+            if self.zero_below is not None:
+                d["zero_below"] = self.zero_below
         return d
 
 
@@ -105,7 +108,8 @@ class SearchSpace:
     def controller_values(self, base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
         """Controller overrides for Optuna ``params`` applied to the config values ``base``.
 
-        ``e`` below the schema's 1e-3 floor maps to 0 (filter off).
+        A value below the dimension's ``zero_below`` is written as 0 (the parameter's "off"
+        value, e.g. ``e = 0``: no high-pass filter).
         """
         resolved = CONTROLLER_SCHEMA.resolve(base)
         out: dict[str, Any] = {}
@@ -118,7 +122,7 @@ class SearchSpace:
                 out[d.name] = [float(x) * float(v) for x in b] if isinstance(b, list) else float(b) * float(v)
             else:
                 out[d.name] = float(v)
-            if d.name == "e" and out[d.name] < 1e-3:
+            if d.zero_below is not None and d.kind == "float" and out[d.name] < d.zero_below:
                 out[d.name] = 0.0
         return out
 
@@ -173,7 +177,13 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
         raise ConfigError(f"{where}: parameter '{name}': low = {low!r} must be < high = {high!r}", parameter=name)
     if log and low <= 0.0:
         raise ConfigError(f"{where}: parameter '{name}': log scale needs low > 0 (low = {low!r})", parameter=name)
+    zb = entry.get("zero_below")
+    if zb is not None and (isinstance(zb, bool) or not isinstance(zb, (int, float)) or not low <= float(zb) <= high):
+        raise ConfigError(f"{where}: parameter '{name}': zero_below = {zb!r} must be a number in [low, high]",
+                          parameter=name)
     relative = spec.kind == "double_array" or bool(entry.get("relative", False))
+    if relative and zb is not None:
+        raise ConfigError(f"{where}: parameter '{name}': zero_below applies to absolute values only", parameter=name)
     kind = "scale" if relative else "float"
     if relative:
         resolved = CONTROLLER_SCHEMA.resolve(base)
@@ -182,9 +192,11 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
             raise ConfigError(f"{where}: parameter '{name}' is searched as a factor but the config has no "
                               f"finite value for it ({b!r})", parameter=name)
     else:  # absolute bounds must be allowed by the schema
-        for v in (low, high):
+        for v in ((max(low, float(zb)), high) if zb is not None else (low, high)):
             try:
                 spec.coerce(float(v), node=NODE_NAME)
+                if zb is not None:
+                    spec.coerce(0.0, node=NODE_NAME)
             except ConfigError as exc:
                 raise ConfigError(f"{where}: parameter '{name}': bound {v!r}: {exc}", parameter=name) from None
     if name == "omega":
@@ -193,7 +205,7 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
         if top > wmax * (1 + 1e-12):
             raise ConfigError(f"{where}: parameter 'omega': high = {top:g} rad/s exceeds "
                               f"2*pi*rate_hz/{MIN_SAMPLES_PER_DITHER_PERIOD} = {wmax:g} rad/s", parameter=name)
-    return Dimension(name, kind, low, high, log)
+    return Dimension(name, kind, low, high, log, zero_below=None if zb is None else float(zb))
 
 
 #: Default range per law parameter, from its config value v (``None``: not in the default space).
@@ -202,7 +214,8 @@ DEFAULT_RULES: dict[str, Any] = {
     "k": lambda v, base: {"low": v / 30.0, "high": v * 30.0, "log": True},
     "omega": lambda v, base: {"low": v / 2.0, "high": min(v * 8.0, _omega_max(base)), "log": True},
     "A": lambda v, base: {"low": 0.1, "high": 10.0, "log": True},
-    "e": lambda v, base: {"low": 0.0, "high": max(4.0 * v, 5.0)},
+    # e: a quarter of the range means "filter off" (e = 0), the rest is e itself
+    "e": lambda v, base: {"low": -0.25 * max(4.0 * v, 5.0), "high": max(4.0 * v, 5.0), "zero_below": 1e-3},
 }
 
 
@@ -235,7 +248,7 @@ def load_space(path: str | Path, base: Mapping[str, Any]) -> SearchSpace:
     except OSError as exc:
         raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{where} is not valid YAML: {exc}") from None
+        raise ConfigError(f"{where} is not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(doc, Mapping) or set(doc) - {"params"} or not isinstance(doc.get("params"), Mapping):
         raise ConfigError(f"{where}: expected a mapping with one key 'params: {{name: {{low, high, log}}, ...}}'")
     if not doc["params"]:
@@ -251,7 +264,8 @@ def space_from_description(desc: Mapping[str, Mapping[str, Any]]) -> SearchSpace
         if d["kind"] == "categorical":
             dims.append(Dimension(name, "categorical", choices=tuple(d["choices"])))
         else:
-            dims.append(Dimension(name, d["kind"], float(d["low"]), float(d["high"]), bool(d["log"])))
+            dims.append(Dimension(name, d["kind"], float(d["low"]), float(d["high"]), bool(d["log"]),
+                                  zero_below=d.get("zero_below")))
     return SearchSpace(tuple(dims))
 
 

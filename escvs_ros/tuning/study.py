@@ -135,31 +135,29 @@ def make_objective(problem: Problem) -> Callable[[Any], Any]:
             trial.set_user_attr("pruned_reason", why[0] if why else "stopped")
             trial.set_user_attr("constraints", [big] * len(s.constraint_names()))
             trial.set_user_attr("feasible", False)
+            for name in s.constraint_names():
+                trial.set_constraint(name, big)
             raise optuna.TrialPruned(why[0] if why else "")
         agg = aggregate(runs, s, dur)
         for k, v in agg.items():
             if k not in ("values",):
                 trial.set_user_attr(k, v if not (isinstance(v, float) and not math.isfinite(v)) else big)
+        for name, v in zip(s.constraint_names(), agg["constraints"]):
+            trial.set_constraint(name, v)      # Optuna constraint: feasible when <= 0
         return agg["values"][0] if s.n_objectives == 1 else tuple(agg["values"])
 
     return objective
 
 
-def _constraints(trial) -> Sequence[float]:
-    return trial.user_attrs.get("constraints", [])
-
-
 def make_sampler(settings: TuneSettings, seed: int):
-    """Sampler with constraints (TPE by default)."""
+    """Sampler (TPE by default); constraints reach it through ``trial.set_constraint``."""
     import optuna
 
-    cf = _constraints if settings.objective.constraint_names() else None
     if settings.sampler == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if settings.sampler == "nsga2":
-        return optuna.samplers.NSGAIISampler(seed=seed, constraints_func=cf)
-    return optuna.samplers.TPESampler(seed=seed, constraints_func=cf, constant_liar=True,
-                                      multivariate=True, n_startup_trials=10)
+        return optuna.samplers.NSGAIISampler(seed=seed)
+    return optuna.samplers.TPESampler(seed=seed, constant_liar=True, multivariate=True, n_startup_trials=10)
 
 
 def make_pruner(settings: TuneSettings):

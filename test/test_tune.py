@@ -1,0 +1,237 @@
+"""escvs-tune: resumable Optuna studies, shared storage, best.yaml in the node and escvs-sim.
+
+Real studies (short runs, few trials) on real SQLite storage; the controller is the real node
+over DDS; escvs-sim is run on the written files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from std_msgs.msg import Float64
+from sensor_msgs.msg import JointState
+from geometry_msgs.msg import WrenchStamped
+
+from escvs_ros.cli import sim as sim_cli
+from escvs_ros.cli import tune
+from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
+from escvs_ros.tuning.report import SIM_KEYS
+
+REPO = Path(__file__).resolve().parent.parent
+QUAD = str(REPO / "config" / "quad.yaml")
+
+#: A narrow space around the paper's quadcopter values: short runs converge, so trials complete.
+SPACE = {"params": {"k": {"low": 3.0, "high": 5.0, "log": True}, "omega": {"low": 20.0, "high": 30.0},
+                    "A": {"low": 0.8, "high": 1.2}, "e": {"low": -1.0, "high": 6.0, "zero_below": 0.001}}}
+SHORT = ["--duration", "3", "--n-scenarios", "2", "--no-progress"]
+
+
+def _space(tmp_path: Path, doc=SPACE) -> Path:
+    p = tmp_path / "space.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+def _trials(db: Path) -> list[tuple[int, str]]:
+    """(number, state) of every trial in a SQLite study file, read with sqlite3 directly."""
+    con = sqlite3.connect(db)
+    try:
+        return sorted(con.execute("SELECT number, state FROM trials").fetchall())
+    finally:
+        con.close()
+
+
+def _one_error_line(err: str) -> str:
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_study_resumes_and_trial_count_adds_up(tmp_path):
+    out = tmp_path / "study"
+    args = [QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)), *SHORT]
+    assert tune.main(args) in (0, 1)
+    first = _trials(out / "study.db")
+    assert [n for n, _ in first] == [0, 1, 2]
+    assert tune.main(args) in (0, 1)
+    second = _trials(out / "study.db")
+    assert [n for n, _ in second] == list(range(6))
+    assert second[:3] == first                               # the earlier trials are kept as they were
+    assert all(s in ("COMPLETE", "PRUNED") for _, s in second)
+    rows = (out / "trials.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 6
+    # the second run did not replay the first one's samples (sampler seeded by the trial count)
+    import optuna
+    st = optuna.load_study(study_name="escvs-quad-tail", storage=f"sqlite:///{out / 'study.db'}")
+    params = [tuple(sorted(t.params.items())) for t in st.trials]
+    assert len(set(params)) == len(params)
+
+
+def test_changed_settings_refuse_to_continue_a_study(tmp_path, capsys):
+    out = tmp_path / "study"
+    base = [QUAD, "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), *SHORT]
+    assert tune.main(base) in (0, 1)
+    capsys.readouterr()
+    assert tune.main([*base, "--quantile", "0.9"]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "escvs-quad-tail" in line and "objective" in line
+    assert len(_trials(out / "study.db")) == 1
+
+
+def test_two_processes_share_one_sqlite_study(tmp_path):
+    """Two independent escvs-tune processes on one storage: every trial is kept once."""
+    out = tmp_path / "shared"
+    out.mkdir()
+    db = out / "study.db"
+    space = _space(tmp_path)
+    cmd = [sys.executable, "-m", "escvs_ros.cli.tune", QUAD, "--out", str(out), "--trials", "4",
+           "--space", str(space), "--storage", f"sqlite:///{db}", *SHORT]
+    # create the study first (as a first machine would), then two workers at once
+    assert subprocess.run([*cmd[:-len(SHORT)], "--trials", "0", *SHORT], capture_output=True).returncode in (0, 1)
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    try:
+        outs = [p.communicate(timeout=600) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    for p, (_, err) in zip(procs, outs):
+        assert p.returncode in (0, 1), err.decode()
+    trials = _trials(db)
+    assert [n for n, _ in trials] == list(range(8)), trials    # 4 + 4, no number lost or doubled
+    assert all(s in ("COMPLETE", "PRUNED") for _, s in trials)
+
+
+def test_jobs_2_runs_worker_processes_on_one_study(tmp_path):
+    out = tmp_path / "jobs"
+    rc = tune.main([QUAD, "--out", str(out), "--trials", "5", "--jobs", "2", "--space", str(_space(tmp_path)), *SHORT])
+    assert rc in (0, 1)
+    trials = _trials(out / "study.db")
+    assert [n for n, _ in trials] == list(range(5))
+    assert all(s in ("COMPLETE", "PRUNED") for _, s in trials)
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    """A short finished study with a best.yaml."""
+    tmp = tmp_path_factory.mktemp("tuned")
+    out = tmp / "out"
+    rc = tune.main([QUAD, "--out", str(out), "--trials", "4", "--space", str(_space(tmp)),
+                    "--duration", "4", "--n-scenarios", "3", "--no-progress"])
+    assert rc == 0
+    return out
+
+
+def test_best_yaml_reproduces_its_metrics_in_escvs_sim_exactly(tuned, tmp_path):
+    doc = json.loads((tuned / "best_metrics.json").read_text())
+    text = (tuned / "best.yaml").read_text()
+    assert text.startswith("# escvs-tune: trial ") and "rerun one scenario" in text
+    best = yaml.safe_load(text)["escvs_controller"]["ros__parameters"]
+    for k, v in doc["controller"].items():
+        assert best[k] == v
+    rows = doc["metrics"]["tuned"]
+    assert len(rows) == 3
+    for i, row in enumerate(rows):
+        d = tmp_path / f"sim{i}"
+        assert sim_cli.main([str(tuned / "best.yaml"), str(tuned / row["scenario_file"]), "--out", str(d),
+                             "--no-plots"]) == 0
+        m = json.loads((d / "metrics.json").read_text())
+        for k in SIM_KEYS:
+            assert m[k] == row[k], (i, k)
+        # and the values the study recorded for that trial during optimisation are the same
+        rec = doc["trial_runs"][i]
+        for k in ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak"):
+            assert rec[k] == m[k], (i, k)
+    # the report quotes these metrics and the averaged system's eigenvalues at the best set
+    rep = (tuned / "report.md").read_text()
+    assert "Averaged (VOC) system" in rep and "| tuned |" in rep
+    assert doc["eigenvalues"]["tuned"]["eigenvalues"]
+    for png in ("history.png", "best_J.png"):
+        assert (tuned / png).stat().st_size > 1000
+
+
+def test_best_yaml_loads_in_the_controller_node(tuned, spawn, ros_probe):
+    doc = json.loads((tuned / "best_metrics.json").read_text())
+    p = spawn.node("escvs_ros.nodes.controller", "--params-file", str(spawn.ns_params(tuned / "best.yaml")))
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    state = ros_probe.subscribe(JointState, "escvs_controller/state", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.spin_until(lambda: len(cmd) >= 5), spawn.stderr(p)
+    got = ros_probe.get_parameters("escvs_controller", list(doc["controller"]))
+    for k, v in doc["controller"].items():
+        assert got[k] == pytest.approx(v, rel=0, abs=0) if not isinstance(v, list) else list(got[k]) == v, k
+    # it runs: J in, a nonzero command out
+    for _ in range(60):
+        jpub.publish(Float64(data=0.05))
+        if ros_probe.spin_until(lambda: len(state) > 0 and any(
+                abs(m.wrench.torque.x) > 0 for m in cmd.msgs[-5:]), 0.5):
+            break
+    assert any(abs(m.wrench.torque.x) > 0 for m in cmd.msgs), spawn.stderr(p)
+    assert "error" not in spawn.stderr(p).lower()
+    assert spawn.stop(p) == 0
+
+
+@pytest.mark.parametrize("doc, words", [
+    ({"params": {"kk": {"low": 1.0, "high": 2.0}}}, ["'kk'", "unknown controller parameter"]),
+    ({"params": {"k": {"low": 1.0, "hi": 2.0}}}, ["'k'", "hi"]),
+    ({"params": {"k": {"low": 2.0, "high": 1.0}}}, ["'k'", "low"]),
+    ({"params": {"k": {"low": 0.0, "high": 1.0, "log": True}}}, ["'k'", "log"]),
+    ({"params": {"axes": {"choices": [["torque.x"]]}}}, ["'axes'", "not tunable"]),
+    ({"params": {"omega": {"low": 10.0, "high": 5000.0}}}, ["'omega'", "5000"]),
+    ({"k": {"low": 1.0}}, ["params"]),
+])
+def test_bad_space_file_is_one_clear_error(tmp_path, capsys, doc, words):
+    rc = tune.main([QUAD, "--out", str(tmp_path / "o"), "--space", str(_space(tmp_path, doc)), "--trials", "1", *SHORT])
+    assert rc == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert line.startswith("escvs-tune: error: ") and "space.yaml" in line
+    for w in words:
+        assert w in line, line
+    assert not (tmp_path / "o" / "study.db").exists()
+
+
+def test_bad_scenario_file_names_the_parameter(tmp_path, capsys):
+    sc = tmp_path / "sc.yaml"
+    sc.write_text(yaml.safe_dump({"perturb": {"inertai": 0.3}}))
+    assert tune.main([QUAD, "--out", str(tmp_path / "o"), "--scenarios", str(sc), *SHORT]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "'inertai'" in line and "quadcopter_sim" in line
+    sc.write_text("count: 4\ndelays: [0.0, 0.01]\n")
+    assert tune.main([QUAD, "--out", str(tmp_path / "o"), "--scenarios", str(sc), *SHORT]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "delays" in line and "sc.yaml" in line
+    sc.write_text("count: [\n")
+    assert tune.main([QUAD, "--out", str(tmp_path / "o"), "--scenarios", str(sc), *SHORT]) == 2
+    assert "not valid YAML" in _one_error_line(capsys.readouterr().err)
+
+
+def test_default_space_is_derived_from_the_schema_and_scenarios_are_seeded():
+    from escvs_ros.controller_config import CONTROLLER_SCHEMA
+    from escvs_ros.sim import Experiment
+    from escvs_ros.tuning.scenarios import ScenarioSpec, build_scenarios
+    from escvs_ros.tuning.space import DEFAULT_RULES, default_space
+
+    exp = Experiment.from_files(QUAD)
+    sp = default_space(exp.controller_values)
+    assert set(sp.names()) == {n for n in DEFAULT_RULES if n in CONTROLLER_SCHEMA.names}
+    k = next(d for d in sp.dims if d.name == "k")
+    assert k.log and k.low < exp.controller.law.k < k.high
+    a = [build_scenarios(ScenarioSpec(count=9), exp.plant_cls, exp.plant_values, 1.0) for _ in range(2)]
+    assert a[0] == a[1]
+    s = a[0]
+    assert s[0].delay_s == 0.0 and s[0].noise_std == 0.0 and not s[0].plant
+    # Latin hypercube: one delay per stratum of [0, 20 ms]
+    strata = sorted(int(x.delay_s / 0.02 * 8) for x in s[1:])
+    assert strata == list(range(8))
+    for x in s[1:]:
+        for name, f in x.factors.items():
+            assert all(0.7 <= v <= 1.3 for v in f), name
+        assert 0.0 <= x.noise_std <= 0.001 and math.isfinite(x.noise_std)
