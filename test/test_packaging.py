@@ -39,6 +39,7 @@ CONSOLE_SCRIPTS = {
     'escvs-run': 'escvs_ros.cli.run:main',
     'escvs-analyze': 'escvs_ros.cli.analyze:main',
     'escvs-sweep': 'escvs_ros.cli.sweep:main',
+    'escvs-tune': 'escvs_ros.cli.tune:main',
 }
 
 # What the colcon workspace gets: the package source as it would be checked out in src/.
