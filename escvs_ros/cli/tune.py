@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--storage", metavar="URL", help="Optuna storage URL (default sqlite:///DIR/study.db)")
     p.add_argument("--study", metavar="NAME", help="study name (default escvs-<config stem>-<objective>)")
     p.add_argument("--space", metavar="FILE", help="search space YAML (default: derived from the controller schema)")
+    p.add_argument("--paper-law", action="store_true",
+                   help="default space without the law variants (kp, leak, demod_phase pinned off)")
     p.add_argument("--scenarios", metavar="FILE", help="scenario batch YAML (default: 8 runs, +-30 %% plant, "
                    "delay 0-20 ms, noise std 0-0.1 %% of J0, Latin hypercube)")
     p.add_argument("--n-scenarios", type=int, metavar="N", help="override the batch's count")
@@ -83,7 +85,10 @@ def _settings(args: argparse.Namespace):
     duration = float(args.duration) if args.duration is not None else base.duration_s
     if not duration > 0:
         raise ConfigError(f"--duration = {duration}: must be > 0", parameter="duration")
-    space = load_space(args.space, base.controller_values) if args.space else default_space(base.controller_values)
+    space = load_space(args.space, base.controller_values) if args.space else default_space(base.controller_values,
+                                                                                  paper_law=args.paper_law)
+    if args.space and args.paper_law:
+        raise ConfigError("--paper-law applies to the default space; leave it out with --space", parameter="paper_law")
     spec = load_spec(args.scenarios) if args.scenarios else ScenarioSpec()
     if args.n_scenarios is not None:
         if args.n_scenarios < 1:

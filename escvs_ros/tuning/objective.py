@@ -6,8 +6,9 @@ same files. Scores, over the batch, with ``Q`` the ``quantile`` (1.0: worst case
 
 * ``tail`` (default): ``Q(J_tail_mean/J0 + time_weight * t_10pct/duration)`` (``t_10pct`` never
   reached counts as 2 * duration);
-* ``t1pct``: ``Q(t_1pct)`` [s] (never reached: 2 * duration);
-* ``multi``: the pair ``(Q(t_1pct), Q(J_tail_mean/J0))``, both minimised (Pareto front).
+* ``t1pct``: ``Q(t_1pct)`` [s] (never reached: see :func:`t1pct_score`, above the duration and
+  growing with the tail, so that the search still sees a slope);
+* ``multi``: the pair ``(Q(t_1pct score), Q(J_tail_mean/J0))``, both minimised (Pareto front).
 
 Constraints (feasible when <= 0; Optuna constraints, not penalties): peak wheel speed
 (satellite), peak |command| per axis, and ``Q(J_tail_mean/J0)``, each against its limit.
@@ -98,10 +99,21 @@ def _t(v: float | None, duration: float) -> float:
     return 2.0 * duration if v is None else float(v)
 
 
+def t1pct_score(m: Mapping[str, Any], duration: float) -> float:
+    """t_1pct [s]; a run that never gets below 1 % of J0 scores
+    ``duration * (1 + log10(100 * J_tail_mean/J0))`` (> duration, and smaller the closer it gets)."""
+    if m["t_1pct_s"] is not None:
+        return float(m["t_1pct_s"])
+    tail = m["tail_over_J0"]
+    if not math.isfinite(tail):
+        return math.inf
+    return duration * (1.0 + math.log10(max(100.0 * tail, 1.0)))
+
+
 def run_score(m: Mapping[str, Any], s: ObjectiveSettings, duration: float) -> float:
     """Score of one run for the single objectives (lower is better)."""
     if s.objective == "t1pct":
-        return _t(m["t_1pct_s"], duration) if math.isfinite(m["tail_over_J0"]) else math.inf
+        return t1pct_score(m, duration)
     return m["tail_over_J0"] + s.time_weight * _t(m["t_10pct_s"], duration) / duration
 
 
@@ -114,7 +126,7 @@ def aggregate(per_run: Sequence[Mapping[str, Any]], s: ObjectiveSettings, durati
     """Batch summary: objective value(s), constraint values and the headline figures."""
     q = s.quantile
     tails = [m["tail_over_J0"] for m in per_run]
-    t1 = [_t(m["t_1pct_s"], duration) for m in per_run]
+    t1 = [t1pct_score(m, duration) for m in per_run]
     t10 = [_t(m["t_10pct_s"], duration) for m in per_run]
     agg: dict[str, Any] = {
         "tail_q": quantile(tails, q), "tail_worst": max(tails), "tail_max_worst": max(

@@ -42,7 +42,7 @@ NOT_TUNABLE = frozenset({
     "j_timeout_s", "timeout_action", "start_enabled", "diagnostics_period_s", "h0", "uhat0",
 }) | frozenset(n for n in CONTROLLER_SCHEMA.names if n.startswith("diag_"))
 
-_KEYS = {"low", "high", "log", "relative", "choices", "zero_below"}
+_KEYS = {"low", "high", "log", "relative", "choices", "zero_below", "off"}
 
 
 @dataclass(frozen=True)
@@ -51,11 +51,14 @@ class Dimension:
 
     Attributes:
         name: controller parameter name (schema name).
-        kind: ``float`` (absolute value), ``scale`` (factor of the config's value or array) or
-            ``categorical``.
+        kind: ``float`` (absolute value), ``int`` (integer value), ``scale`` (factor of the
+            config's value or array) or ``categorical``.
         low, high: bounds (value or factor).
         log: sample on a log scale.
         choices: categorical values.
+        zero_below: a sampled value below this is written as 0 ("off").
+        off: when set, a categorical ``<name>_on`` decides first: false writes this value
+            (the option switched off), true samples the range.
     """
 
     name: str
@@ -65,6 +68,7 @@ class Dimension:
     log: bool = False
     choices: tuple[Any, ...] = ()
     zero_below: float | None = None
+    off: Any = None
 
     @property
     def optuna_name(self) -> str:
@@ -80,6 +84,8 @@ class Dimension:
             d.update(low=self.low, high=self.high, log=self.log)
             if self.zero_below is not None:
                 d["zero_below"] = self.zero_below
+            if self.off is not None:
+                d["off"] = self.off
         return d
 
 
@@ -99,8 +105,15 @@ class SearchSpace:
         """Optuna parameters of ``trial`` (``{optuna_name: value}``)."""
         out: dict[str, Any] = {}
         for d in self.dims:
+            if d.off is not None:
+                on = trial.suggest_categorical(f"{d.name}_on", [False, True])
+                out[f"{d.name}_on"] = on
+                if not on:
+                    continue
             if d.kind == "categorical":
                 out[d.optuna_name] = trial.suggest_categorical(d.optuna_name, list(d.choices))
+            elif d.kind == "int":
+                out[d.optuna_name] = trial.suggest_int(d.optuna_name, int(d.low), int(d.high), log=d.log)
             else:
                 out[d.optuna_name] = trial.suggest_float(d.optuna_name, d.low, d.high, log=d.log)
         return out
@@ -114,8 +127,13 @@ class SearchSpace:
         resolved = CONTROLLER_SCHEMA.resolve(base)
         out: dict[str, Any] = {}
         for d in self.dims:
+            if d.off is not None and not params.get(f"{d.name}_on", True):
+                out[d.name] = d.off
+                continue
             v = params[d.optuna_name]
-            if d.kind == "categorical":
+            if d.kind == "int":
+                out[d.name] = int(v)
+            elif d.kind == "categorical":
                 out[d.name] = v
             elif d.kind == "scale":
                 b = resolved[d.name]
@@ -163,7 +181,7 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
                 raise ConfigError(f"{where}: parameter '{name}': choice {c!r} is invalid: {exc}",
                                   parameter=name) from None
         return Dimension(name, "categorical", choices=tuple(ch))
-    if spec.kind not in ("double", "double_array"):
+    if spec.kind not in ("double", "double_array", "integer"):
         raise ConfigError(f"{where}: parameter '{name}' is a {spec.kind}: give 'choices'", parameter=name)
     for key in ("low", "high"):
         if key not in entry:
@@ -182,6 +200,16 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
         raise ConfigError(f"{where}: parameter '{name}': zero_below = {zb!r} must be a number in [low, high]",
                           parameter=name)
     relative = spec.kind == "double_array" or bool(entry.get("relative", False))
+    if spec.kind == "integer":
+        if relative or zb is not None or low != int(low) or high != int(high):
+            raise ConfigError(f"{where}: parameter '{name}' is an integer: give integer low/high "
+                              "(no relative, no zero_below)", parameter=name)
+        for v in (int(low), int(high)):
+            try:
+                spec.coerce(v, node=NODE_NAME)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: parameter '{name}': bound {v!r}: {exc}", parameter=name) from None
+        return Dimension(name, "int", low, high, log, off=_off_value(spec, entry, where))
     if relative and zb is not None:
         raise ConfigError(f"{where}: parameter '{name}': zero_below applies to absolute values only", parameter=name)
     kind = "scale" if relative else "float"
@@ -205,7 +233,18 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
         if top > wmax * (1 + 1e-12):
             raise ConfigError(f"{where}: parameter 'omega': high = {top:g} rad/s exceeds "
                               f"2*pi*rate_hz/{MIN_SAMPLES_PER_DITHER_PERIOD} = {wmax:g} rad/s", parameter=name)
-    return Dimension(name, kind, low, high, log, zero_below=None if zb is None else float(zb))
+    return Dimension(name, kind, low, high, log, zero_below=None if zb is None else float(zb),
+                     off=_off_value(spec, entry, where))
+
+
+def _off_value(spec, entry: Mapping[str, Any], where: str) -> Any:
+    if "off" not in entry:
+        return None
+    try:
+        return spec.coerce(entry["off"], node=NODE_NAME)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: parameter '{spec.name}': off = {entry['off']!r}: {exc}",
+                          parameter=spec.name) from None
 
 
 #: Default range per law parameter, from its config value v (``None``: not in the default space).
@@ -216,16 +255,29 @@ DEFAULT_RULES: dict[str, Any] = {
     "A": lambda v, base: {"low": 0.1, "high": 10.0, "log": True},
     # e: a quarter of the range means "filter off" (e = 0), the rest is e itself
     "e": lambda v, base: {"low": -0.25 * max(4.0 * v, 5.0), "high": max(4.0 * v, 5.0), "zero_below": 1e-3},
+    # law variants (robust options; each has an "off" value = the paper's law)
+    "kp": lambda v, base: {"low": 0.03, "high": 100.0, "log": True, "off": 0.0},
+    "lpf_cutoff": lambda v, base: {"low": 0.05, "high": 5.0, "log": True},
+    "leak": lambda v, base: {"low": 1e-3, "high": 1.0, "log": True, "off": 0.0},
+    "demod_phase": lambda v, base: {"low": -math.pi / 2, "high": math.pi / 2, "off": 0.0},
 }
 
+#: The paper's law: the default space without the variants (``--paper-law``).
+PAPER_LAW = ("k", "omega", "A", "e")
 
-def default_space(base: Mapping[str, Any]) -> SearchSpace:
+
+def default_space(base: Mapping[str, Any], *, paper_law: bool = False) -> SearchSpace:
     """The default space for controller values ``base``: every :data:`DEFAULT_RULES` entry
-    whose parameter the schema declares."""
+    whose parameter the schema declares (only :data:`PAPER_LAW` with ``paper_law``)."""
     resolved = CONTROLLER_SCHEMA.resolve(base)
     dims = []
     for name, rule in DEFAULT_RULES.items():
         if name not in CONTROLLER_SCHEMA.names:
+            continue
+        if paper_law and name not in PAPER_LAW:
+            off = rule(resolved[name], base).get("off")
+            if off is not None:     # the variant pinned off (also when the config switches it on)
+                dims.append(Dimension(name, "categorical", choices=(off,)))
             continue
         v = resolved[name]
         entry = rule(v, base)
@@ -265,7 +317,7 @@ def space_from_description(desc: Mapping[str, Mapping[str, Any]]) -> SearchSpace
             dims.append(Dimension(name, "categorical", choices=tuple(d["choices"])))
         else:
             dims.append(Dimension(name, d["kind"], float(d["low"]), float(d["high"]), bool(d["log"]),
-                                  zero_below=d.get("zero_below")))
+                                  zero_below=d.get("zero_below"), off=d.get("off")))
     return SearchSpace(tuple(dims))
 
 
