@@ -118,6 +118,31 @@ class SearchSpace:
                 out[d.optuna_name] = trial.suggest_float(d.optuna_name, d.low, d.high, log=d.log)
         return out
 
+    def config_params(self, base: Mapping[str, Any]) -> dict[str, Any] | None:
+        """Optuna parameters that reproduce the config's own values (the study's first trial),
+        or None if the config lies outside the space."""
+        resolved = CONTROLLER_SCHEMA.resolve(base)
+        out: dict[str, Any] = {}
+        for d in self.dims:
+            v = resolved[d.name]
+            if d.off is not None:
+                out[f"{d.name}_on"] = v != d.off
+                if v == d.off:
+                    continue
+            if d.kind == "scale":
+                v = 1.0
+            elif d.kind == "categorical":
+                if v not in d.choices:
+                    return None
+                out[d.optuna_name] = v
+                continue
+            elif d.zero_below is not None and v == 0.0:
+                v = d.low
+            if not d.low <= v <= d.high:
+                return None
+            out[d.optuna_name] = v
+        return out
+
     def controller_values(self, base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
         """Controller overrides for Optuna ``params`` applied to the config values ``base``.
 
@@ -250,9 +275,9 @@ def _off_value(spec, entry: Mapping[str, Any], where: str) -> Any:
 #: Default range per law parameter, from its config value v (``None``: not in the default space).
 #: Each rule returns a space-file entry.
 DEFAULT_RULES: dict[str, Any] = {
-    "k": lambda v, base: {"low": v / 30.0, "high": v * 30.0, "log": True},
-    "omega": lambda v, base: {"low": v / 2.0, "high": min(v * 8.0, _omega_max(base)), "log": True},
-    "A": lambda v, base: {"low": 0.1, "high": 10.0, "log": True},
+    "k": lambda v, base: {"low": v / 10.0, "high": v * 10.0, "log": True},
+    "omega": lambda v, base: {"low": v / 2.0, "high": min(v * 4.0, _omega_max(base)), "log": True},
+    "A": lambda v, base: {"low": 0.2, "high": 5.0, "log": True},
     # e: a quarter of the range means "filter off" (e = 0), the rest is e itself
     "e": lambda v, base: {"low": -0.25 * max(4.0 * v, 5.0), "high": max(4.0 * v, 5.0), "zero_below": 1e-3},
     # law variants (robust options; each has an "off" value = the paper's law)

@@ -200,6 +200,11 @@ def open_study(settings: TuneSettings, *, seed_offset: int = 0, create: bool = F
     if have is None:
         if create:
             study.set_user_attr(ATTR, sig)
+            # the first trial is the config's own values (the reference every result is compared with)
+            base = Experiment.from_files(list(settings.configs)).controller_values
+            first = space_from_description(settings.space).config_params(base)
+            if first is not None and not study.trials:
+                study.enqueue_trial(first, user_attrs={"enqueued": "config values"})
     elif have != sig:
         diff = sorted(k for k in set(sig) | set(have) if sig.get(k) != have.get(k))
         raise ConfigError(f"study '{settings.study_name}' in {settings.storage} was created with different "
