@@ -73,6 +73,10 @@ def test_study_resumes_and_trial_count_adds_up(tmp_path):
     st = optuna.load_study(study_name="escvs-quad-tail", storage=f"sqlite:///{out / 'study.db'}")
     params = [tuple(sorted(t.params.items())) for t in st.trials]
     assert len(set(params)) == len(params)
+    # the first trial of a new study is the config's own values
+    assert st.trials[0].user_attrs["enqueued"] == "config values"
+    assert st.trials[0].user_attrs["controller"]["k"] == 3.95
+    assert st.trials[0].user_attrs["controller"]["A"] == [6.6667e-4, 1.0e-3, 6.5385e-4]
 
 
 def test_changed_settings_refuse_to_continue_a_study(tmp_path, capsys):
