@@ -135,7 +135,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{PROG}: study '{settings.study_name}': {summary['n_trials']} trials "
           f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); {n_new} new in {wall:.1f} s")
     if not summary["feasible"]:
-        print(f"{PROG}: no feasible trial yet; see {out / 'report.md'}")
+        print(f"{PROG}: no feasible trial yet; see {out / 'report.md'}"
+              + (f" (least violating: trial {summary['best_trial']}, {out / 'closest_infeasible.yaml'})"
+                 if summary.get("best_trial") is not None else ""))
         return EXIT_INFEASIBLE
     print(f"  best trial {summary['best_trial']}: {', '.join(f'{v:.4g}' for v in summary['values'])}")
     for label, a in summary["per_set"].items():

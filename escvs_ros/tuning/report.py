@@ -211,11 +211,16 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     best = pick_best(study, settings)
     summary: dict[str, Any] = {"n_trials": len(trials), "states": {k: v for k, v in states.items() if v},
                                "best_trial": None, "feasible": best is not None}
-    if best is None:   # no feasible trial: report the least violating one, but write no best.yaml
-        lines = [f"# escvs-tune report: {settings.study_name}", "", f"{len(trials)} trials, none feasible "
-                 "(every completed trial violates a constraint or all were pruned). No best.yaml written.", ""]
-        (out / "report.md").write_text("\n".join(lines))
-        return summary
+    feasible = best is not None
+    if best is None:   # no feasible trial: report the least violating one as closest_infeasible.yaml
+        done = [t for t in trials if t.state == optuna.trial.TrialState.COMPLETE]
+        if not done:
+            lines = [f"# escvs-tune report: {settings.study_name}", "", f"{len(trials)} trials, none completed "
+                     "(all pruned or failed). No best.yaml written.", ""]
+            (out / "report.md").write_text("\n".join(lines))
+            return summary
+        best = min(done, key=lambda t: (sum(max(c, 0.0) for c in t.user_attrs.get("constraints", [])),
+                                        t.values[0], t.number))
     controller = dict(best.user_attrs["controller"])
     header = [f"escvs-tune: trial {best.number} of study '{settings.study_name}' ({settings.storage}),",
               f"  objective '{settings.objective.objective}' = {', '.join(f'{v:.6g}' for v in best.values)} "
@@ -225,7 +230,10 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
               f"  command: {' '.join(shlex.quote(c) for c in command)}",
               "  tuned: " + ", ".join(f"{k} = {v!r}" for k, v in controller.items()),
               "  rerun one scenario: escvs-sim best.yaml scenarios/sNN.yaml --out DIR"]
-    bpath = write_best_yaml(out / "best.yaml", settings.configs, controller, header)
+    if not feasible:
+        header.insert(0, "NOT FEASIBLE: no trial met every constraint; this is the least violating one.")
+    bpath = write_best_yaml(out / ("best.yaml" if feasible else "closest_infeasible.yaml"), settings.configs,
+                            controller, header)
     written.append(bpath)
     # rerun the best set from best.yaml + scenario files (what escvs-sim runs) and the paper's values
     sets: dict[str, Mapping[str, Any]] = {"config (paper)": {}, "tuned": controller}
@@ -261,7 +269,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
                    "metrics": per_set, "eigenvalues": lin, "trial_runs": best.user_attrs.get("runs")}
     (out / "best_metrics.json").write_text(json.dumps(metrics_doc, indent=1, default=lambda o: None))
     written.append(out / "best_metrics.json")
-    summary.update(best_trial=best.number, values=list(best.values), controller=controller, best_yaml=str(bpath),
+    summary.update(feasible=feasible, best_trial=best.number, values=list(best.values), controller=controller, best_yaml=str(bpath),
                    per_set={k: _agg(v) for k, v in per_set.items()})
     # report.md
     walls = [t.user_attrs.get("wall_s") for t in trials if t.user_attrs.get("wall_s")]
@@ -278,7 +286,10 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
          + (", ".join(f"{n} <= {v}" for n, v in (("wheel speed", settings.objective.max_wheel_speed),
                                                   ("|command|", settings.objective.max_command),
                                                   ("J_tail_mean/J0 quantile", settings.objective.max_tail)) if v is not None) or "none"),
-         f"- best trial: {best.number}, value(s) {', '.join(f'{v:.4g}' for v in best.values)}", "",
+         (f"- best trial: {best.number}, value(s) {', '.join(f'{v:.4g}' for v in best.values)}" if feasible else
+          f"- **no feasible trial**; the least violating is trial {best.number} (value(s) "
+          f"{', '.join(f'{v:.4g}' for v in best.values)}, constraints {best.user_attrs.get('constraints')}), "
+          f"written as `{bpath.name}` and shown as 'tuned' below"), "",
          "## Search space", "", "| parameter | kind | range / choices | config value | best |", "|---|---|---|---|---|"]
     for d in problem.space.dims:
         rng = (", ".join(map(str, d.choices)) if d.kind == "categorical" else
