@@ -239,3 +239,19 @@ def test_default_space_is_derived_from_the_schema_and_scenarios_are_seeded():
         for name, f in x.factors.items():
             assert all(0.7 <= v <= 1.3 for v in f), name
         assert 0.0 <= x.noise_std <= 0.001 and math.isfinite(x.noise_std)
+
+
+def test_multi_objective_reports_a_pareto_front(tmp_path):
+    out = tmp_path / "multi"
+    rc = tune.main([QUAD, "--out", str(out), "--trials", "5", "--objective", "multi",
+                    "--space", str(_space(tmp_path)), *SHORT])
+    assert rc == 0
+    import optuna
+    st = optuna.load_study(study_name="escvs-quad-multi", storage=f"sqlite:///{out / 'study.db'}")
+    doc = json.loads((out / "best_metrics.json").read_text())
+    done = [t for t in st.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    best = next(t for t in done if t.number == doc["best_trial"])
+    assert len(best.values) == 2
+    # the chosen set is not dominated by any completed trial
+    assert not any(all(a <= b for a, b in zip(t.values, best.values)) and t.values != best.values for t in done)
+    assert (out / "pareto.png").stat().st_size > 1000
