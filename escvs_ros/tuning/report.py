@@ -227,7 +227,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
               f"(quantile {settings.objective.quantile:g} over {len(problem.scenarios)} scenarios, {settings.duration_s:g} s runs),",
               f"  constraints: {', '.join(settings.objective.constraint_names()) or 'none'}; from "
               f"{', '.join(settings.configs)}; {len(trials)} trials.",
-              f"  command: {' '.join(shlex.quote(c) for c in command)}",
+              f"  written by: {' '.join(shlex.quote(c) for c in command)}",
               "  tuned: " + ", ".join(f"{k} = {v!r}" for k, v in controller.items()),
               "  rerun one scenario: escvs-sim best.yaml scenarios/sNN.yaml --out DIR"]
     if not feasible:
@@ -294,8 +294,14 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     for d in problem.space.dims:
         rng = (", ".join(map(str, d.choices)) if d.kind == "categorical" else
                f"{d.low:.4g} .. {d.high:.4g}{' (log)' if d.log else ''}")
-        base_v = problem.base.controller_values.get(d.name)
-        L.append(f"| {d.name} | {d.kind} | {rng} | {base_v} | {best.params.get(d.optuna_name)!r} |")
+        from ..controller_config import CONTROLLER_SCHEMA
+
+        base_v = CONTROLLER_SCHEMA.resolve(problem.base.controller_values).get(d.name)
+        if d.off is not None and not best.params.get(f"{d.name}_on", True):
+            got = f"off ({d.off!r})"
+        else:
+            got = repr(best.params.get(d.optuna_name))
+        L.append(f"| {d.name} | {d.kind} | {rng}{'; or off' if d.off is not None else ''} | {base_v} | {got} |")
     L += ["", "## Scenario batch", "", f"{json.dumps(settings.scenarios.describe())}", "",
           "| # | scenario | file |", "|---|---|---|"]
     for sc, sf in zip(problem.scenarios, sfiles):
