@@ -12,7 +12,8 @@ the same command run again adds ``--trials`` more trials to it. Outputs in DIR: 
 ``scenarios/sNN.yaml``, ``best_metrics.json``, ``trials.csv``, ``report.md`` and PNGs.
 
 Exit codes: 0 done (a feasible set was found), 1 done but no trial is feasible,
-2 configuration or usage error (one line on stderr).
+2 configuration or usage error (one line on stderr), 3 a worker process failed,
+130 interrupted (the finished trials stay in the study).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 from typing import Sequence
 
 PROG = "escvs-tune"
-EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
-    from ..errors import ConfigError
+    from ..errors import ConfigError, EscVsError
     from ..tuning.report import write_outputs
     from ..tuning.study import Problem, open_study, run
 
@@ -129,6 +130,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; the finished trials are in the study, run the same command to "
+              f"continue (or add --report-only --trials 0 to write the outputs)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except EscVsError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_RUN
     except OSError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
