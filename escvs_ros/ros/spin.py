@@ -12,8 +12,10 @@ Behaviour (rclpy 7.1.6 from PyPI):
   must publish a final zero command first. SIGINT/SIGTERM instead set a stop flag (a second
   signal raises KeyboardInterrupt).
 * The executor (``rclpy.experimental.EventsExecutor`` by default) is driven by
-  ``while rclpy.ok(): executor.spin_once(timeout_sec=0.1)``: ``EventsExecutor.spin()`` never
-  returns, ignores signals and burns a core in this rclpy. The stop flag is seen within 0.1 s.
+  ``while rclpy.ok(): executor.spin_until_future_complete(never_done, timeout_sec=0.1)``
+  (events handled in the C++ loop; ``spin_once`` per event for the other executors):
+  ``EventsExecutor.spin()`` never returns, ignores signals and burns a core in this rclpy.
+  The stop flag is seen within 0.1 s.
 * On stop: ``node.on_shutdown()`` (if the node defines it) runs while the context is still
   valid, then the nodes are destroyed and the context shut down.
 * Exit codes: 0 clean stop (signal, or external shutdown); 2 configuration error
@@ -33,6 +35,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from ..errors import ConfigError
 
@@ -87,6 +90,24 @@ class _StopFlag:
         return self.signum is not None
 
 
+def _spin(ex, context, stop: "_StopFlag") -> None:
+    """Run the executor until the context is shut down or ``stop`` is set.
+
+    EventsExecutor: ``spin_until_future_complete(never_done, timeout_sec=SPIN_TIMEOUT_S)``
+    handles every event inside the C++ loop for up to SPIN_TIMEOUT_S before coming back to
+    Python (measured in the bare lockstep loop, bench/bare_lockstep.py: 30-40 us of CPU per
+    step instead of 40-60 us with one ``spin_once`` per event). Without a timeout it would never
+    return (rclpy 7.1.6). Other executors: ``spin_once`` per event.
+    """
+    if type(ex).__name__ == "EventsExecutor":
+        never = Future()
+        while rclpy.ok(context=context) and not stop:
+            ex.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT_S)
+    else:
+        while rclpy.ok(context=context) and not stop:
+            ex.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+
 def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] | None = None,
               executor: str = "events") -> int:
     """Create several nodes in one process and spin them in one executor.
@@ -119,8 +140,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
         ex = _make_executor(executor, context)
         for n in nodes:
             ex.add_node(n)
-        while rclpy.ok(context=context) and not stop:
-            ex.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        _spin(ex, context, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
     except ConfigError as exc:
