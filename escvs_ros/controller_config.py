@@ -114,6 +114,11 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("start_enabled", "bool", True,
                   "start enabled; when false the controller publishes zero commands until "
                   "~/enable (std_srvs/SetBool) is called with true"),
+        ParamSpec("state_batch", "integer", 0,
+                  "also publish ~/state in batches of N outputs on ~/state_batch "
+                  "(std_msgs/Float64MultiArray, one row [sec, nanosec, ~/state fields...] per "
+                  "control step, each step once; flushed after 0.1 s at the latest); 0 = off. "
+                  "A lossless low-rate feed for probes and recorders", min=0, max=100000),
         # ---- health on /diagnostics (escvs_ros/health.py)
         ParamSpec("diagnostics_period_s", "double", 1.0,
                   "period of the /diagnostics status [s, steady clock]", min=0.05, max=60.0,

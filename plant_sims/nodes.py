@@ -112,6 +112,8 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from escvs_ros.errors import ConfigError, PlantError
 from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.ros.cdr import CDR_LE, F64 as _F64, TIME as _TIME
+from escvs_ros.ros.cdr import JointStateCdr as _JointStateCdr
 from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.qos import J_QOS, TELEMETRY_QOS
 from escvs_ros.ros.spin import run_node
@@ -185,66 +187,25 @@ def euler321_to_quaternion(psi: float, theta: float, phi: float) -> tuple[float,
             cr * cp * cy + sr * sp * sy)
 
 
-#: CDR encapsulation header (little endian, XCDR1) of every hand-serialized message.
-CDR_LE = b"\x00\x01\x00\x00"
-_F64 = struct.Struct("<d")
-_TIME = struct.Struct("<iI")
 _U32 = struct.Struct("<I")
 
 
-class JointStateCdr:
-    """sensor_msgs/JointState serialized by hand (fixed names and frame, ``n`` positions,
-    empty velocity and effort): ``encode(sec, nanosec, x)`` costs one ``struct.pack``.
+class JointStateCdr(_JointStateCdr):
+    """:class:`escvs_ros.ros.cdr.JointStateCdr` whose :meth:`check` also verifies the Float64
+    (J) and Clock encodings the plant publishes."""
 
-    CDR rules used: alignment relative to the payload start (after the 4-byte encapsulation),
-    strings as uint32 length (with the NUL) + bytes + NUL, sequences as uint32 count + items,
-    doubles aligned to 8. :meth:`check` verifies the bytes against rclpy's deserializer.
-    """
-
-    def __init__(self, names: Sequence[str], frame_id: str, n: int) -> None:
-        body = bytearray(8)                                      # header.stamp
-
-        def align(a: int) -> None:
-            body.extend(b"\0" * ((-len(body)) % a))
-
-        def string(s: str) -> None:
-            align(4)
-            e = s.encode() + b"\0"
-            body.extend(struct.pack("<I", len(e)))
-            body.extend(e)
-
-        string(frame_id)
-        align(4)
-        body.extend(struct.pack("<I", len(names)))
-        for nm in names:
-            string(nm)
-        align(4)
-        body.extend(struct.pack("<I", n))
-        if n:
-            align(8)
-        self.names = list(names)
-        self.frame_id = frame_id
-        self._mid = bytes(body[8:])
-        self._vals = struct.Struct(f"<{n}d")
-        self._tail = struct.pack("<II", 0, 0)                    # velocity[], effort[]
-
-    def encode(self, sec: int, nanosec: int, x: Sequence[float]) -> bytes:
-        return b"".join((CDR_LE, _TIME.pack(sec, nanosec), self._mid, self._vals.pack(*x), self._tail))
-
-    def check(self, x: Sequence[float]) -> bool:
+    def check(self, x: Sequence[float] | None = None) -> bool:
         """True if the encodings of JointState, Float64 and Clock deserialize to the values."""
         from rclpy.serialization import deserialize_message
 
+        if not super().check(x):
+            return False
         try:
-            m = deserialize_message(self.encode(12, 345, x), JointState)
             f = deserialize_message(CDR_LE + _F64.pack(-0.1), Float64)
             c = deserialize_message(CDR_LE + _TIME.pack(7, 8), Clock)
         except Exception:  # noqa: BLE001 - any failure: use the message path
             return False
-        return (m.header.stamp.sec == 12 and m.header.stamp.nanosec == 345
-                and m.header.frame_id == self.frame_id and list(m.name) == self.names
-                and list(m.position) == list(x) and len(m.velocity) == 0 and len(m.effort) == 0
-                and f.data == -0.1 and c.clock.sec == 7 and c.clock.nanosec == 8)
+        return f.data == -0.1 and c.clock.sec == 7 and c.clock.nanosec == 8
 
 
 class CommandCdr:

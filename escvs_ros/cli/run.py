@@ -235,6 +235,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     ctrl = dict(exp.controller_values)
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
+        if probe and probe_state_topic:
+            # the probe reads the controller's states in batches too (one sample per batch)
+            ctrl["state_batch"] = PLANT_STATE_BATCH
     params[CONTROLLER] = ctrl
     nodes.append(NodeSpec(CONTROLLER, MODULES[CONTROLLER], sim_time=lockstep, role="controller"))
     n_clock += sum(1 for n in nodes if n.sim_time and n.role != "recorder")
@@ -272,9 +275,11 @@ class Probe:
     and compared byte for byte.
     """
 
-    def __init__(self, node, plant_name: str, namespace: str, *, plant_topic: str | None = "batch") -> None:
+    def __init__(self, node, plant_name: str, namespace: str, *, plant_topic: str | None = "batch",
+                 ctrl_topic: str | None = "state") -> None:
         """``plant_topic``: ``"batch"`` (``~/state_batch``, lockstep), ``"state"`` (``~/state``) or
-        None (the plant's states are fed in-process with :meth:`add_plant`)."""
+        None (the plant's states are fed in-process with :meth:`add_plant`); ``ctrl_topic`` the
+        same for the controller (:meth:`add_ctrl`)."""
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
@@ -303,8 +308,18 @@ class Probe:
         else:
             self._plant_sub = None
         self._plant_values: dict[int, tuple[float, ...]] = {}
-        self._ctrl_sub = node.create_subscription(
-            JointState, _ns_topic(namespace, f"{CONTROLLER}/state"), self._on_ctrl, qos, raw=True)
+        self._ctrl_values: dict[int, tuple[float, ...]] = {}
+        self._ctrl_names: list[str] | None = None
+        if ctrl_topic == "state":
+            self._ctrl_sub = node.create_subscription(
+                JointState, _ns_topic(namespace, f"{CONTROLLER}/state"), self._on_ctrl, qos, raw=True)
+        elif ctrl_topic == "batch":
+            from std_msgs.msg import Float64MultiArray
+
+            self._ctrl_sub = node.create_subscription(
+                Float64MultiArray, _ns_topic(namespace, f"{CONTROLLER}/state_batch"), self._on_ctrl_batch, qos)
+        else:
+            self._ctrl_sub = None
         self._clock_sub = None
         self._clock_done = False
         self._cache: dict[str, tuple[list[str] | None, dict[int, tuple[float, ...]]]] = {}
@@ -373,6 +388,27 @@ class Probe:
     def _on_ctrl(self, raw: bytes) -> None:
         self._store("controller", raw)
 
+    def add_ctrl(self, ns: int, values: Sequence[float]) -> None:
+        """A controller state (ControllerNode.on_state hook, or one row of its ~/state_batch)."""
+        vals = tuple(values)
+        old = self._ctrl_values.get(ns)
+        if old is None:
+            self._ctrl_values[ns] = vals
+            self._raw["controller"][ns] = b""
+        else:
+            self.duplicates["controller"] += 1
+            if old != vals:
+                self.mismatches["controller"] += 1
+
+    def _on_ctrl_batch(self, msg) -> None:
+        width = msg.layout.dim[1].size
+        if self._ctrl_names is None:
+            self._ctrl_names = msg.layout.dim[1].label.split(",")[2:]
+        data = msg.data
+        for i in range(msg.layout.dim[0].size):
+            row = data[i * width:(i + 1) * width]
+            self.add_ctrl(int(row[0]) * 1_000_000_000 + int(row[1]), row[2:])
+
     @property
     def plant(self) -> dict[int, bytes]:
         return self._raw["plant"]
@@ -392,6 +428,9 @@ class Probe:
             if key == "plant" and self._plant_values:
                 self._cache[key] = (None, dict(self._plant_values))
                 return self._cache[key]
+            if key == "controller" and self._ctrl_values:
+                self._cache[key] = (self._ctrl_names, dict(self._ctrl_values))
+                return self._cache[key]
             for ns, raw in self._raw[key].items():
                 m = deserialize_message(raw, JointState)
                 names = names or list(m.name)
@@ -403,8 +442,8 @@ class Probe:
         """Start-gate token: subscribe /clock once both subscriptions are matched; drop it again
         once the plant is stepping (it would only cost a wake-up per step)."""
         plant_ok = self._plant_sub is None or self._plant_sub.get_publisher_count() > 0
-        if self._clock_sub is None and not self._clock_done and plant_ok \
-                and self._ctrl_sub.get_publisher_count() > 0:
+        ctrl_ok = self._ctrl_sub is None or self._ctrl_sub.get_publisher_count() > 0
+        if self._clock_sub is None and not self._clock_done and plant_ok and ctrl_ok:
             from rclpy.qos import QoSProfile, ReliabilityPolicy
             from rosgraph_msgs.msg import Clock
 
@@ -619,7 +658,8 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                              namespace=plan.namespace or None, use_global_arguments=False)
     ex = EventsExecutor(context=ctx)
     ex.add_node(node)
-    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic="batch" if plan.lockstep else "state")
+    topic = "batch" if plan.lockstep else "state"
+    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic=topic, ctrl_topic=topic)
     interrupted = False
 
     def handler(signum, frame):  # noqa: ARG001
@@ -749,6 +789,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
             elif spec.role == "controller":
                 from ..nodes.controller import ControllerNode
                 n = ControllerNode(**cli(spec))
+                n.on_state = holder["probe"].add_ctrl       # exact states, no DDS round trip
             elif spec.role == "delay":
                 from ..nodes.delay_injector import DelayInjectorNode
                 n = DelayInjectorNode(**cli(spec))
@@ -770,7 +811,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
 
     def probe_factory():
         n = Node(f"escvs_run_probe_{os.getpid()}", namespace=plan.namespace or None, use_global_arguments=False)
-        holder["probe"] = Probe(n, plan.plant.name, plan.namespace, plant_topic=None)
+        holder["probe"] = Probe(n, plan.plant.name, plan.namespace, plant_topic=None, ctrl_topic=None)
         holder["t0"] = time.monotonic()
 
         def tick():

@@ -101,9 +101,10 @@ Shutdown
 
 from __future__ import annotations
 
+import array
 import sys
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -112,12 +113,13 @@ from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
 from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 from ..health import LEVEL_NAMES, HealthMonitor, evaluate
 from ..law import EscVsLaw
+from ..ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
 from ..ros.clock import set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
@@ -135,6 +137,8 @@ STATE_TAIL = ("stale", "j_age_s", "enabled", "n_nonfinite_j", "n_uhat_clamped", 
 _TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", "stale")
 
 _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+#: ~/state_batch: a partly filled batch is published once its oldest row is this old [ns, steady].
+BATCH_MAX_AGE_NS = 100_000_000
 
 
 def state_names(axes: Sequence[str]) -> list[str]:
@@ -198,13 +202,28 @@ class ControllerNode(Node):
         self._state_msg.name = state_names(cfg.axes)
         self._state_msg.header.frame_id = cfg.frame_id
         self._state_pub = self.create_publisher(JointState, "~/state", STATE_QOS)
+        #: In-process consumer of every output's ``~/state`` values: ``on_state(stamp_ns, values)``
+        #: (escvs-run --single-process reads them without a DDS round trip).
+        self.on_state: Callable[[int, list[float]], None] | None = None
+        # hand-serialized CDR for the per-step messages (publish(bytes), raw J subscription),
+        # used only if it round-trips through rclpy's (de)serializer here
+        self._cmd_cdr = StampedCommandCdr(cfg.command_type, cfg.axes, cfg.frame_id)
+        self._state_cdr = JointStateCdr(self._state_msg.name, cfg.frame_id, len(self._state_msg.name))
+        self._raw = self._cmd_cdr.check() and self._state_cdr.check() and float64_check()
+        if not self._raw:
+            self.get_logger().warning("hand-serialized CDR does not round-trip here; publishing "
+                                      "messages (slower)")
+        self._setup_batch(int(self.config.values.get("state_batch", 0)))
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", TELEMETRY_QOS)
         self._diag_name = f"{self.get_fully_qualified_name()}: control loop"
 
         self._enable_srv = self.create_service(SetBool, "~/enable", self._on_enable)
         self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
 
-        if cfg.trigger == "measurement":
+        if self._raw:
+            cb = self._on_j_step_raw if cfg.trigger == "measurement" else self._on_j_store_raw
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, cb, J_QOS, raw=True)
+        elif cfg.trigger == "measurement":
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, J_QOS)
         else:
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, J_QOS)
@@ -219,6 +238,44 @@ class ControllerNode(Node):
             + (f" at {cfg.rate_hz:g} Hz" if cfg.trigger == "timer" else "")
             + f", {cfg.j_topic} -> {cfg.command_topic} ({cfg.command_type}), j_timeout_s="
             f"{cfg.j_timeout_s:g} ({cfg.timeout_action}), {'enabled' if cfg.start_enabled else 'DISABLED'}")
+
+    # ------------------------------------------------------------------ state batch
+    def _setup_batch(self, n: int) -> None:
+        self._batch_n = n
+        self._batch_rows: list[float] = []
+        self._batch_count = 0
+        self._batch_last_ns: int | None = None
+        self._batch_first_wall = 0
+        self._batch_timer = None
+        if not n:
+            return
+        names = ["sec", "nanosec", *self._state_msg.name]
+        self._batch_width = len(names)
+        self._batch_msg = Float64MultiArray()
+        self._batch_msg.layout.dim = [MultiArrayDimension(label="steps", size=0, stride=0),
+                                      MultiArrayDimension(label=",".join(names), size=len(names),
+                                                          stride=len(names))]
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                         depth=100, durability=DurabilityPolicy.VOLATILE)
+        self._batch_pub = self.create_publisher(Float64MultiArray, "~/state_batch", qos)
+        self._batch_timer = self.create_timer(0.05, self._on_batch_timer, clock=self._wall)
+
+    def _on_batch_timer(self) -> None:
+        if self._batch_count and time.monotonic_ns() - self._batch_first_wall >= BATCH_MAX_AGE_NS:
+            self._flush_batch()
+
+    def _flush_batch(self) -> None:
+        if not self._batch_n or not self._batch_count:
+            return
+        m = self._batch_msg
+        m.layout.dim[0].size = self._batch_count
+        m.layout.dim[0].stride = self._batch_count * self._batch_width
+        m.data = array.array("d", self._batch_rows)
+        self._batch_pub.publish(m)
+        self._batch_rows = []
+        self._batch_count = 0
 
     # ------------------------------------------------------------------ timers
     def _make_step_timer(self) -> None:
@@ -264,6 +321,14 @@ class ControllerNode(Node):
         self._receive(msg.data, t_ns)
         self._step(t_ns)
 
+    def _on_j_store_raw(self, raw: bytes) -> None:
+        self._receive(read_float64(raw), self._clock.now().nanoseconds)
+
+    def _on_j_step_raw(self, raw: bytes) -> None:
+        t_ns = self._clock.now().nanoseconds
+        self._receive(read_float64(raw), t_ns)
+        self._step(t_ns)
+
     def _on_timer(self) -> None:
         self._step(self._clock.now().nanoseconds)
 
@@ -305,21 +370,54 @@ class ControllerNode(Node):
         self._publish(t_ns, flags)
 
     def _publish(self, t_ns: int, flags: int) -> None:
-        core, law = self.core, self.law
+        """The command, then ``~/state`` (only if it has a subscriber), the batch row and the
+        in-process hook (each only if in use)."""
+        core = self.core
         cmd = core.cmd.tolist()
-        set_stamp(self._cmd_msg.header.stamp, t_ns)
-        self._writer.write(self._cmd_payload, cmd)
-        self._cmd_pub.publish(self._cmd_msg)
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        if self._raw:
+            self._cmd_pub.publish(self._cmd_cdr.encode(sec, nsec, cmd))
+        else:
+            set_stamp(self._cmd_msg.header.stamp, t_ns)
+            self._writer.write(self._cmd_payload, cmd)
+            self._cmd_pub.publish(self._cmd_msg)
         self.health.on_output(t_ns, flags)
+        listen = self._state_pub.get_subscription_count() > 0
+        batch = self._batch_n and t_ns != self._batch_last_ns
+        if not (listen or batch or self.on_state is not None):
+            return
+        values = self._state_values(flags, cmd)
+        if listen:
+            if self._raw:
+                self._state_pub.publish(self._state_cdr.encode(sec, nsec, values))
+            else:
+                st = self._state_msg
+                set_stamp(st.header.stamp, t_ns)
+                st.position = values
+                self._state_pub.publish(st)
+        if batch:
+            if not self._batch_count:
+                self._batch_first_wall = time.monotonic_ns()
+            self._batch_last_ns = t_ns
+            rows = self._batch_rows
+            rows.append(float(sec))
+            rows.append(float(nsec))
+            rows.extend(values)
+            self._batch_count += 1
+            if self._batch_count >= self._batch_n:
+                self._flush_batch()
+        if self.on_state is not None:
+            self.on_state(t_ns, values)
+
+    def _state_values(self, flags: int, cmd: list[float]) -> list[float]:
+        """The ``~/state`` position vector of the last output (names: :func:`state_names`)."""
+        core, law = self.core, self.law
         tot = self.health.totals
         g = core.guard
-        st = self._state_msg
-        set_stamp(st.header.stamp, t_ns)
-        st.position = [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, float(flags),
-                       *core.u.tolist(), *cmd,
-                       1.0 if g.stale else 0.0, g.age_s, 1.0 if core.enabled else 0.0,
-                       *(float(tot[c]) for c in _TAIL_COUNTERS)]
-        self._state_pub.publish(st)
+        return [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, float(flags),
+                *core.u.tolist(), *cmd,
+                1.0 if g.stale else 0.0, g.age_s, 1.0 if core.enabled else 0.0,
+                *(float(tot[c]) for c in _TAIL_COUNTERS)]
 
     # ------------------------------------------------------------------ services
     def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
@@ -390,9 +488,10 @@ class ControllerNode(Node):
         if self._finished:
             return
         self._finished = True
-        for t in (self._timer, self._watchdog, self._diag_timer):
+        for t in (self._timer, self._watchdog, self._diag_timer, self._batch_timer):
             if t is not None:
                 t.cancel()
+        self._flush_batch()
         self.core.zero()
         t_ns = self._clock.now().nanoseconds
         set_stamp(self._cmd_msg.header.stamp, t_ns)
