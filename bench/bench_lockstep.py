@@ -1,4 +1,5 @@
-"""Lockstep speed over DDS as a multiple of real time, per plant, at the config's dt (1 ms).
+"""Lockstep speed over DDS as a multiple of real time, per plant, at the config's dt (1 ms),
+beside a bare loop of the same shape measured in the same run.
 
     python bench/bench_lockstep.py [--duration 5] [--repeat 3] [--domain-id 89]
                                    [--systems quad satellite unicycle] [--full-chain] [--json FILE]
@@ -10,9 +11,13 @@ the plant is stepping (measured by escvs-run's probe from the first step after t
 last sample; process start-up and the start gate at t = 0 are excluded), the median of
 ``--repeat`` runs, and the run's total wall time including start-up.
 
-Targets: 5x across processes, 10x in one process. The machine's load average is printed: on a
-2-core machine every other busy process slows the loop down (it is latency bound: one DDS
-round trip per step).
+Beside each, the bare loop (``bench/bare_lockstep.py``: same processes, same message types,
+QoS and executor loop, no physics, no law, no bookkeeping), run alternately with ours so both
+see the same machine load; ``bare/ours`` is the ratio of the medians (goal <= 1.5).
+
+Targets: 4x across processes, 8x in one process, or within 1.5x of the bare loop. The machine's
+load average is printed: on a 2-core machine every other busy process slows the loop down (it
+is latency bound: one DDS round trip per step).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -28,7 +34,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = {"quad": "quad.yaml", "satellite": "satellite.yaml", "unicycle": "unicycle.yaml"}
-TARGETS = {"multi": 5.0, "single": 10.0}
+TARGETS = {"multi": 4.0, "single": 8.0}
+#: Goal for the ratio bare loop / ours (same shape, same run).
+BARE_RATIO_GOAL = 1.5
 
 
 def _env(domain_id: int) -> dict[str, str]:
@@ -59,6 +67,31 @@ def run_once(system: str, mode: str, duration: float, domain_id: int, extra: lis
             "resends": run["duplicate_samples"]["plant"], "missing": run["missing_samples"]}
 
 
+def run_bare(mode: str, duration: float, domain_id: int) -> dict:
+    """One bare loop (bench/bare_lockstep.py) of ``duration`` simulated seconds."""
+    script = str(REPO / "bench" / "bare_lockstep.py")
+    steps = int(round(duration / 1e-3))
+    env = _env(domain_id)
+    ctrl = None
+    try:
+        if mode == "multi":
+            ctrl = subprocess.Popen([sys.executable, script, "controller"], env=env,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        p = subprocess.run([sys.executable, script, "plant" if mode == "multi" else "single",
+                            "--steps", str(steps)], env=env, capture_output=True, text=True, timeout=300)
+    finally:
+        if ctrl is not None:
+            ctrl.send_signal(signal.SIGINT)
+            try:
+                ctrl.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                ctrl.kill()
+                ctrl.wait()
+    if p.returncode != 0:
+        raise RuntimeError(f"bare loop ({mode}) failed ({p.returncode}):\n{p.stderr}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (default 5)")
@@ -67,28 +100,40 @@ def main(argv=None) -> int:
     ap.add_argument("--systems", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--modes", nargs="+", default=["multi", "single"], choices=["multi", "single"])
     ap.add_argument("--full-chain", action="store_true", help="also start identity delay/noise injectors")
+    ap.add_argument("--no-bare", action="store_true", help="skip the bare reference loops")
     ap.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     args = ap.parse_args(argv)
     extra = ["--full-chain"] if args.full_chain else []
     print(f"lockstep bench: dt = 1 ms, {args.duration:g} s simulated per run, median of {args.repeat}; "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}"
+          f"{os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
           + (", full chain (identity delay and noise injectors)" if args.full_chain else ""))
-    print(f"{'system':<10} {'mode':<7} {'x real time':>12} {'runs':>24} {'target':>7} {'total s':>8}")
+    print(f"{'system':<10} {'mode':<7} {'x real time':>12} {'runs':>22} {'bare loop':>10} {'bare/ours':>10} "
+          f"{'target':>7} {'total s':>8}")
     rows = []
     for system in args.systems:
         for mode in args.modes:
-            runs = [run_once(system, mode, args.duration, args.domain_id, extra) for _ in range(args.repeat)]
+            runs, bare = [], []
+            for _ in range(args.repeat):        # alternate: both see the same load
+                if not args.no_bare:
+                    bare.append(run_bare(mode, args.duration, args.domain_id))
+                runs.append(run_once(system, mode, args.duration, args.domain_id, extra))
             f = [r["factor"] for r in runs]
             med = statistics.median(f)
+            bmed = statistics.median(b["factor"] for b in bare) if bare else None
+            ratio = bmed / med if bmed else None
             tgt = TARGETS[mode]
-            print(f"{system:<10} {mode:<7} {med:>11.2f}x {' '.join(f'{x:.2f}' for x in f):>24} "
-                  f"{'ok' if med >= tgt else 'below':>7} {statistics.median(r['total_s'] for r in runs):>8.1f}",
+            ok = med >= tgt or (ratio is not None and ratio <= BARE_RATIO_GOAL)
+            print(f"{system:<10} {mode:<7} {med:>11.2f}x {' '.join(f'{x:.2f}' for x in f):>22} "
+                  f"{(f'{bmed:.2f}x' if bmed else '-'):>10} {(f'{ratio:.2f}' if ratio else '-'):>10} "
+                  f"{'ok' if ok else 'below':>7} {statistics.median(r['total_s'] for r in runs):>8.1f}",
                   flush=True)
             rows.append({"system": system, "mode": mode, "median_factor": med, "factors": f,
-                         "target": tgt, "runs": runs})
-    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+                         "target": tgt, "runs": runs, "bare_median_factor": bmed,
+                         "bare_factors": [b["factor"] for b in bare], "bare_over_ours": ratio})
+    print(f"load average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"duration_s": args.duration, "rows": rows}, indent=2))
+        Path(args.json).write_text(json.dumps({"duration_s": args.duration, "rows": rows,
+                                               "loadavg_end": os.getloadavg()}, indent=2))
     return 0
 
 

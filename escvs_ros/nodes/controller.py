@@ -45,6 +45,19 @@ Topics and services (relative names, remappable)
         entry whose axis is ``none``. The names are fixed for the life of the node; fields are
         only ever appended. The ``n_*`` counters count control *steps* (outputs at a new
         node-clock time) since the node started, so lockstep duplicates are identical.
+        Published only while it has a matched subscription (checked at every output: a
+        subscriber gets every output from its match on); nobody listening, nothing built.
+    ``~/state_batch`` (std_msgs/Float64MultiArray, out, only with ``state_batch`` = N > 0)
+        The same values for every control step exactly once (a lockstep duplicate at the same
+        time is not repeated), N rows per message, row = ``[sec, nanosec, <~/state fields>]``;
+        ``layout.dim[1].label`` = the comma-separated column names (``sec,nanosec,J_used,...``),
+        ``layout.dim[0].size`` = the number of rows. A partly filled batch is published once its
+        oldest row is 0.1 s old (steady clock) and before the final zero command. escvs-run's
+        probe reads this topic in lockstep (one DDS sample per N steps instead of one per step).
+
+    The command, ``~/state`` and the J input travel as hand-made CDR (:mod:`escvs_ros.ros.cdr`,
+    ``publish(bytes)`` and a raw subscription), checked against rclpy's serializer at start-up
+    (else the message objects are used).
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, out, absolute name)
         One status every ``diagnostics_period_s`` (steady clock), name
         ``<fully qualified node name>: control loop``: achieved rate, period jitter, J age and
