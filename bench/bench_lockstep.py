@@ -13,7 +13,9 @@ last sample; process start-up and the start gate at t = 0 are excluded), the med
 
 Beside each, the bare loop (``bench/bare_lockstep.py``: same processes, same message types,
 QoS and executor loop, no physics, no law, no bookkeeping), run alternately with ours so both
-see the same machine load; ``bare/ours`` is the ratio of the medians (goal <= 1.5).
+see the same machine load; ``bare/ours`` is the ratio of the medians (goal <= 1.5). Last
+column: CPU time per step of the plant's process (single: the whole process) from the plant's
+summary line, ours and (bare) -- less sensitive to the machine's load than the wall figures.
 
 Targets: 4x across processes, 8x in one process, or within 1.5x of the bare loop. The machine's
 load average is printed: on a 2-core machine every other busy process slows the loop down (it
@@ -25,10 +27,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -52,19 +56,24 @@ def _env(domain_id: int) -> dict[str, str]:
 
 
 def run_once(system: str, mode: str, duration: float, domain_id: int, extra: list[str]) -> dict:
-    cmd = [sys.executable, "-m", "escvs_ros.cli.run", str(REPO / "config" / CONFIGS[system]),
-           "--duration", str(duration), "--domain-id", str(domain_id), "--quiet", *extra]
-    if mode == "single":
-        cmd.append("--single-process")
-    t0 = time.monotonic()
-    p = subprocess.run(cmd, env=_env(domain_id), capture_output=True, text=True, timeout=600)
-    total = time.monotonic() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr}")
+    with tempfile.TemporaryDirectory(prefix="escvs_bench_") as out:
+        cmd = [sys.executable, "-m", "escvs_ros.cli.run", str(REPO / "config" / CONFIGS[system]),
+               "--duration", str(duration), "--domain-id", str(domain_id), "--quiet", "--out", out, *extra]
+        if mode == "single":
+            cmd.append("--single-process")
+        t0 = time.monotonic()
+        p = subprocess.run(cmd, env=_env(domain_id), capture_output=True, text=True, timeout=600)
+        total = time.monotonic() - t0
+        if p.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr}")
+        # the plant's summary line: process CPU per step (single: the whole process)
+        logs = p.stderr + "".join(f.read_text() for f in Path(out, "logs").glob("*_sim.stderr"))
     m = json.loads(p.stdout)
     run = m["run"]
+    cpu = re.search(r"process CPU (\d+) us per step", logs)
     return {"factor": run["realtime_factor"], "total_s": total, "samples": m["samples"],
-            "resends": run["duplicate_samples"]["plant"], "missing": run["missing_samples"]}
+            "resends": run["duplicate_samples"]["plant"], "missing": run["missing_samples"],
+            "cpu_us_per_step": float(cpu.group(1)) if cpu else None}
 
 
 def run_bare(mode: str, duration: float, domain_id: int) -> dict:
@@ -108,7 +117,7 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
           + (", full chain (identity delay and noise injectors)" if args.full_chain else ""))
     print(f"{'system':<10} {'mode':<7} {'x real time':>12} {'runs':>22} {'bare loop':>10} {'bare/ours':>10} "
-          f"{'target':>7} {'total s':>8}")
+          f"{'target':>7} {'total s':>8} {'plant CPU us/step (bare)':>25}")
     rows = []
     for system in args.systems:
         for mode in args.modes:
@@ -123,10 +132,14 @@ def main(argv=None) -> int:
             ratio = bmed / med if bmed else None
             tgt = TARGETS[mode]
             ok = med >= tgt or (ratio is not None and ratio <= BARE_RATIO_GOAL)
+            cpu = [r["cpu_us_per_step"] for r in runs if r["cpu_us_per_step"] is not None]
+            bcpu = [b["cpu_us_per_step"] for b in bare]
+            cpu_s = (f"{statistics.median(cpu):.0f}" if cpu else "-") + \
+                (f" ({statistics.median(bcpu):.0f})" if bcpu else "")
             print(f"{system:<10} {mode:<7} {med:>11.2f}x {' '.join(f'{x:.2f}' for x in f):>22} "
                   f"{(f'{bmed:.2f}x' if bmed else '-'):>10} {(f'{ratio:.2f}' if ratio else '-'):>10} "
-                  f"{'ok' if ok else 'below':>7} {statistics.median(r['total_s'] for r in runs):>8.1f}",
-                  flush=True)
+                  f"{'ok' if ok else 'below':>7} {statistics.median(r['total_s'] for r in runs):>8.1f} "
+                  f"{cpu_s:>25}", flush=True)
             rows.append({"system": system, "mode": mode, "median_factor": med, "factors": f,
                          "target": tgt, "runs": runs, "bare_median_factor": bmed,
                          "bare_factors": [b["factor"] for b in bare], "bare_over_ours": ratio})

@@ -371,6 +371,7 @@ class PlantNode(Node):
         self._last_pub_ns = 0
         self._last_ack_ns = 0
         self._wall_start_ns = 0
+        self._cpu_start_s = 0.0
         self._wait_logged_ns = 0
         if self._raw_cmd:
             self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
@@ -621,18 +622,21 @@ class PlantNode(Node):
         if now - max(self._last_ack_ns, self._last_pub_ns) >= self._settle_ns:
             self._started = True
             self._wall_start_ns = now
+            self._cpu_start_s = time.process_time()
             self.get_logger().info("lockstep: started")
             self._advance()
 
     def _finish(self) -> None:
         self.finished = True
         wall = (time.monotonic_ns() - self._wall_start_ns) / 1e9
+        cpu_us = (time.process_time() - self._cpu_start_s) / max(1, self.k) * 1e6
         sim = self.k * self.dt_s
         c = self.counters
         self.get_logger().info(
             f"lockstep: done, {self.k} steps = {sim:g} s of simulated time in {wall:.3f} s wall "
             f"({sim / wall if wall > 0 else math.inf:.2f}x real time); re-sends {c['resends']}, "
-            f"old commands ignored {c['old_commands']}, drain timeouts {c['drain_timeouts']}")
+            f"old commands ignored {c['old_commands']}, drain timeouts {c['drain_timeouts']}; "
+            f"process CPU {cpu_us:.0f} us per step")
         self._stop(0)
 
     def _fail(self, exc: PlantError) -> None:

@@ -133,7 +133,7 @@ from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 from ..health import LEVEL_NAMES, HealthMonitor, evaluate
 from ..law import EscVsLaw
 from ..ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
-from ..ros.clock import set_stamp
+from ..ros.clock import ns_reader, set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
@@ -184,6 +184,7 @@ class ControllerNode(Node):
         cfg = ControllerConfig.from_values(values)
         self.config = cfg
         self._clock = self.get_clock()
+        self._now_ns = ns_reader(self._clock)       # == self._clock.now().nanoseconds, cheaper
         self._wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
         now = self._clock.now().nanoseconds
         self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
@@ -327,26 +328,26 @@ class ControllerNode(Node):
         self._log_events()
 
     def _on_j_store(self, msg: Float64) -> None:
-        self._receive(msg.data, self._clock.now().nanoseconds)
+        self._receive(msg.data, self._now_ns())
 
     def _on_j_step(self, msg: Float64) -> None:
-        t_ns = self._clock.now().nanoseconds
+        t_ns = self._now_ns()
         self._receive(msg.data, t_ns)
         self._step(t_ns)
 
     def _on_j_store_raw(self, raw: bytes) -> None:
-        self._receive(read_float64(raw), self._clock.now().nanoseconds)
+        self._receive(read_float64(raw), self._now_ns())
 
     def _on_j_step_raw(self, raw: bytes) -> None:
-        t_ns = self._clock.now().nanoseconds
+        t_ns = self._now_ns()
         self._receive(read_float64(raw), t_ns)
         self._step(t_ns)
 
     def _on_timer(self) -> None:
-        self._step(self._clock.now().nanoseconds)
+        self._step(self._now_ns())
 
     def _on_watchdog(self) -> None:
-        t_ns = self._clock.now().nanoseconds
+        t_ns = self._now_ns()
         self.core.poll(t_ns)
         self._log_events()
         if self._had_j and self.core.guard.stale:
