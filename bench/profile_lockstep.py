@@ -38,11 +38,12 @@ from bench_lockstep import _env  # noqa: E402
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
+#: Samples with this frame anywhere in the stack: rclpy's own /clock subscription (sim time).
+OUTER_NAME, OUTER = "rclpy /clock callback (TimeSource)", re.compile(r"^TimeSource\.")
 #: (category, frame pattern), innermost match wins; checked from the leaf frame outwards.
 CATEGORIES = (
     ("rclpy publish (serialize + DDS write)", re.compile(r"^Publisher\.publish ")),
     ("rclpy clock read (Clock.now)", re.compile(r"^(Clock\.now|ROSClock|Time\.)")),
-    ("rclpy /clock callback (TimeSource)", re.compile(r"^TimeSource\.")),
     ("message objects (rosidl Python)", re.compile(r"\((sensor_msgs|geometry_msgs|std_msgs|rosgraph_msgs|builtin_interfaces)/msg/")),
     ("controller: law kernel", re.compile(r"^(EscVsLaw\.step|law_step)")),
     ("controller: guard + health bookkeeping", re.compile(r"^(GuardedLaw|InputGuard|HealthMonitor|ControllerNode\._log_events)")),
@@ -86,6 +87,9 @@ def categorize(raw_file: Path) -> tuple[collections.Counter, int]:
         n = int(n)
         total += n
         frames = stack.split(";")
+        if any(OUTER.search(fr) for fr in frames):      # rclpy's /clock reader, whatever it calls
+            cats[OUTER_NAME] += n
+            continue
         for fr in reversed(frames):
             hit = next((name for name, pat in CATEGORIES if pat.search(fr)), None)
             if hit:

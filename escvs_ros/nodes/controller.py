@@ -354,6 +354,8 @@ class ControllerNode(Node):
             self._step(t_ns)
 
     def _log_events(self) -> None:
+        if not self.core.events:          # the common case: nothing to log, no list built
+            return
         for ev in self.core.pop_events():
             log = self.get_logger()
             timeout = self.core.guard.timeout_ns / 1e9
