@@ -64,7 +64,9 @@ Enable / reset (:meth:`GuardedLaw.set_enabled`, :meth:`GuardedLaw.reset`)
 
 Flags
     The controller's ``~/state`` ``flags`` field carries the law's bits (1, 2, 4, 8, 16, see
-    :mod:`escvs_ros.law`) plus :data:`FLAG_STALE` (32: safe output because J is stale) and
+    :mod:`escvs_ros.law`; bit 1 is set at every output whose latest received J is non-finite,
+    also while the output is the safe output or the controller is disabled, so the
+    ``n_nonfinite_j`` counter counts every step of a non-finite flood) plus :data:`FLAG_STALE` (32: safe output because J is stale) and
     :data:`FLAG_DISABLED` (64: disabled through ``~/enable``).
 """
 
@@ -76,7 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConfigError
-from .law import FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
+from .law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
 from .timeconv import ns_to_s, s_to_ns
 
 #: State flag: the output is the safe output because no good J arrived for j_timeout_s.
@@ -405,6 +407,8 @@ class GuardedLaw:
         else:
             sat = safe_output(self.timeout_action, law.params, law.uhat, self.u, self.cmd)
             flags = FLAG_STALE | (FLAG_SATURATED if sat else 0)
+        if g.received and not math.isfinite(g.latest):
+            flags |= FLAG_NONFINITE_J      # the latest J is non-finite (held, or stale output)
         self.flags = flags
         return flags
 

@@ -18,7 +18,7 @@ from std_msgs.msg import Float64, String
 
 from escvs_ros.controller_config import ControllerConfig
 from escvs_ros.errors import ConfigError
-from escvs_ros.law import FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
+from escvs_ros.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
 from escvs_ros.ros.clock import set_stamp, stamp_to_ns
 from escvs_ros.ros.qos import CLOCK_QOS
 from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, PLANT, QUAD, QUAD_PLANT, Diag, Feeder,
@@ -179,7 +179,17 @@ def test_nan_flood(spawn, ros_probe, params_file):
     assert finite_within(cmd.msgs, lim)
     assert all(math.isfinite(v) for m in state.msgs for v in m.position)
     st = sd(state.last)
-    assert st["n_nonfinite_j"] > 50
+    # n_nonfinite_j is documented as "steps so far at which the latest J was non-finite": over the
+    # flood it grows by exactly the number of controller steps the probe saw with flag bit 1
+    # (held J, then the safe output once stale), and from the first rejected J to the end of the
+    # flood every step has the bit. (Expectation from the steps observed, not from a rate.)
+    n_before = sd(state.msgs[n0 - 1])["n_nonfinite_j"]
+    sts = [sd(m) for m in during]
+    bad_steps = [s for s in sts if int(s["flags"]) & FLAG_NONFINITE_J]
+    i0 = next(i for i, s in enumerate(sts) if int(s["flags"]) & FLAG_NONFINITE_J)
+    assert all(int(s["flags"]) & FLAG_NONFINITE_J for s in sts[i0:])
+    assert st["n_nonfinite_j"] - n_before == len(bad_steps), (st["n_nonfinite_j"], n_before, len(bad_steps))
+    assert st["n_stale"] >= len(late)              # the stale steps are counted as both
 
     # good J again: resumes
     feed.value = 2.5
@@ -188,15 +198,18 @@ def test_nan_flood(spawn, ros_probe, params_file):
     spin_feeding(ros_probe, feed, 0.6)
     d = [x for x in diag.all()]
     total = int(d[-1]["j_nonfinite_total"])
-    # every non-finite J the controller received is counted; under load some of the 1 kHz flood
-    # never reaches it (reliable keep_last(10): a reader more than 10 behind loses the oldest)
-    assert 0.5 * n_bad <= total <= n_bad, (total, n_bad)
+    received = int(d[-1]["j_received_total"])
+    # every non-finite J the controller received is counted: the J it did not receive (if any,
+    # from the feeder's count) are the only ones that may be missing from the count
+    assert received <= feed.sent
+    assert n_bad - (feed.sent - received) <= total <= n_bad, (total, n_bad, received, feed.sent)
+    assert total == received - int(d[-1]["j_good_total"]) - int(d[-1]["j_out_of_order_total"])
     assert any("non-finite J rejected" in x["message"] for x in d)
     err = spawn.stderr(ctrl)
     since = lambda needle: [ln for ln in log_lines(err, needle) if log_time_s(ln) >= t0 / 1e9]  # noqa: E731
     assert len(since("J stale")) == 1 and len(since("J back after")) == 1, err
     assert 1 <= len(log_lines(err, "non-finite J")) <= 2, err      # throttled, not one per message
-    report("nan_flood", nan_sent=n_bad, nan_counted=total, log_lines_nonfinite=len(log_lines(err, "non-finite J")))
+    report("nan_flood", nan_sent=n_bad, nan_counted=total, nonfinite_steps=len(bad_steps), log_lines_nonfinite=len(log_lines(err, "non-finite J")))
     assert spawn.stop(ctrl) == 0
 
 

@@ -34,7 +34,8 @@ Topics and services (relative names, remappable)
         ``stale``            1.0 while no good J arrived for ``j_timeout_s`` (safe output), else 0.0
         ``j_age_s``          node-clock time since the last good J [s] (since start if none)
         ``enabled``          1.0 enabled, 0.0 disabled (``~/enable``)
-        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held)
+        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held by the
+                             law, or the safe output once J is stale)
         ``n_uhat_clamped``   steps so far with uhat clamped to uhat_limit
         ``n_saturated``      steps so far with a saturated command
         ``n_time_backwards`` steps so far at a node-clock time before the law's last step
@@ -134,6 +135,9 @@ STATE_TAIL = ("stale", "j_age_s", "enabled", "n_nonfinite_j", "n_uhat_clamped", 
 #: HealthMonitor step counters behind the ``n_*`` entries of STATE_TAIL (same order).
 _TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", "stale")
 
+#: Per-J warnings (non-finite / out-of-order J) are logged at most once per this long [ns].
+LOG_THROTTLE_NS = 5_000_000_000
+
 _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
 
 
@@ -179,6 +183,7 @@ class ControllerNode(Node):
         warm.step(1e-3, 1.0)
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
+        self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
         self._watchdog = None
@@ -244,17 +249,30 @@ class ControllerNode(Node):
         verdict = self.core.on_j(value, t_ns)
         self.health.on_j(verdict, time.monotonic_ns())
         if verdict == NONFINITE:
-            self.get_logger().warning(
-                f"non-finite J ({value!r}) rejected: the law holds the last good J "
-                f"({self.core.guard.nonfinite} so far)", throttle_duration_sec=5.0)
+            if self._log_due(verdict):
+                self.get_logger().warning(
+                    f"non-finite J ({value!r}) rejected: the law holds the last good J "
+                    f"({self.core.guard.nonfinite} so far)")
         elif verdict == OUT_OF_ORDER:
-            self.get_logger().warning(
-                "J arrived at a node-clock time before the latest one seen (clock went backwards): "
-                f"out of order, the law ignores steps before its last one "
-                f"({self.core.guard.out_of_order} so far)", throttle_duration_sec=5.0)
+            if self._log_due(verdict):
+                self.get_logger().warning(
+                    "J arrived at a node-clock time before the latest one seen (clock went backwards): "
+                    f"out of order, the law ignores steps before its last one "
+                    f"({self.core.guard.out_of_order} so far)")
         else:
             self._had_j = True
         self._log_events()
+
+    def _log_due(self, key: str) -> bool:
+        """Throttle of the per-J warnings (one per LOG_THROTTLE_S, steady clock). rclpy's own
+        ``throttle_duration_sec`` inspects the caller's frame and file on *every* call
+        (~0.3 ms here): at 1 kHz of bad J that alone starved the control timer."""
+        now = time.monotonic_ns()
+        last = self._log_last.get(key)
+        if last is not None and now - last < LOG_THROTTLE_NS:
+            return False
+        self._log_last[key] = now
+        return True
 
     def _on_j_store(self, msg: Float64) -> None:
         self._receive(msg.data, self._clock.now().nanoseconds)
