@@ -128,9 +128,16 @@ DRAIN_TIMEOUT_S = 1.0
 #: Realtime: most substeps integrated in one tick (the rest of a long stall is dropped).
 MAX_SUBSTEPS = 1000
 
-#: /clock publisher: reliable keep_last(1) volatile (matches best-effort and reliable readers).
+#: /clock publisher: reliable keep_last(1000) volatile (matches best-effort and reliable readers;
+#: rclpy's best-effort depth-1 TimeSource readers still see only the latest clock, a reliable
+#: recorder can recover every clock of the last 1000 steps from the writer's history).
 CLOCK_PUB_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                           depth=1, durability=DurabilityPolicy.VOLATILE)
+                           depth=1000, durability=DurabilityPolicy.VOLATILE)
+#: Recorder flow control (lockstep, ``record_window``): the recorder's acknowledgements.
+RECORD_ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                            depth=10, durability=DurabilityPolicy.VOLATILE)
+#: Lockstep: with ``record_window``, give up waiting for the recorder after this long [s].
+RECORD_WAIT_S = 10.0
 
 #: J and ~/state publishers: reliable, keep_last(1000), volatile -- like J_QOS / TELEMETRY_QOS
 #: but a deep *writer* history: over Fast DDS shared memory a reader that stalls (a recorder,
@@ -163,6 +170,14 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "lockstep: hold step 0 until the J output has this many matched subscriptions "
               "(discovery is asymmetric: a reader seen on /clock may not yet be matched on J, and "
               "J samples published before the match are lost to it)", min=0),
+    ParamSpec("record_window", "integer", 0,
+              "lockstep: never run more than this many steps ahead of the last step the recorder "
+              "reports (record_ack_topic) to hold completely; 0 = off. Must stay below the writer "
+              "histories of the recorded topics (1000 samples), so nothing can be lost "
+              "(docs/LOCKSTEP.md, recording)", min=0, max=900),
+    ParamSpec("record_ack_topic", "string", "recorder/acked",
+              "lockstep with record_window > 0: rosgraph_msgs/Clock, the sim time of the last step "
+              "the recorder holds completely"),
     ParamSpec("start_settle_s", "double", 0.2,
               "lockstep: extra wait at step 0 once everything matched, and the silence required "
               "before the first step [s]", min=0.0, max=60.0),
@@ -411,6 +426,15 @@ class PlantNode(Node):
         self._last_ack_ns = 0
         self._wall_start_ns = 0
         self._wait_logged_ns = 0
+        # recorder flow control (record_window): steps acknowledged by the recorder
+        self._window = values["record_window"]
+        self._rec_acked_k = -1
+        self._credit_wait = False
+        self._credit_since_ns = 0
+        self.counters["record_waits"] = 0
+        if self._window:
+            self._ack_sub = self.create_subscription(Clock, values["record_ack_topic"], self._on_record_ack,
+                                                     RECORD_ACK_QOS)
         if self._raw_cmd:
             self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
                                                      self._on_command_lockstep_raw, J_QOS, raw=True)
@@ -619,7 +643,32 @@ class PlantNode(Node):
         if self.n_steps and self.k >= self.n_steps:
             self._finish()
             return
+        if self._window and self.k - self._rec_acked_k > self._window:
+            self._credit_wait = True              # the recorder is behind: step k waits for it
+            self._credit_since_ns = time.monotonic_ns()
+            self.counters["record_waits"] += 1
+            return
         self._publish_step()
+
+    # ---- recorder flow control (record_window); see docs/LOCKSTEP.md, recording
+    def _on_record_ack(self, msg: Clock) -> None:
+        c = msg.clock
+        k = (c.sec * 1_000_000_000 + c.nanosec) // self.dt_ns
+        if k > self._rec_acked_k:
+            self._rec_acked_k = k
+        if self._credit_wait and self.k - self._rec_acked_k <= self._window and not self.finished:
+            self._credit_wait = False
+            self._publish_step()
+
+    def _credit_watch(self, now: int) -> None:
+        if now - self._credit_since_ns >= s_to_ns(RECORD_WAIT_S):
+            self.get_logger().error(
+                f"lockstep: step {self.k}: the recorder acknowledged nothing after step {self._rec_acked_k} "
+                f"for {RECORD_WAIT_S:g} s; continuing WITHOUT recorder flow control (the bag may "
+                "lose samples)")
+            self._window = 0
+            self._credit_wait = False
+            self._publish_step()
 
     def _on_watchdog(self) -> None:
         if self.finished:
@@ -628,6 +677,9 @@ class PlantNode(Node):
         now = time.monotonic_ns()
         if not self._started:
             self._watch_start(now)
+            return
+        if self._credit_wait:
+            self._credit_watch(now)
             return
         if self._acks == 0:
             if now - self._last_pub_ns >= self._resend_ns:
@@ -671,7 +723,8 @@ class PlantNode(Node):
         self.get_logger().info(
             f"lockstep: done, {self.k} steps = {sim:g} s of simulated time in {wall:.3f} s wall "
             f"({sim / wall if wall > 0 else math.inf:.2f}x real time); re-sends {c['resends']}, "
-            f"old commands ignored {c['old_commands']}, drain timeouts {c['drain_timeouts']}")
+            f"old commands ignored {c['old_commands']}, drain timeouts {c['drain_timeouts']}"
+            + (f", waits for the recorder {c['record_waits']}" if self._window else ""))
         self._stop(0)
 
     def _fail(self, exc: PlantError) -> None:
@@ -688,7 +741,8 @@ class PlantNode(Node):
                 t.cancel()
         self._flush_batch()
         # let reliable samples already written reach their readers before the context goes
-        for pub in (self._j_pub, self._state_pub, getattr(self, "_batch_pub", None)):
+        for pub in (getattr(self, "_clock_pub", None), self._j_pub, self._state_pub,
+                    getattr(self, "_batch_pub", None)):
             if pub is None:
                 continue
             try:
