@@ -32,5 +32,25 @@
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="escvs_default_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>20000000</nanosec>
+        </heartbeatPeriod>
+        <nackResponseDelay>
+          <sec>0</sec>
+          <nanosec>0</nanosec>
+        </nackResponseDelay>
+      </times>
+    </data_writer>
+    <data_reader profile_name="escvs_default_reader" is_default_profile="true">
+      <times>
+        <heartbeatResponseDelay>
+          <sec>0</sec>
+          <nanosec>0</nanosec>
+        </heartbeatResponseDelay>
+      </times>
+    </data_reader>
   </profiles>
 </dds>

@@ -122,7 +122,7 @@ from ..law import EscVsLaw
 from ..ros.clock import set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
-from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
+from ..ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from ..ros.spin import run_node
 from ..ros.wrench import AxisWriter
 from ..safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
@@ -197,7 +197,7 @@ class ControllerNode(Node):
             self._cmd_payload = self._cmd_msg.wrench
         self._cmd_msg.header.frame_id = cfg.frame_id
         self._writer = AxisWriter(cfg.axes, cfg.command_type)
-        self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_PUB_QOS)
 
         self._state_msg = JointState()
         self._state_msg.name = state_names(cfg.axes)

@@ -10,8 +10,10 @@ measurement chain and the telemetry the last 1000:
     publisher also matches both reliable and best-effort subscribers (``ros2 topic echo``,
     rqt, a best-effort recorder), whereas a best-effort publisher is *incompatible* with a
     reliable subscriber (no data, only a QoS warning).
-    *keep_last*: bounded memory and bounded staleness. The command keeps 10: an actuator must
-    never work through a backlog of old commands. The J topics keep 1000 (1 s at 1 kHz): a
+    *keep_last*: bounded memory and bounded staleness. The command *reader* keeps 10 (an actuator
+    must never work through a backlog of old commands); the command *writer* keeps 1000
+    (:data:`COMMAND_PUB_QOS`): over Fast DDS shared memory a stalled reader (a recorder) can only
+    recover samples still in the writer's history. The J topics keep 1000 (1 s at 1 kHz): a
     recorder that stalls for up to about a second still gets every sample (measured: with
     depth 10 a 100 ms recorder stall lost ~40 samples per topic), and the controller only
     ever uses the latest J anyway.
@@ -48,8 +50,11 @@ def reliable_volatile(depth: int = DEPTH) -> QoSProfile:
 
 #: Objective J topics (std_msgs/Float64): J_true, J_delayed, J.
 J_QOS = reliable_volatile(DEEP)
-#: Controller command (WrenchStamped / Vector3Stamped).
+#: Controller command, reader side (the plant): an actuator never works through a backlog.
 COMMAND_QOS = reliable_volatile()
+#: Controller command, writer side: a deep *writer* history, so a reader that stalls (a recorder)
+#: recovers every command of the last DEEP steps; the readers' depth (COMMAND_QOS) is unchanged.
+COMMAND_PUB_QOS = reliable_volatile(DEEP)
 #: Controller state ``~/state`` (sensor_msgs/JointState).
 STATE_QOS = reliable_volatile(DEEP)
 #: Other telemetry (plant state, diagnostics).
