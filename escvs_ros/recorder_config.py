@@ -26,6 +26,9 @@ SIDECAR_NAME = "escvs_run.json"
 CUSTOM_DATA_RUN = "escvs_run"
 #: ``custom_data`` key: messages lost per topic (publication sequence gaps), JSON, set at close.
 CUSTOM_DATA_LOST = "escvs_recorder_lost"
+#: Name of the run's end record written by escvs-run next to the sidecar (completed, plant
+#: summary, exit codes): what the analysis reads to tell a completed run from a stopped one.
+RUN_END_NAME = "escvs_run_end.json"
 #: ``custom_data`` key with the recorder's own description (JSON text).
 CUSTOM_DATA_RECORDER = "escvs_recorder"
 
@@ -95,6 +98,16 @@ RECORDER_SCHEMA = Schema(
         ParamSpec("queue_depth", "integer", 2000,
                   "subscription history depth (keep_last): messages per topic buffered between two "
                   "polls or while the recorder is busy", min=1, max=1_000_000),
+        ParamSpec("ack_topic", "string", "",
+                  "sim time (lockstep) only: publish rosgraph_msgs/Clock = the sim time of the last "
+                  "step of which every sample of the ack_topics was received and written, on this "
+                  "topic (relative names are resolved in the recorder's namespace); a lockstep "
+                  "plant with record_window > 0 never runs more than record_window steps ahead of "
+                  "it. Empty = off", check=lambda v: _topic_check(v) if v else None),
+        ParamSpec("ack_topics", "string_array", [],
+                  "topics whose samples the acknowledgement (ack_topic) covers; empty = every "
+                  "recorded topic. Only topics published at most every few steps belong here",
+                  check=_topics_check),
         ParamSpec("run_info", "string", "",
                   "JSON text describing the run ({\"config_files\": [...], \"overrides\": {...}}); "
                   f"written into the bag as {SIDECAR_NAME} and into the metadata custom_data; "

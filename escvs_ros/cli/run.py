@@ -100,6 +100,42 @@ DRAIN_S = 5.0
 PLANT_STATE_BATCH = 200
 #: Depth of the probe's subscriptions (lossless while it lags by less than this many samples).
 PROBE_DEPTH = 5000
+#: Lockstep recording: the plant never runs more than this many steps ahead of what the recorder
+#: holds (plant ``record_window``; below the 1000-sample writer histories, docs/LOCKSTEP.md).
+RECORD_WINDOW = 500
+#: Lockstep recording: the recorder's acknowledgements (recorder ``ack_topic``, plant
+#: ``record_ack_topic``), relative to the run's namespace.
+RECORD_ACK_TOPIC = "recorder/acked"
+#: Telemetry topics join the acknowledged set only when published at least this often [steps].
+ACK_TELEMETRY_MAX_EVERY = 50
+
+
+def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: int) -> list[str]:
+    """Topics of a lockstep run published (about) once per step: what the recorder acknowledges."""
+    topics = ["/clock", "J", "command", f"{CONTROLLER}/state", f"{plant_cls.NODE_NAME}/state"]
+    if delay or noise:
+        topics.append("J_true")
+    if delay and noise:
+        topics.append("J_delayed")
+    if 0 < telemetry_every <= ACK_TELEMETRY_MAX_EVERY:
+        topics.append("odom")
+        if plant_cls.NAME == "quadcopter":
+            topics.append("euler")
+        elif plant_cls.NAME == "satellite":
+            topics.append("wheel_speeds")
+    return topics
+
+
+def write_run_end(bag_dir: Path, end: dict[str, Any]) -> Path | None:
+    """Write the run's end record (``escvs_run_end.json``) into a bag directory, if it exists."""
+    from ..io import to_jsonable
+    from ..recorder_config import RUN_END_NAME
+
+    if not bag_dir.is_dir():
+        return None
+    p = bag_dir / RUN_END_NAME
+    p.write_text(json.dumps(to_jsonable(end), indent=2, sort_keys=True) + "\n")
+    return p
 
 
 def chain_remaps(delay: bool, noise: bool) -> dict[str, list[tuple[str, str]]]:
@@ -219,7 +255,10 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     nodes: list[NodeSpec] = []
     n_clock = 1 if probe else 0          # the probe subscribes /clock once it is ready
     if record_dir is not None:
+        from ..recorder_config import new_bag_path
+
         params[RECORDER] = {"output_dir": str(record_dir), "use_sim_time": bool(lockstep),
+                            "bag_name": new_bag_path(record_dir).name,
                             "run_info": _run_info(exp, lockstep, namespace, sets)}
         nodes.append(NodeSpec(RECORDER, MODULES[RECORDER], sim_time=lockstep, role="recorder"))
         n_clock += 1 if lockstep else 0
@@ -248,6 +287,15 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
                   start_state_subscribers=1 if probe and probe_state_topic else 0,
                   state_batch=PLANT_STATE_BATCH if probe and probe_state_topic else 0)
+    if lockstep and record_dir is not None:
+        # lossless recording by construction: the recorder acknowledges the steps it holds, the
+        # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
+        tel = int(pv.get("telemetry_every", 1))
+        if any(x.startswith("telemetry_every:=") for x in set_map.get(plant_name, [])):
+            tel = 0                                  # set on the command line: not acknowledged
+        pv.update(record_window=RECORD_WINDOW, record_ack_topic=RECORD_ACK_TOPIC)
+        params[RECORDER].update(ack_topic=RECORD_ACK_TOPIC,
+                                ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME], remaps=remaps["plant"], role="plant")
@@ -713,6 +761,50 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
     return _build_outcome(plan, probe, failures, plant_error, stats)
 
 
+def _plant_summary_line(path: Path) -> str | None:
+    """The plant's own end-of-run log line (``lockstep: done ...`` / ``realtime: done ...``)."""
+    try:
+        text = path.read_text(errors="replace")
+    except OSError:
+        return None
+    for ln in reversed(text.splitlines()):
+        if "lockstep: done" in ln or "realtime: done" in ln:
+            return ln
+    return None
+
+
+def _record_run_end(plan: RunPlan, outcome: RunOutcome, run: dict[str, Any], record_dir: Path, *,
+                    sets: Sequence[str]) -> None:
+    """Write the run's end (escvs_run_end.json) into the bag: what the analysis reads to tell a
+    completed run from a stopped one (the bag alone cannot: a lost sample looks like a short run)."""
+    name = plan.params.get(RECORDER, {}).get("bag_name")
+    for it in sets:
+        if it.startswith(f"{RECORDER}.bag_name="):
+            name = it.split("=", 1)[1]
+    if not name:
+        return
+    exp = plan.experiment
+    node = (run.get("nodes") or {}).get(plan.plant.name) or {}
+    summary = _plant_summary_line(Path(node["stderr"])) if node.get("stderr") else None
+    completed = (not outcome.failures and outcome.plant_error is None
+                 and (not plan.lockstep or node.get("exit_code") == 0))
+    end = {
+        "tool": PROG, "mode": "lockstep" if plan.lockstep else "realtime",
+        "completed": completed,
+        "steps_expected": int(exp.n_steps) if plan.lockstep else None,
+        "duration_s": float(exp.duration_s), "dt_s": float(exp.dt_s),
+        "plant_exit_code": node.get("exit_code"),
+        "plant_error": outcome.plant_error,
+        "plant_summary": summary,
+        "failures": [{"node": n, "reason": r} for n, r in outcome.failures],
+        "wall_time_s": run.get("wall_time_s"), "realtime_factor": run.get("realtime_factor"),
+    }
+    try:
+        write_run_end(Path(record_dir) / name, end)
+    except OSError as exc:
+        print(f"{PROG}: warning: cannot write the run's end record into the bag: {exc}", file=sys.stderr)
+
+
 def _no_signals():
     from rclpy.signals import SignalHandlerOptions
 
@@ -959,6 +1051,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if outcome.plant_error is not None:
         print(f"{PROG}: error: node {plan.plant.name} failed: plant error: {outcome.plant_error}", file=sys.stderr)
         code = code or EXIT_PLANT
+    if record_dir is not None:
+        _record_run_end(plan, outcome, run, record_dir, sets=args.set or [])
     missing = run.get("missing_samples") or {}
     if code == EXIT_OK and plan.lockstep and any(missing.values()):
         print(f"{PROG}: warning: samples missing from the probe: {missing}", file=sys.stderr)

@@ -86,6 +86,9 @@ from ..ros.spin import run_node
 CLOCK_GRACE_S = 3.0
 #: Sim time: /clock messages kept to time messages that arrive late [count].
 CLOCK_HISTORY = 20_000
+#: QoS of the acknowledgements (ack_topic): reliable, keep_last 10, volatile.
+ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
 #: At shutdown, take queued messages for at most this long [s] ...
 DRAIN_MAX_S = 3.0
 #: ... stopping once nothing arrived for this long [s].
@@ -195,7 +198,7 @@ class _Topic:
     """One recorded (or internal) subscription."""
 
     __slots__ = ("name", "msgtype", "conn", "sub", "count", "record", "last_seq", "lost", "track_seq",
-                 "stamped")
+                 "stamped", "last_t")
 
     def __init__(self, name: str, msgtype: str, conn: Any, sub: Any, record: bool, track_seq: bool) -> None:
         self.name, self.msgtype, self.conn, self.sub = name, msgtype, conn, sub
@@ -205,6 +208,7 @@ class _Topic:
         self.lost = 0              # gaps in the publication sequence numbers (one publisher only)
         self.track_seq = track_seq
         self.stamped = False       # first field is a std_msgs/Header
+        self.last_t = -1           # sim time mode: latest bag time written [ns]
 
 
 def _clock_ns(raw: bytes) -> int | None:
@@ -257,6 +261,11 @@ class RecorderNode(Node):
         self._poll_no = 0
         self._time_key = "source_timestamp" if self.sim_time else "received_timestamp"
         self._clock_seen: float | None = None
+        # lockstep flow control: acknowledge the last step held completely (ack_topic)
+        self._ack_pub = None
+        self._acked = -1
+        self._ack_set = {self.resolve_topic_name(t) for t in values["ack_topics"]}
+        self._ack_msg = None
 
         path = new_bag_path(values["output_dir"], values["bag_name"])
         if path.exists():
@@ -288,6 +297,14 @@ class RecorderNode(Node):
             ts = getattr(self, "_time_source", None)
             if ts is not None:
                 ts.ros_time_is_active = False
+        if values["ack_topic"]:
+            if not self.sim_time:
+                self.get_logger().warning("ack_topic is only used with use_sim_time (lockstep); ignored")
+            else:
+                from rosgraph_msgs.msg import Clock
+
+                self._ack_msg = Clock()
+                self._ack_pub = self.create_publisher(Clock, values["ack_topic"], ACK_QOS)
         # subscriptions live on a helper node that no executor spins (taken by _poll)
         self._readers = rclpy.create_node(f"_{self.get_name()}_readers", namespace=self.get_namespace(),
                                           context=self.context, use_global_arguments=False,
@@ -471,6 +488,8 @@ class RecorderNode(Node):
                 cs.append(c[3])
                 if clock_tp.record:
                     write(clock_tp.conn, v, c[2])
+                    if v > clock_tp.last_t:
+                        clock_tp.last_t = v
         self._poll_no += 1
         for item in batch:
             self._pending.append((item[0], item[1], item[2],
@@ -479,11 +498,35 @@ class RecorderNode(Node):
             out, self._pending = assign_sim_times(self._pending, ck, cv, cs, self._poll_no, final=final)
             for t, _src, tp, raw in out:
                 write(tp.conn, t, raw)
+                if t > tp.last_t:
+                    tp.last_t = t
+        if self._ack_pub is not None:
+            self._acknowledge()
         if len(ck) > 2 * CLOCK_HISTORY:
             del ck[:-CLOCK_HISTORY]
             del cv[:-CLOCK_HISTORY]
             del cs[:-CLOCK_HISTORY]
         return taken
+
+    def _acknowledge(self) -> None:
+        """Publish the sim time of the last step every ack topic has been written up to.
+
+        Per topic (one writer, reliable, delivered in order) the latest bag time written is the
+        step up to which the recorder holds everything of that topic; the minimum over the ack
+        topics is the step held completely. Nothing is acknowledged while an ack topic in the
+        list is not subscribed yet."""
+        if self._ack_set and (self._ack_set & self.missing):
+            return
+        tps = [tp for name, tp in self.topics.items()
+               if tp.record and (not self._ack_set or name in self._ack_set)]
+        if not tps:
+            return
+        ack = min(tp.last_t for tp in tps)
+        if ack > self._acked:
+            self._acked = ack
+            c = self._ack_msg.clock
+            c.sec, c.nanosec = divmod(ack, 1_000_000_000)
+            self._ack_pub.publish(self._ack_msg)
 
     # ------------------------------------------------------------------ flushing / closing
     def _flush(self) -> None:
