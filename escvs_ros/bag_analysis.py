@@ -36,9 +36,17 @@ plus the bag-only figures:
 * ``J_rate_hz`` (of ``J``), ``measured_delay_s`` (lag of J_delayed -- else J -- behind J_true by
   least squares over lags: :func:`estimate_delay`), ``measured_noise_std`` (std of J - J_delayed),
   ``delay_estimate`` (details).
-* ``missing_samples`` per topic: gaps in a periodic series (span / median period + 1 - count;
-  in lockstep every missing step is a lost message, in realtime timer overruns count too), and
-  ``recorder_lost``: messages the recorder saw missing from the publication sequence numbers.
+* ``missing_samples`` per topic (the J topics, command, both ``~/state`` topics, /clock): in a
+  lockstep run of known length, the steps without a sample (steps - distinct stamps) for a topic
+  published every step; otherwise gaps in the periodic series (span / median period + 1 - count;
+  in realtime timer overruns count too); ``recorder_lost``: messages the recorder saw missing
+  from the publication sequence numbers.
+* ``completed`` / ``error`` / ``plant_error``: from the run's own end record
+  (``escvs_run_end.json``, written into the bag by escvs-run: the plant's exit code and summary
+  line); a sample missing from the bag never makes a completed run "stopped". Without that
+  record (a bag from ``ros2 bag record``) a lockstep bag with every step is complete, else
+  unknown (None). ``error`` (and the red "plant error" line of the figures) only when the plant
+  raised one (or the run failed).
 * ``bag``: path, storage, files, topics with types and counts, roles, duplicates, notes, the run
   description, analysis time.
 :func:`repair_bag` rebuilds a bag whose recorder was killed (no metadata.yaml, no MCAP summary,
@@ -61,7 +69,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .metrics import compute_metrics
-from .recorder_config import CUSTOM_DATA_RUN, SIDECAR_NAME
+from .recorder_config import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
 
 #: Fixed leading entries of the controller's ~/state (escvs_ros.nodes.controller.STATE_HEAD).
 CONTROLLER_STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")
@@ -858,6 +866,32 @@ def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str
     return None
 
 
+def read_run_end(path: str | Path) -> dict[str, Any] | None:
+    """The run's end record ``<bag>/escvs_run_end.json`` written by escvs-run after the run
+    (``completed``, ``plant_error``, ``plant_summary``, ``steps_expected`` ...), else None."""
+    p = Path(path) / RUN_END_NAME
+    if not p.exists():
+        return None
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) else None
+
+
+def topic_completeness(t_ns: np.ndarray, steps: int | None, dt_ns: int | None) -> int | None:
+    """Missing samples of one topic: in a lockstep run of known length, the steps without a sample
+    (``steps`` - distinct stamps) for a topic published every step; otherwise gaps in the series
+    (:func:`missing_samples`; a decimated topic is judged against its own period)."""
+    if steps and dt_ns and t_ns.size >= 2:
+        per = float(np.median(np.diff(t_ns)))
+        if abs(per - dt_ns) <= 0.01 * dt_ns:
+            return max(0, int(steps) - int(np.unique(t_ns).size))
+    if steps and t_ns.size < 2:
+        return int(steps) - int(t_ns.size)
+    return missing_samples(t_ns)
+
+
 def experiment_from_run_info(info: Mapping[str, Any] | None) -> tuple[Any, str | None]:
     """(Experiment or None, note) from a run description (``config_files`` + ``overrides``)."""
     if not info:
@@ -893,9 +927,12 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     reader = BagReader(path)
     roles = identify_topics(reader.topics)
     info = read_run_info(path, reader)
+    end = read_run_end(path)
     exp, exp_note = experiment_from_run_info(info)
     wanted = [t for t in (roles.J_true, roles.J_delayed, roles.J, roles.command, roles.controller_state,
                           roles.plant_state) if t]
+    clock_topics = [t for t, ti in reader.topics.items() if ti.msgtype == "rosgraph_msgs/msg/Clock"]
+    wanted += [t for t in clock_topics if t not in wanted]
     topics = read_topics(reader, wanted)
     notes: list[str] = [exp_note] if exp_note else []
 
@@ -1000,18 +1037,36 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     n = int(t.size)
     dt_ns = int(np.median(np.diff(j_ns))) if n > 1 else 0
     duration = (int(j_ns[-1]) - t0 + dt_ns) / 1e9 if n else 0.0
+    # The run's own end (escvs_run_end.json) decides whether it completed: a sample missing from
+    # the bag is a recording defect (reported per topic below), not a stopped run. Only a plant
+    # that raised an error is a plant error.
     completed: bool | None = None
     error = None
+    plant_error = None
     lockstep = str((info or {}).get("mode", "lockstep")) == "lockstep"
-    if exp is not None and not lockstep:
-        notes.append("realtime run: sample count not checked against the config's duration")
-    if exp is not None and lockstep:
-        expected = exp.n_steps
-        completed = n == expected
-        if completed:
+    steps_expected = exp.n_steps if (exp is not None and lockstep) else None
+    if end is not None:
+        completed = bool(end.get("completed"))
+        plant_error = end.get("plant_error") or None
+        steps_expected = end.get("steps_expected") or steps_expected
+        if plant_error:
+            error = f"plant error: {plant_error}"
+        elif not completed:
+            fails = "; ".join(f"{f.get('node')}: {f.get('reason')}" for f in end.get("failures") or [])
+            error = f"the run did not complete ({fails or 'see escvs-run output'})"
+        if completed and lockstep and exp is not None:
             duration = float(exp.duration_s)
-        else:
-            error = f"the bag has {n} J samples, the run should have {expected} ({exp.duration_s:g} s at dt = {exp.dt_s:g} s)"
+    else:
+        notes.append(f"no run end record ({RUN_END_NAME}): completion judged from the J sample count")
+        if exp is not None and not lockstep:
+            notes.append("realtime run: sample count not checked against the config's duration")
+        if steps_expected:
+            completed = n == steps_expected or None        # fewer samples: unknown (lost, or stopped)
+            if completed:
+                duration = float(exp.duration_s)
+            else:
+                notes.append(f"the bag has {n} distinct J steps of {steps_expected} "
+                             f"({exp.duration_s:g} s at dt = {exp.dt_s:g} s)")
 
     m = compute_metrics(t, J, uhat, command, axes=axes, duration_s=duration, final_state=final_state)
     from .io import flag_divergence
@@ -1065,10 +1120,16 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     m["measured_noise_std"] = delay_info.get("noise_std")
     m["delay_estimate"] = delay_info
     lost = {}
+    run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
     for name, td in topics.items():
         st = _by_stamp(td)[0] if td.stamp_ns is not None else _dedupe(td.log_ns)[0]
-        lost[name] = missing_samples(st)
+        if name in clock_topics:
+            st = np.unique(td.cols.get("clock", td.log_ns)).astype(np.int64)
+        lost[name] = topic_completeness(st, steps_expected if lockstep else None, run_dt)
     m["missing_samples"] = lost
+    m["steps_expected"] = steps_expected
+    m["plant_error"] = plant_error
+    m["run_end"] = end
     try:
         from .recorder_config import CUSTOM_DATA_LOST
 
@@ -1090,7 +1151,8 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     }
     m["bag"]["analysis_s"] = time.perf_counter() - t_start
     m["bag"]["roles"]["clean_J"] = clean_topic
-    return BagRun(path=path, metrics=m, t=t, cols=cols, system=system, experiment=exp, error=error,
+    return BagRun(path=path, metrics=m, t=t, cols=cols, system=system, experiment=exp,
+                  error=f"plant error: {plant_error}" if plant_error else None,
                   run_info=info, topics=topics, roles=roles, clean_topic=clean_topic)
 
 

@@ -107,7 +107,7 @@ RECORDER_SCHEMA = Schema(
         ParamSpec("ack_topics", "string_array", [],
                   "topics whose samples the acknowledgement (ack_topic) covers; empty = every "
                   "recorded topic. Only topics published at most every few steps belong here",
-                  check=_topics_check),
+                  check=_topics_check, allow_empty=True),
         ParamSpec("run_info", "string", "",
                   "JSON text describing the run ({\"config_files\": [...], \"overrides\": {...}}); "
                   f"written into the bag as {SIDECAR_NAME} and into the metadata custom_data; "

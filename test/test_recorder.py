@@ -15,7 +15,6 @@ import json
 import signal
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -53,16 +52,13 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
     sim = sim_metrics(simulate(exp))
     args = ("--duration", "2", "--delay", "0.01", "--noise-std", "1e-4", "--seed", "5",
             "--set", f"recorder.storage={storage}")
-    # a recorder starved of CPU for > ~50 ms loses samples (publishers keep only 10; see the
-    # recorder's docstring); that is detected and reported -- then the run is repeated once
-    for attempt in range(2):
-        bag = _escvs_run(spawn, ros_ns, tmp_path, f"{storage}{attempt}", *args)
-        run = ba.analyze_bag(bag)
-        m = run.metrics
-        if not (m["recorder_lost"] or any(m["missing_samples"].values())):
-            break
-        warnings.warn(f"attempt {attempt}: the recorder lost samples {m['recorder_lost']} "
-                      f"(gaps {m['missing_samples']}); repeating the run")
+    # lossless by construction (the plant waits for the recorder's acknowledgements): no retry
+    bag = _escvs_run(spawn, ros_ns, tmp_path, storage, *args)
+    run = ba.analyze_bag(bag)
+    m = run.metrics
+    assert m["completed"] is True and m["error"] is None and m["plant_error"] is None
+    assert m["run_end"]["plant_exit_code"] == 0 and "lockstep: done" in m["run_end"]["plant_summary"]
+    assert all(v == 0 for v in m["missing_samples"].values()), m["missing_samples"]
     meta = ba.read_metadata(bag)
     assert meta["version"] == 9 and meta["storage_identifier"] == storage
     assert meta["relative_file_paths"][0].endswith(".mcap" if storage == "mcap" else ".db3")
@@ -83,6 +79,48 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
            for t in meta["topics_with_message_count"]}
     assert qos[f"{ros_ns}/J_true"][0]["reliability"] == "reliable"
     assert qos[f"{ros_ns}/J_true"][0]["durability"] == "volatile"
+
+
+def _distinct_steps(bag: Path) -> dict[str, int]:
+    """Distinct steps per recorded topic: header stamps, /clock values, else bag times (J)."""
+    out = {}
+    for name, td in ba.read_topics(bag).items():
+        if "clock" in td.cols:
+            t = td.cols["clock"]
+        elif td.stamp_ns is not None:
+            t = td.stamp_ns
+        else:
+            t = td.log_ns
+        out[name] = int(np.unique(t).size)
+    return out
+
+
+def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path):
+    """A busy loop holds a core while a full-chain lockstep run is recorded: every recorded topic
+    has every step (distinct stamps == the steps the plant says it ran), nothing lost."""
+    import subprocess
+
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        bag = _escvs_run(spawn, ros_ns, tmp_path, "hog", "--duration", "3", "--full-chain")
+    finally:
+        hog.kill()
+        hog.wait()
+    end = json.loads((bag / "escvs_run_end.json").read_text())
+    assert end["completed"] is True and end["plant_error"] is None, end
+    # the plant's own summary line: "lockstep: done, N steps = ..."
+    steps = int(end["plant_summary"].split("lockstep: done, ", 1)[1].split(" steps", 1)[0])
+    assert steps == end["steps_expected"] == 3000
+    have = _distinct_steps(bag)
+    want = [f"{ros_ns}/{t}" for t in ("clock", "J_true", "J_delayed", "J", "command",
+                                      "escvs_controller/state", "quadcopter_sim/state", "odom", "euler")]
+    assert set(want) <= set(have), set(want) - set(have)
+    assert {t: have[t] for t in want} == {t: steps for t in want}
+    meta = ba.read_metadata(bag)
+    custom = meta.get("custom_data") or {}
+    assert json.loads(custom.get("escvs_recorder_lost", "{}")) == {}
+    m = ba.analyze_bag(bag).metrics
+    assert m["completed"] is True and all(v == 0 for v in m["missing_samples"].values()), m["missing_samples"]
 
 
 def meta_topics(meta):

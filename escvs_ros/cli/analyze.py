@@ -229,6 +229,12 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
     progress(f"{path}: {m.get('system')}, {m['samples']} samples, J0 = {_cell(m.get('J0'))}, "
              f"J_tail_mean = {_cell(m.get('J_tail_mean'))}, measured delay = {_cell(m.get('measured_delay_s'))} s, "
              f"controller {_cell(m.get('controller_rate_hz'))} Hz; {time.perf_counter() - t0:.2f} s -> {out}")
+    lost = m.get("missing_samples") or {}
+    progress(f"{path}: completed: {_cell(m.get('completed'))}"
+             + (f" ({m['error']})" if m.get("error") else "")
+             + "; missing samples per topic: "
+             + (", ".join(f"{t} {_cell(v)}" for t, v in sorted(lost.items())) or "-")
+             + (f"; recorder lost (sequence gaps): {m['recorder_lost']}" if m.get("recorder_lost") else ""))
     return m, run
 
 
