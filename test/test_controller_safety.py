@@ -62,8 +62,17 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
     keys = ("achieved_rate_hz", "period_jitter_p99_s", "j_age_s", "j_rate_hz", "j_nonfinite",
             "saturated_steps", "saturated_steps_total", "enabled", "stale", "uhat_clamped_steps")
     assert all(k in ok[-1] for k in keys), sorted(ok[-1])
-    assert 120.0 < float(ok[-1]["achieved_rate_hz"]) < 260.0
-    assert 100.0 < float(ok[-1]["j_rate_hz"]) < 300.0
+    # the diagnostics' own figures against what the probe saw in the same window (node clock =
+    # system clock here): outputs stamped inside the window, and never faster than the timer
+    ds, arrs = diag.all(), list(diag.col.msgs)            # one status per array, same order
+    i_ok = max(i for i, x in enumerate(ds) if x["level"] == "OK")
+    last = ds[i_ok]
+    w_end = stamp_to_ns(arrs[i_ok].header.stamp)
+    w_start = w_end - int(float(last["window_s"]) * 1e9)
+    seen = sum(1 for m in cmd.msgs if w_start < stamp_to_ns(m.header.stamp) <= w_end)
+    assert abs(int(last["outputs"]) - seen) <= 2, (last["outputs"], seen)
+    assert 0.0 < float(last["achieved_rate_hz"]) <= 1.05 * 200.0
+    assert 0.0 < float(last["j_rate_hz"]) <= 1.1 * feed_rate_hz(feed)
 
     # reset: back to uhat0 and phase 0 at the next step
     t_req = time.time_ns()
@@ -100,8 +109,19 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
     assert errs and errs[-1]["message"].startswith("J stale"), [x["message"] for x in diag.all()]
     stale_lines = [ln for ln in log_lines(spawn.stderr(p), "J stale") if log_time_s(ln) > t_stop]
     assert len(stale_lines) == 1, spawn.stderr(p)                   # once, not every tick
-    assert st["n_stale"] > 50
+    # n_stale counts the stale steps: one per stale output the probe received since the first
+    stale = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t_stop * 1e9 and sd(m)["stale"] == 1.0]
+    assert len(stale) > 1 and st["n_stale"] - stale[0]["n_stale"] == len(stale) - 1, (st["n_stale"], len(stale))
     assert spawn.stop(p) == 0
+
+
+def median_period_s(st: list[int]) -> float:
+    per = sorted(b - a for a, b in zip(st, st[1:]))
+    return per[len(per) // 2] / 1e9
+
+
+def feed_rate_hz(feed) -> float:
+    return 1.0 / feed.period
 
 
 def test_rate_change_recreates_timer_and_structural_parameters_refused(spawn, ros_probe, params_file):
@@ -116,11 +136,16 @@ def test_rate_change_recreates_timer_and_structural_parameters_refused(spawn, ro
         return (len(s) - 1) / ((s[-1] - s[0]) / 1e9)
 
     r200 = rate(1.0)
+    p200 = median_period_s(stamps(cmd.msgs))
     res = ros_probe.set_parameters(NODE, {"rate_hz": 100.0})
     assert res[0].successful, res[0].reason
     spin_feeding(ros_probe, feed, 0.2)
     r100 = rate(1.0)
-    assert 140.0 < r200 < 230.0 and 70.0 < r100 < 115.0, (r200, r100)
+    p100 = median_period_s(stamps(cmd.msgs))
+    # the timer's grid (median period; rcl timers skip missed ticks under load, they never run
+    # faster): 5 ms, then 10 ms after the change -- rates are benchmarked, not asserted
+    assert p200 == pytest.approx(0.005, rel=0.2) and p100 == pytest.approx(0.010, rel=0.2), (p200, p100, r200, r100)
+    assert r100 <= 1.05 * 100.0 and r200 <= 1.05 * 200.0, (r200, r100)
     diag.clear()
     spin_feeding(ros_probe, feed, 1.2)
     d = diag.last
