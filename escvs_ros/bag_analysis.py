@@ -38,9 +38,11 @@ plus the bag-only figures:
   ``delay_estimate`` (details).
 * ``missing_samples`` per topic (the J topics, command, both ``~/state`` topics, /clock): in a
   lockstep run of known length, the steps without a sample (steps - distinct stamps) for a topic
-  published every step; otherwise gaps in the periodic series (span / median period + 1 - count;
-  in realtime timer overruns count too); ``recorder_lost``: messages the recorder saw missing
-  from the publication sequence numbers.
+  published every step; in a realtime run recorded by this package's recorder, the samples the
+  publisher sent that the bag lacks (publication sequence numbers); otherwise gaps in the
+  periodic series (span / median period + 1 - count). ``period_gaps``: those gaps for every
+  topic (in realtime they are late timer ticks, not losses); ``recorder_lost``: messages the
+  recorder saw missing from the publication sequence numbers.
 * ``completed`` / ``error`` / ``plant_error``: from the run's own end record
   (``escvs_run_end.json``, written into the bag by escvs-run: the plant's exit code and summary
   line); a sample missing from the bag never makes a completed run "stopped". Without that
@@ -1119,23 +1121,33 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     m["measured_delay_s"] = delay_info.get("delay_s")
     m["measured_noise_std"] = delay_info.get("noise_std")
     m["delay_estimate"] = delay_info
-    lost = {}
-    run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
-    for name, td in topics.items():
-        st = _by_stamp(td)[0] if td.stamp_ns is not None else _dedupe(td.log_ns)[0]
-        if name in clock_topics:
-            st = np.unique(td.cols.get("clock", td.log_ns)).astype(np.int64)
-        lost[name] = topic_completeness(st, steps_expected if lockstep else None, run_dt)
-    m["missing_samples"] = lost
-    m["steps_expected"] = steps_expected
-    m["plant_error"] = plant_error
-    m["run_end"] = end
     try:
         from .recorder_config import CUSTOM_DATA_LOST
 
         rec_lost = json.loads(reader.custom_data.get(CUSTOM_DATA_LOST, "null"))
     except ValueError:
         rec_lost = None
+    lost = {}
+    gaps = {}
+    run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
+    for name, td in topics.items():
+        st = _by_stamp(td)[0] if td.stamp_ns is not None else _dedupe(td.log_ns)[0]
+        if name in clock_topics:
+            st = np.unique(td.cols.get("clock", td.log_ns)).astype(np.int64)
+        gaps[name] = missing_samples(st)
+        if lockstep:
+            lost[name] = topic_completeness(st, steps_expected, run_dt)
+        elif isinstance(rec_lost, dict):
+            # realtime: what the publisher sent (its sequence numbers) and the bag lacks; a late
+            # timer tick is not a lost sample (it is in period_gaps)
+            lost[name] = int(rec_lost.get(name, 0))
+        else:
+            lost[name] = gaps[name]
+    m["missing_samples"] = lost
+    m["period_gaps"] = gaps
+    m["steps_expected"] = steps_expected
+    m["plant_error"] = plant_error
+    m["run_end"] = end
     m["recorder_lost"] = rec_lost
     m["bag"] = {
         "path": str(path), "storage": reader.storage, "files": [f.name for f in reader.files],
