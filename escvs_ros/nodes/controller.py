@@ -34,7 +34,8 @@ Topics and services (relative names, remappable)
         ``stale``            1.0 while no good J arrived for ``j_timeout_s`` (safe output), else 0.0
         ``j_age_s``          node-clock time since the last good J [s] (since start if none)
         ``enabled``          1.0 enabled, 0.0 disabled (``~/enable``)
-        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held)
+        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held by the
+                             law, or the safe output once J is stale)
         ``n_uhat_clamped``   steps so far with uhat clamped to uhat_limit
         ``n_saturated``      steps so far with a saturated command
         ``n_time_backwards`` steps so far at a node-clock time before the law's last step
@@ -136,7 +137,7 @@ from ..ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_floa
 from ..ros.clock import ns_reader, set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
-from ..ros.qos import COMMAND_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
+from ..ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from ..ros.spin import run_node
 from ..ros.wrench import AxisWriter
 from ..safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
@@ -148,6 +149,9 @@ STATE_TAIL = ("stale", "j_age_s", "enabled", "n_nonfinite_j", "n_uhat_clamped", 
               "n_time_backwards", "n_stale")
 #: HealthMonitor step counters behind the ``n_*`` entries of STATE_TAIL (same order).
 _TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", "stale")
+
+#: Per-J warnings (non-finite / out-of-order J) are logged at most once per this long [ns].
+LOG_THROTTLE_NS = 5_000_000_000
 
 _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
 #: ~/state_batch: a partly filled batch is published once its oldest row is this old [ns, steady].
@@ -197,6 +201,7 @@ class ControllerNode(Node):
         warm.step(1e-3, 1.0)
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
+        self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
         self._watchdog = None
@@ -210,7 +215,7 @@ class ControllerNode(Node):
             self._cmd_payload = self._cmd_msg.wrench
         self._cmd_msg.header.frame_id = cfg.frame_id
         self._writer = AxisWriter(cfg.axes, cfg.command_type)
-        self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_PUB_QOS)
 
         self._state_msg = JointState()
         self._state_msg.name = state_names(cfg.axes)
@@ -315,17 +320,30 @@ class ControllerNode(Node):
         verdict = self.core.on_j(value, t_ns)
         self.health.on_j(verdict, time.monotonic_ns())
         if verdict == NONFINITE:
-            self.get_logger().warning(
-                f"non-finite J ({value!r}) rejected: the law holds the last good J "
-                f"({self.core.guard.nonfinite} so far)", throttle_duration_sec=5.0)
+            if self._log_due(verdict):
+                self.get_logger().warning(
+                    f"non-finite J ({value!r}) rejected: the law holds the last good J "
+                    f"({self.core.guard.nonfinite} so far)")
         elif verdict == OUT_OF_ORDER:
-            self.get_logger().warning(
-                "J arrived at a node-clock time before the latest one seen (clock went backwards): "
-                f"out of order, the law ignores steps before its last one "
-                f"({self.core.guard.out_of_order} so far)", throttle_duration_sec=5.0)
+            if self._log_due(verdict):
+                self.get_logger().warning(
+                    "J arrived at a node-clock time before the latest one seen (clock went backwards): "
+                    f"out of order, the law ignores steps before its last one "
+                    f"({self.core.guard.out_of_order} so far)")
         else:
             self._had_j = True
         self._log_events()
+
+    def _log_due(self, key: str) -> bool:
+        """Throttle of the per-J warnings (one per LOG_THROTTLE_S, steady clock). rclpy's own
+        ``throttle_duration_sec`` inspects the caller's frame and file on *every* call
+        (~0.3 ms here): at 1 kHz of bad J that alone starved the control timer."""
+        now = time.monotonic_ns()
+        last = self._log_last.get(key)
+        if last is not None and now - last < LOG_THROTTLE_NS:
+            return False
+        self._log_last[key] = now
+        return True
 
     def _on_j_store(self, msg: Float64) -> None:
         self._receive(msg.data, self._now_ns())
