@@ -11,7 +11,7 @@ import signal
 import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 from escvs_ros.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.nodes.controller import state_names
@@ -235,3 +235,56 @@ def test_unknown_keys_are_reported(spawn, params_file):
     assert "use_sim_time" not in warn[0].split("(known")[0]
     assert p.poll() is None, "unknown keys must not stop the node"
     assert spawn.stop(p) == 0
+
+
+def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file):
+    """``~/state_batch``: every control step exactly once, the same values as ``~/state`` and the
+    command of that step; a partly filled batch arrives (after 0.1 s) without more J."""
+    pf = params_file(NODE, {**QUAD, "trigger": "measurement", "state_batch": 7})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    batch = ros_probe.subscribe(Float64MultiArray, f"{NODE}/state_batch", STATE_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, batch), spawn.stderr(p)
+    connect(ros_probe, jpub, cmd)
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    assert ros_probe.wait_matched(state), spawn.stderr(p)
+    ros_probe.spin_for(0.5)            # the controller's side of the match too
+    cmd.clear()
+    state.clear()
+    n = 30
+    for i in range(n):
+        jpub.publish(Float64(data=1.0 + 0.01 * i))
+        assert ros_probe.spin_until(lambda: len(cmd) > i, 3.0), f"step {i}"
+    stamps = [stamp_to_ns(m.header.stamp) for m in cmd.msgs]
+    rows: dict[int, list[float]] = {}
+
+    def collect() -> bool:
+        rows.clear()
+        for m in batch.msgs:
+            w, k = m.layout.dim[1].size, m.layout.dim[0].size
+            assert len(m.data) == w * k
+            for r in range(k):
+                row = list(m.data[r * w:(r + 1) * w])
+                ns = int(row[0]) * 1_000_000_000 + int(row[1])
+                assert ns not in rows, "a step appears twice in the batches"
+                rows[ns] = row[2:]
+        return all(s in rows for s in stamps)
+
+    assert ros_probe.spin_until(collect, 5.0), (len(rows), stamps[-1])      # last partial batch too
+    assert batch.last.layout.dim[1].label.split(",") == ["sec", "nanosec", *state_names(AXES)]
+    names = state_names(AXES)
+    reader = AxisReader(AXES, "wrench")
+    by_state: dict[int, list[float]] = {}
+
+    def have_states() -> bool:
+        by_state.update({stamp_to_ns(m.header.stamp): list(m.position) for m in state.msgs})
+        return all(s in by_state for s in stamps)
+
+    assert ros_probe.spin_until(have_states, 3.0)
+    for c, ns in zip(cmd.msgs, stamps):
+        row = dict(zip(names, rows[ns]))
+        assert reader.read(c.wrench) == [row[f"cmd.{a}"] for a in AXES]
+        assert by_state[ns] == rows[ns]                  # ~/state and the batch row agree exactly
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=10) == 0, spawn.stderr(p)
