@@ -5,7 +5,7 @@ For each rate (1 kHz, 2 kHz) the controller (config/quad.yaml, trigger=timer) an
 node (bench/bare_timer.py, same executor) run as separate processes while a probe in this
 process publishes J at 1 kHz and records both command streams for --window seconds. Printed:
 achieved rate, period p50/p99 and CPU of each, and the controller/bare ratios (goal: rate
->= 97 %, CPU <= 1.5x). Then the J -> command latency between processes with
+>= 97 %, CPU <= 1.3x). Then the J -> command latency between processes with
 trigger=measurement (probe publishes J, the controller answers each one): p50/p99.
 
 Usage: python bench/bench_controller.py [--window 8] [--domain-id 88]
