@@ -123,6 +123,29 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
     assert m["completed"] is True and all(v == 0 for v in m["missing_samples"].values()), m["missing_samples"]
 
 
+def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, tmp_path):
+    """Real time, 1 kHz, a busy loop holding a core: the bag has every sample the plant and the
+    controller published on J, command and both ~/state topics. Expectation from the publishers
+    themselves: their publication sequence numbers have no gap in the bag (recorder_lost), so the
+    per-topic missing count (realtime: from those numbers) is 0."""
+    import subprocess
+
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        bag = _escvs_run(spawn, ros_ns, tmp_path, "rt", "--realtime", "--duration", "3")
+    finally:
+        hog.kill()
+        hog.wait()
+    m = ba.analyze_bag(bag).metrics
+    key = [f"{ros_ns}/{t}" for t in ("J", "command", "escvs_controller/state", "quadcopter_sim/state")]
+    counts = {t: m["bag"]["topics"][t]["count"] for t in key}
+    assert all(n > 100 for n in counts.values()), counts           # it did record the run
+    lost = m["recorder_lost"]
+    assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
+    assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
+    assert m["completed"] is True, m["error"]
+
+
 def meta_topics(meta):
     return [t["topic_metadata"]["name"] for t in meta["topics_with_message_count"]]
 

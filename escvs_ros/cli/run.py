@@ -92,7 +92,7 @@ MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.del
 PLANT_MODULE = "plant_sims.nodes"
 
 #: SIGINT grace period before SIGTERM, then SIGKILL [s].
-STOP_GRACE_S = 5.0
+STOP_GRACE_S = 10.0   # measured: a controller took 6.5-7.4 s from SIGINT to exit at load ~12 on 2 cores
 #: How long to wait for the last samples after the plant finished [s].
 DRAIN_S = 5.0
 #: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
