@@ -93,7 +93,7 @@ MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.del
 PLANT_MODULE = "plant_sims.nodes"
 
 #: SIGINT grace period before SIGTERM, then SIGKILL [s].
-STOP_GRACE_S = 5.0
+STOP_GRACE_S = 10.0   # measured: a controller took 6.5-7.4 s from SIGINT to exit at load ~12 on 2 cores
 #: How long to wait for the last samples after the plant finished [s].
 DRAIN_S = 5.0
 #: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
@@ -101,6 +101,42 @@ DRAIN_S = 5.0
 PLANT_STATE_BATCH = 200
 #: Depth of the probe's subscriptions (lossless while it lags by less than this many samples).
 PROBE_DEPTH = 5000
+#: Lockstep recording: the plant never runs more than this many steps ahead of what the recorder
+#: holds (plant ``record_window``; below the 1000-sample writer histories, docs/LOCKSTEP.md).
+RECORD_WINDOW = 500
+#: Lockstep recording: the recorder's acknowledgements (recorder ``ack_topic``, plant
+#: ``record_ack_topic``), relative to the run's namespace.
+RECORD_ACK_TOPIC = "recorder/acked"
+#: Telemetry topics join the acknowledged set only when published at least this often [steps].
+ACK_TELEMETRY_MAX_EVERY = 50
+
+
+def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: int) -> list[str]:
+    """Topics of a lockstep run published (about) once per step: what the recorder acknowledges."""
+    topics = ["/clock", "J", "command", f"{CONTROLLER}/state", f"{plant_cls.NODE_NAME}/state"]
+    if delay or noise:
+        topics.append("J_true")
+    if delay and noise:
+        topics.append("J_delayed")
+    if 0 < telemetry_every <= ACK_TELEMETRY_MAX_EVERY:
+        topics.append("odom")
+        if plant_cls.NAME == "quadcopter":
+            topics.append("euler")
+        elif plant_cls.NAME == "satellite":
+            topics.append("wheel_speeds")
+    return topics
+
+
+def write_run_end(bag_dir: Path, end: dict[str, Any]) -> Path | None:
+    """Write the run's end record (``escvs_run_end.json``) into a bag directory, if it exists."""
+    from ..io import to_jsonable
+    from ..recorder_config import RUN_END_NAME
+
+    if not bag_dir.is_dir():
+        return None
+    p = bag_dir / RUN_END_NAME
+    p.write_text(json.dumps(to_jsonable(end), indent=2, sort_keys=True) + "\n")
+    return p
 
 
 def chain_remaps(delay: bool, noise: bool) -> dict[str, list[tuple[str, str]]]:
@@ -220,7 +256,10 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     nodes: list[NodeSpec] = []
     n_clock = 1 if probe else 0          # the probe subscribes /clock once it is ready
     if record_dir is not None:
+        from ..recorder_config import new_bag_path
+
         params[RECORDER] = {"output_dir": str(record_dir), "use_sim_time": bool(lockstep),
+                            "bag_name": new_bag_path(record_dir).name,
                             "run_info": _run_info(exp, lockstep, namespace, sets)}
         nodes.append(NodeSpec(RECORDER, MODULES[RECORDER], sim_time=lockstep, role="recorder"))
         n_clock += 1 if lockstep else 0
@@ -236,6 +275,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     ctrl = dict(exp.controller_values)
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
+        if probe and probe_state_topic:
+            # the probe reads the controller's states in batches too (one sample per batch)
+            ctrl["state_batch"] = PLANT_STATE_BATCH
     params[CONTROLLER] = ctrl
     nodes.append(NodeSpec(CONTROLLER, MODULES[CONTROLLER], sim_time=lockstep, role="controller"))
     n_clock += sum(1 for n in nodes if n.sim_time and n.role != "recorder")
@@ -249,6 +291,15 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
                   start_state_subscribers=1 if probe and probe_state_topic else 0,
                   state_batch=PLANT_STATE_BATCH if probe and probe_state_topic else 0)
+    if lockstep and record_dir is not None:
+        # lossless recording by construction: the recorder acknowledges the steps it holds, the
+        # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
+        tel = int(pv.get("telemetry_every", 1))
+        if any(x.startswith("telemetry_every:=") for x in set_map.get(plant_name, [])):
+            tel = 0                                  # set on the command line: not acknowledged
+        pv.update(record_window=RECORD_WINDOW, record_ack_topic=RECORD_ACK_TOPIC)
+        params[RECORDER].update(ack_topic=RECORD_ACK_TOPIC,
+                                ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME], remaps=remaps["plant"], role="plant")
@@ -273,9 +324,11 @@ class Probe:
     and compared byte for byte.
     """
 
-    def __init__(self, node, plant_name: str, namespace: str, *, plant_topic: str | None = "batch") -> None:
+    def __init__(self, node, plant_name: str, namespace: str, *, plant_topic: str | None = "batch",
+                 ctrl_topic: str | None = "state") -> None:
         """``plant_topic``: ``"batch"`` (``~/state_batch``, lockstep), ``"state"`` (``~/state``) or
-        None (the plant's states are fed in-process with :meth:`add_plant`)."""
+        None (the plant's states are fed in-process with :meth:`add_plant`); ``ctrl_topic`` the
+        same for the controller (:meth:`add_ctrl`)."""
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
@@ -304,8 +357,18 @@ class Probe:
         else:
             self._plant_sub = None
         self._plant_values: dict[int, tuple[float, ...]] = {}
-        self._ctrl_sub = node.create_subscription(
-            JointState, _ns_topic(namespace, f"{CONTROLLER}/state"), self._on_ctrl, qos, raw=True)
+        self._ctrl_values: dict[int, tuple[float, ...]] = {}
+        self._ctrl_names: list[str] | None = None
+        if ctrl_topic == "state":
+            self._ctrl_sub = node.create_subscription(
+                JointState, _ns_topic(namespace, f"{CONTROLLER}/state"), self._on_ctrl, qos, raw=True)
+        elif ctrl_topic == "batch":
+            from std_msgs.msg import Float64MultiArray
+
+            self._ctrl_sub = node.create_subscription(
+                Float64MultiArray, _ns_topic(namespace, f"{CONTROLLER}/state_batch"), self._on_ctrl_batch, qos)
+        else:
+            self._ctrl_sub = None
         self._clock_sub = None
         self._clock_done = False
         self._cache: dict[str, tuple[list[str] | None, dict[int, tuple[float, ...]]]] = {}
@@ -374,6 +437,27 @@ class Probe:
     def _on_ctrl(self, raw: bytes) -> None:
         self._store("controller", raw)
 
+    def add_ctrl(self, ns: int, values: Sequence[float]) -> None:
+        """A controller state (ControllerNode.on_state hook, or one row of its ~/state_batch)."""
+        vals = tuple(values)
+        old = self._ctrl_values.get(ns)
+        if old is None:
+            self._ctrl_values[ns] = vals
+            self._raw["controller"][ns] = b""
+        else:
+            self.duplicates["controller"] += 1
+            if old != vals:
+                self.mismatches["controller"] += 1
+
+    def _on_ctrl_batch(self, msg) -> None:
+        width = msg.layout.dim[1].size
+        if self._ctrl_names is None:
+            self._ctrl_names = msg.layout.dim[1].label.split(",")[2:]
+        data = msg.data
+        for i in range(msg.layout.dim[0].size):
+            row = data[i * width:(i + 1) * width]
+            self.add_ctrl(int(row[0]) * 1_000_000_000 + int(row[1]), row[2:])
+
     @property
     def plant(self) -> dict[int, bytes]:
         return self._raw["plant"]
@@ -393,6 +477,9 @@ class Probe:
             if key == "plant" and self._plant_values:
                 self._cache[key] = (None, dict(self._plant_values))
                 return self._cache[key]
+            if key == "controller" and self._ctrl_values:
+                self._cache[key] = (self._ctrl_names, dict(self._ctrl_values))
+                return self._cache[key]
             for ns, raw in self._raw[key].items():
                 m = deserialize_message(raw, JointState)
                 names = names or list(m.name)
@@ -404,8 +491,8 @@ class Probe:
         """Start-gate token: subscribe /clock once both subscriptions are matched; drop it again
         once the plant is stepping (it would only cost a wake-up per step)."""
         plant_ok = self._plant_sub is None or self._plant_sub.get_publisher_count() > 0
-        if self._clock_sub is None and not self._clock_done and plant_ok \
-                and self._ctrl_sub.get_publisher_count() > 0:
+        ctrl_ok = self._ctrl_sub is None or self._ctrl_sub.get_publisher_count() > 0
+        if self._clock_sub is None and not self._clock_done and plant_ok and ctrl_ok:
             from rclpy.qos import QoSProfile, ReliabilityPolicy
             from rosgraph_msgs.msg import Clock
 
@@ -620,7 +707,8 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                              namespace=plan.namespace or None, use_global_arguments=False)
     ex = EventsExecutor(context=ctx)
     ex.add_node(node)
-    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic="batch" if plan.lockstep else "state")
+    topic = "batch" if plan.lockstep else "state"
+    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic=topic, ctrl_topic=topic)
     interrupted = False
 
     def handler(signum, frame):  # noqa: ARG001
@@ -714,6 +802,50 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
     return _build_outcome(plan, probe, failures, plant_error, stats)
 
 
+def _plant_summary_line(path: Path) -> str | None:
+    """The plant's own end-of-run log line (``lockstep: done ...`` / ``realtime: done ...``)."""
+    try:
+        text = path.read_text(errors="replace")
+    except OSError:
+        return None
+    for ln in reversed(text.splitlines()):
+        if "lockstep: done" in ln or "realtime: done" in ln:
+            return ln
+    return None
+
+
+def _record_run_end(plan: RunPlan, outcome: RunOutcome, run: dict[str, Any], record_dir: Path, *,
+                    sets: Sequence[str]) -> None:
+    """Write the run's end (escvs_run_end.json) into the bag: what the analysis reads to tell a
+    completed run from a stopped one (the bag alone cannot: a lost sample looks like a short run)."""
+    name = plan.params.get(RECORDER, {}).get("bag_name")
+    for it in sets:
+        if it.startswith(f"{RECORDER}.bag_name="):
+            name = it.split("=", 1)[1]
+    if not name:
+        return
+    exp = plan.experiment
+    node = (run.get("nodes") or {}).get(plan.plant.name) or {}
+    summary = _plant_summary_line(Path(node["stderr"])) if node.get("stderr") else None
+    completed = (not outcome.failures and outcome.plant_error is None
+                 and (not plan.lockstep or node.get("exit_code") == 0))
+    end = {
+        "tool": PROG, "mode": "lockstep" if plan.lockstep else "realtime",
+        "completed": completed,
+        "steps_expected": int(exp.n_steps) if plan.lockstep else None,
+        "duration_s": float(exp.duration_s), "dt_s": float(exp.dt_s),
+        "plant_exit_code": node.get("exit_code"),
+        "plant_error": outcome.plant_error,
+        "plant_summary": summary,
+        "failures": [{"node": n, "reason": r} for n, r in outcome.failures],
+        "wall_time_s": run.get("wall_time_s"), "realtime_factor": run.get("realtime_factor"),
+    }
+    try:
+        write_run_end(Path(record_dir) / name, end)
+    except OSError as exc:
+        print(f"{PROG}: warning: cannot write the run's end record into the bag: {exc}", file=sys.stderr)
+
+
 def _no_signals():
     from rclpy.signals import SignalHandlerOptions
 
@@ -750,6 +882,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
             elif spec.role == "controller":
                 from ..nodes.controller import ControllerNode
                 n = ControllerNode(**cli(spec))
+                n.on_state = holder["probe"].add_ctrl       # exact states, no DDS round trip
             elif spec.role == "delay":
                 from ..nodes.delay_injector import DelayInjectorNode
                 n = DelayInjectorNode(**cli(spec))
@@ -771,7 +904,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
 
     def probe_factory():
         n = Node(f"escvs_run_probe_{os.getpid()}", namespace=plan.namespace or None, use_global_arguments=False)
-        holder["probe"] = Probe(n, plan.plant.name, plan.namespace, plant_topic=None)
+        holder["probe"] = Probe(n, plan.plant.name, plan.namespace, plant_topic=None, ctrl_topic=None)
         holder["t0"] = time.monotonic()
 
         def tick():
@@ -960,6 +1093,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if outcome.plant_error is not None:
         print(f"{PROG}: error: node {plan.plant.name} failed: plant error: {outcome.plant_error}", file=sys.stderr)
         code = code or EXIT_PLANT
+    if record_dir is not None:
+        _record_run_end(plan, outcome, run, record_dir, sets=args.set or [])
     missing = run.get("missing_samples") or {}
     if code == EXIT_OK and plan.lockstep and any(missing.values()):
         print(f"{PROG}: warning: samples missing from the probe: {missing}", file=sys.stderr)
