@@ -117,7 +117,13 @@ def ros_ns() -> str:
 _ALL_PROCS: list[subprocess.Popen] = []
 
 
-def stop_process(p: subprocess.Popen, *, timeout: float = 5.0) -> int | None:
+#: SIGINT grace of the harness [s]. A wait bound, not a speed claim: an idle node exits in ~1 s of
+#: wall time, but a clean exit needs about that much CPU, and at load ~10 on the 2 cores (a busy
+#: loop plus other suites) a controller took 6.5-7.4 s -- a 5 s grace then SIGTERMed it (-15).
+STOP_GRACE_S = 20.0
+
+
+def stop_process(p: subprocess.Popen, *, timeout: float = STOP_GRACE_S) -> int | None:
     """Stop one process we started: SIGINT, wait; SIGTERM, wait; SIGKILL. Returns its exit code."""
     if p.poll() is not None:
         return p.returncode
@@ -236,7 +242,7 @@ class ProcessHarness:
         assert "Traceback" not in err
         return err
 
-    def stop(self, p: subprocess.Popen, timeout: float = 5.0) -> int | None:
+    def stop(self, p: subprocess.Popen, timeout: float = STOP_GRACE_S) -> int | None:
         """Stop ``p`` now (SIGINT first) and return its exit code."""
         return stop_process(p, timeout=timeout)
 
