@@ -2,7 +2,7 @@
 
 Parameters: :data:`escvs_ros.recorder_config.RECORDER_SCHEMA` (``topics``, ``output_dir``,
 ``bag_name``, ``storage``, ``discovery_timeout_s``, ``discovery_period_s``, ``poll_period_s``,
-``flush_period_s``, ``queue_depth``, ``run_info``, ``run_info_file``).
+``flush_period_s``, ``queue_depth``, ``ack_topic``, ``ack_topics``, ``run_info``, ``run_info_file``).
 
 Run::
 
@@ -46,6 +46,13 @@ What it does
     * SIGINT/SIGTERM: the node takes what is still queued (until the subscriptions are quiet for
       :data:`DRAIN_QUIET_S`, at most :data:`DRAIN_MAX_S`), then closes the writer (index,
       statistics, ``metadata.yaml``). The writer is also closed in a ``finally`` of :func:`main`.
+
+Lockstep flow control (``ack_topic``, ``ack_topics``; escvs-run sets both when it records a lockstep
+run): after each poll the recorder publishes a rosgraph_msgs/Clock with the sim time of the last
+step of which it has written every sample of every ack topic (the minimum over the topics of the
+latest bag time written), when it advanced. A plant with ``record_window`` never runs more than
+that many steps ahead of it, so no sample can leave a (1000-deep) writer history before the
+recorder holds it (docs/LOCKSTEP.md, "Recording without loss").
 
 Loss: over Fast DDS shared memory a sample survives for a stalled reader only while it is in the
 *publisher's* history: measured here (8 topics at 1 kHz, reader SIGSTOPped 4 x): publishers
