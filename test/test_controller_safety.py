@@ -272,14 +272,13 @@ def test_measurement_trigger_watchdog_publishes_safe_output(spawn, ros_probe, pa
     assert st["stale"] == 1.0 and cmd_of(cmd.last) == [0.0, 0.0, 0.0]
     first_stale = next(m for m in state.msgs if sd(m)["stale"] == 1.0)
     reaction = (stamp_to_ns(first_stale.header.stamp) - t_stop) / 1e9
-    # in the controller's own terms (its watchdog may be late on a loaded machine): the first safe
-    # output is the first output whose J age exceeds j_timeout_s, the one before was within it, and
-    # the last J it used was sent before the feeder stopped
+    # in the controller's own terms (its watchdog may be late on a loaded machine, and the J age
+    # counts from the *arrival* of the last J, which a starved controller may take well after the
+    # feeder stopped): the first safe output is the first output whose J age exceeds j_timeout_s,
+    # and the output before it was still within it
     i_fs = next(i for i, m in enumerate(state.msgs) if sd(m)["stale"] == 1.0)
     fs, prev = sd(state.msgs[i_fs]), sd(state.msgs[i_fs - 1])
     assert fs["j_age_s"] > 0.3 and prev["stale"] == 0.0 and prev["j_age_s"] <= 0.3, (fs, prev)
-    t_last_j = stamp_to_ns(first_stale.header.stamp) - int(fs["j_age_s"] * 1e9)
-    assert t_last_j <= t_stop + 5_000_000 and reaction >= 0.3 - (t_stop - t_last_j) / 1e9 - 1e-3, reaction
     print(f"\nFAULT measurement_watchdog: j_stop_to_safe_output_s={reaction:.4g} (j_timeout_s 0.3, "
           f"watchdog period 0.03)")
     n = len(cmd)

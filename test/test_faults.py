@@ -82,16 +82,14 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     reaction_probe = (cmd.arrival_ns[i_zero] - t_kill_mono) / 1e9
     assert all(cmd_of(m) == ZERO for m in cmd.msgs[i_zero:]), "non-zero command after the timeout"
     # In the controller's own terms (no wall-time bound: its ticks may be late on a loaded
-    # machine): the first zero command comes at the first tick whose J age exceeds the timeout --
-    # the tick before it was still within the timeout -- and the J it last used came before the kill.
+    # machine, and the J age counts from the last J's *arrival*, which may follow the kill): the
+    # first zero command comes at the first tick whose J age exceeds the timeout -- the tick
+    # before it was still within the timeout.
     t_zero = stamp_to_ns(cmd.msgs[i_zero].header.stamp)
     i_s = next(i for i, m in enumerate(state.msgs) if stamp_to_ns(m.header.stamp) == t_zero)
     st, prev = sd(state.msgs[i_s]), sd(state.msgs[i_s - 1])
     assert st["stale"] == 1.0 and st["j_age_s"] > TIMEOUT, st
     assert prev["stale"] == 0.0 and prev["j_age_s"] <= TIMEOUT, prev
-    t_last_j = t_zero - int(st["j_age_s"] * 1e9)
-    assert t_last_j <= t_kill_wall + 5_000_000, (t_last_j - t_kill_wall) / 1e9
-    assert reaction_stamp >= TIMEOUT - (t_kill_wall - t_last_j) / 1e9 - 1e-3, reaction_stamp
 
     # the plant comes back: control resumes (one "J back" line), no stale output any more
     t_restart = time.monotonic_ns()
