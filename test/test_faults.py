@@ -279,6 +279,60 @@ def test_j_at_ten_times_the_expected_rate(spawn, ros_probe, params_file):
     assert spawn.stop(ctrl) == 0
 
 
+def test_j_before_its_clock_is_handled_at_its_own_time(spawn, ros_probe, params_file):
+    """Sim time, measurement trigger: J_k arrives while the controller's clock still reads
+    t_{k-1} (its Clock sample late, as under load on rclpy's best-effort /clock reader). The J
+    is held and stepped at t_k when Clock(t_k) arrives: one output per step, stamped t_k, with
+    J_k used; never a second output at t_{k-1} (which would replace step k-1's sample). A
+    repeat of the previous J at t_{k-1} (a lockstep re-send) is still answered at once."""
+    pf = params_file(NODE, {**QUAD, "trigger": "measurement", "use_sim_time": True, "rate_hz": 1000.0})
+    ctrl = spawn.node(CONTROLLER, "--params-file", str(pf), *diag_remap(spawn))
+    cmd, state = subscribe_controller(ros_probe)
+    clock = ros_probe.node.create_publisher(Clock, f"{spawn.namespace}/clock", CLOCK_QOS)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state, clock), spawn.stderr(ctrl)
+    cm = Clock()
+    base = 1_000_000_000
+
+    def stamps() -> list[int]:
+        return [stamp_to_ns(m.header.stamp) for m in state.msgs]
+
+    for _ in range(100):                    # warm-up: clock and J readers matched at t = base
+        set_stamp(cm.clock, base)
+        clock.publish(cm)
+        ros_probe.spin_for(0.01)
+        jpub.publish(Float64(data=2.0))
+        if ros_probe.spin_until(lambda: len(state) > 0 and stamps()[-1] == base, 0.3):
+            break
+    ros_probe.spin_for(0.5)
+    n_base = stamps().count(base)
+    held_ok = 0
+    for k in range(1, 41):
+        t_k, j_k = base + k * 1_000_000, 2.0 + 0.01 * k
+        n0 = len(state)
+        jpub.publish(Float64(data=j_k))     # J first ...
+        ros_probe.spin_for(0.05)
+        early = [sd(m) for m in state.msgs[n0:]]
+        assert not early, f"step {k}: answered before its clock: {early}"
+        held_ok += 1
+        set_stamp(cm.clock, t_k)            # ... then its clock
+        clock.publish(cm)
+        assert ros_probe.spin_until(lambda: any(s == t_k for s in stamps()[n0:]), 5.0), f"no answer at {t_k}"
+        got = [sd(m) for m in state.msgs[n0:] if stamp_to_ns(m.header.stamp) == t_k]
+        assert len(got) == 1 and got[0]["J_used"] == j_k, got
+    # every step answered exactly once, at its own time
+    st = stamps()
+    assert st.count(base) == n_base
+    assert all(st.count(base + k * 1_000_000) == 1 for k in range(1, 41))
+    # a re-send (same J at the same time) is still answered at once: the drain rule counts it
+    n0 = len(state)
+    jpub.publish(Float64(data=2.0 + 0.01 * 40))
+    assert ros_probe.spin_until(lambda: len(state) > n0, 5.0)
+    assert stamp_to_ns(state.msgs[n0].header.stamp) == base + 40 * 1_000_000
+    report("j_before_clock", steps=held_ok, answered_once=True)
+    assert spawn.stop(ctrl) == 0
+
+
 def test_out_of_order_clock_burst_and_clock_reset(spawn, ros_probe, params_file):
     """Sim time, measurement trigger: /clock goes back 30 ms in a burst (the law repeats its last
     output, counts, and carries on), then jumps back 1.2 s (> j_timeout_s: clock reset)."""

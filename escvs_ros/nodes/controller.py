@@ -140,7 +140,7 @@ from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 from ..health import LEVEL_NAMES, HealthMonitor, evaluate
 from ..law import EscVsLaw
 from ..ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
-from ..ros.clock import ns_reader, set_stamp
+from ..ros.clock import SimTimeOrderGate, ns_reader, set_stamp
 from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from ..ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
@@ -265,6 +265,10 @@ class ControllerNode(Node):
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, J_QOS)
         else:
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, J_QOS)
+        # lockstep (sim time, one step per J): each J is handled at the clock time it belongs to
+        self._order = SimTimeOrderGate(
+            self._clock, self._receive_and_step,
+            enabled=cfg.trigger == "measurement" and bool(self.get_parameter("use_sim_time").value))
         self._make_step_timer()
         self._make_diag_timer()
 
@@ -369,15 +373,21 @@ class ControllerNode(Node):
 
     def _on_j_step(self, msg: Float64) -> None:
         t_ns = self._now_ns()
-        self._receive(msg.data, t_ns)
-        self._step(t_ns)
+        if self._order.offer(msg.data, t_ns):
+            self._receive_and_step(msg.data, t_ns)
 
     def _on_j_store_raw(self, raw: bytes) -> None:
         self._receive(read_float64(raw), self._now_ns())
 
     def _on_j_step_raw(self, raw: bytes) -> None:
         t_ns = self._now_ns()
-        self._receive(read_float64(raw), t_ns)
+        value = read_float64(raw)
+        if self._order.offer(value, t_ns):
+            self._receive_and_step(value, t_ns)
+
+    def _receive_and_step(self, value: float, t_ns: int) -> None:
+        """Measurement trigger: one output per J, at the J's node-clock time."""
+        self._receive(value, t_ns)
         self._step(t_ns)
 
     def _on_timer(self) -> None:
@@ -560,6 +570,9 @@ class ControllerNode(Node):
 
     def destroy_node(self) -> None:
         remove_pre_shutdown_callback(self.context, self._final_zero)
+        order = getattr(self, "_order", None)
+        if order is not None:
+            order.close()
         super().destroy_node()
 
 

@@ -25,6 +25,7 @@ from std_msgs.msg import Float64
 
 from ..injector_config import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
 from ..ros.node_params import add_validated_param_callback, declare_schema
+from ..ros.clock import SimTimeOrderGate
 from ..ros.qos import J_QOS
 from ..ros.spin import run_node
 from ..timeconv import ns_to_s
@@ -43,6 +44,9 @@ class DelayInjectorNode(Node):
             self._clock = self.get_clock()
             self._out = Float64()
             self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
+            # lockstep: each sample is handled at the sim time it belongs to (see SimTimeOrderGate)
+            self._order = SimTimeOrderGate(self._clock, self._process,
+                                           enabled=bool(self.get_parameter("use_sim_time").value))
             self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
             self._params = add_validated_param_callback(self, DELAY_SCHEMA, lambda upd: None,
                                                         values=values)
@@ -53,8 +57,12 @@ class DelayInjectorNode(Node):
             raise
 
     def _on_j(self, msg: Float64) -> None:
-        t = ns_to_s(self._clock.now().nanoseconds)
-        self._out.data = self.line(t, msg.data)
+        t_ns = self._clock.now().nanoseconds
+        if self._order.offer(msg.data, t_ns):
+            self._process(msg.data, t_ns)
+
+    def _process(self, value: float, t_ns: int) -> None:
+        self._out.data = self.line(ns_to_s(t_ns), value)
         self._pub.publish(self._out)
         if not self._full_warned and len(self.line) >= self._capacity:
             self._full_warned = True

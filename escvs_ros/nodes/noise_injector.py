@@ -21,6 +21,7 @@ from std_msgs.msg import Float64
 
 from ..injector_config import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
 from ..ros.node_params import add_validated_param_callback, declare_schema
+from ..ros.clock import SimTimeOrderGate
 from ..ros.qos import J_QOS
 from ..ros.spin import run_node
 from ..timeconv import ns_to_s
@@ -38,6 +39,9 @@ class NoiseInjectorNode(Node):
             self._back_warned = False
             self._out = Float64()
             self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
+            # lockstep: each sample is handled at the sim time it belongs to (see SimTimeOrderGate)
+            self._order = SimTimeOrderGate(self._clock, self._process,
+                                           enabled=bool(self.get_parameter("use_sim_time").value))
             self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
             self._params = add_validated_param_callback(self, NOISE_SCHEMA, lambda upd: None,
                                                         values=values)
@@ -49,7 +53,12 @@ class NoiseInjectorNode(Node):
             raise
 
     def _on_j(self, msg: Float64) -> None:
-        t = ns_to_s(self._clock.now().nanoseconds)
+        t_ns = self._clock.now().nanoseconds
+        if self._order.offer(msg.data, t_ns):
+            self._process(msg.data, t_ns)
+
+    def _process(self, value: float, t_ns: int) -> None:
+        t = ns_to_s(t_ns)
         try:
             n = self.noise(t)
         except ValueError:                  # time before the first message (clock jumped back)
@@ -59,7 +68,7 @@ class NoiseInjectorNode(Node):
                 self.get_logger().warning(
                     f"time {t} s is before the first message ({self.noise.t0_s} s): using the "
                     "first noise value (warned once)")
-        self._out.data = msg.data + n
+        self._out.data = value + n
         self._pub.publish(self._out)
 
 

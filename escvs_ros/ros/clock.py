@@ -67,3 +67,79 @@ def ns_reader(clock) -> Callable[[], int]:
     except Exception:  # noqa: BLE001 - unexpected internals: the public path
         return lambda: clock.now().nanoseconds
     return now_ns
+
+
+class SimTimeOrderGate:
+    """Hands each lockstep sample to its handler at the node-clock time it belongs to.
+
+    In lockstep the plant publishes ``Clock(t_k)`` and then ``J_k``, and a sim-time node takes
+    ``J_k``'s time from its clock. The two travel on different topics, and rclpy's ``/clock``
+    reader is best effort with depth 1: under load ``J_k`` can be handled while the clock still
+    reads ``t_{k-1}`` (the Clock sample late or lost). Handled then, ``J_k`` would replace the
+    sample of step ``k-1`` (a zero-length step) and the run would leave the offline sequence.
+
+    The gate tells the two cases apart by value: a sample arriving at the time of the previous
+    one is a *re-send* when it equals that sample bit for bit (handled at once: the drain rule
+    of the lockstep protocol counts its output), and an *early* sample otherwise. An early
+    sample is held and handed over from a clock jump callback as soon as the clock moves
+    forward, so it is handled at exactly ``t_k``. Only for ``use_sim_time`` nodes; with a
+    wall clock the gate passes every sample through.
+
+    ``offer(value, now_ns)`` returns True when the caller should handle the sample now; False
+    when the gate holds it (it then calls ``handler(value, t_ns)`` itself later).
+    """
+
+    def __init__(self, clock, handler: Callable[[float, int], None], *, enabled: bool) -> None:
+        self._clock = clock
+        self._handler = handler
+        self.enabled = enabled
+        self._last_ns: int | None = None
+        self._last_bits: bytes | None = None
+        self._held: float | None = None
+        self._jump = None
+        #: samples held until the clock moved (lockstep order repaired)
+        self.n_held = 0
+
+    @staticmethod
+    def _bits(value: float) -> bytes:
+        import struct
+        return struct.pack("<d", value)
+
+    def offer(self, value: float, now_ns: int) -> bool:
+        """True: handle ``value`` at ``now_ns`` now. False: held until the clock moves on."""
+        if not self.enabled:
+            return True
+        if self._held is not None:
+            # still waiting for the clock: a repeat of the held sample adds nothing
+            if self._bits(value) == self._bits(self._held):
+                return False
+            # a different one too: the clock is not coming; hand the held one over as it is
+            self._release(now_ns)
+        if now_ns == self._last_ns and self._bits(value) != self._last_bits:
+            self._held = value
+            self.n_held += 1
+            if self._jump is None:
+                from rclpy.clock import JumpThreshold
+                from rclpy.duration import Duration
+                self._jump = self._clock.create_jump_callback(
+                    JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
+                                  on_clock_change=False),
+                    post_callback=self._on_jump)
+            return False
+        self._last_ns, self._last_bits = now_ns, self._bits(value)
+        return True
+
+    def _on_jump(self, _jump) -> None:
+        if self._held is not None:
+            self._release(self._clock.now().nanoseconds)
+
+    def _release(self, t_ns: int) -> None:
+        value, self._held = self._held, None
+        self._last_ns, self._last_bits = t_ns, self._bits(value)
+        self._handler(value, t_ns)
+
+    def close(self) -> None:
+        """Drop the jump callback (before the node is destroyed)."""
+        if self._jump is not None:
+            self._jump.unregister()
+            self._jump = None
