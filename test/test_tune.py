@@ -186,6 +186,8 @@ def test_best_yaml_loads_in_the_controller_node(tuned, spawn, ros_probe):
 @pytest.mark.parametrize("doc, words", [
     ({"params": {"kk": {"low": 1.0, "high": 2.0}}}, ["'kk'", "unknown controller parameter"]),
     ({"params": {"k": {"low": 1.0, "hi": 2.0}}}, ["'k'", "hi"]),
+    # an unquoted `off:` key is a YAML boolean: named, with the fix, not a TypeError
+    ({"params": {"leak": {"low": 0.001, "high": 0.5, False: 0.0}}}, ["'leak'", "False", '"off"']),
     ({"params": {"k": {"low": 2.0, "high": 1.0}}}, ["'k'", "low"]),
     ({"params": {"k": {"low": 0.0, "high": 1.0, "log": True}}}, ["'k'", "log"]),
     ({"params": {"axes": {"choices": [["torque.x"]]}}}, ["'axes'", "not tunable"]),

@@ -191,10 +191,12 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
     if not isinstance(entry, Mapping):
         raise ConfigError(f"{where}: entry of '{name}' must be a mapping (low/high/log/relative or choices), "
                           f"got {entry!r}", parameter=name)
-    bad = sorted(set(entry) - _KEYS)
+    bad = sorted((repr(k) for k in entry if k not in _KEYS))
     if bad:
+        hint = " (YAML reads an unquoted off/on/yes/no key as a boolean: write \"off\")" if any(
+            isinstance(k, bool) for k in entry) else ""
         raise ConfigError(f"{where}: parameter '{name}': unknown key(s) {', '.join(bad)} "
-                          f"(allowed: {', '.join(sorted(_KEYS))})", parameter=name)
+                          f"(allowed: {', '.join(sorted(_KEYS))}){hint}", parameter=name)
     if "choices" in entry:
         ch = entry["choices"]
         if not isinstance(ch, (list, tuple)) or not ch:
