@@ -257,3 +257,24 @@ def test_multi_objective_reports_a_pareto_front(tmp_path):
     # the chosen set is not dominated by any completed trial
     assert not any(all(a <= b for a, b in zip(t.values, best.values)) and t.values != best.values for t in done)
     assert (out / "pareto.png").stat().st_size > 1000
+
+
+def test_grid_and_common_factor_sweep_the_whole_inertia_from_end_to_end():
+    from escvs_ros.sim import Experiment
+    from escvs_ros.tuning.scenarios import build_scenarios, spec_from_mapping
+
+    exp = Experiment.from_files(QUAD)
+    spec = spec_from_mapping({"count": 4, "method": "grid", "common_factor": True, "delay_s": [0.0, 0.0],
+                              "noise_std_rel": [0.0, 0.0], "perturb": {"inertia": 0.3}})
+    s = build_scenarios(spec, exp.plant_cls, exp.plant_values, 1.0)
+    nominal = exp.plant_values["inertia"]
+    assert not s[0].plant
+    # 3 draws: x0.7, x1.0, x1.3, the same factor on Ixx, Iyy and Izz
+    for sc, want in zip(s[1:], (0.7, 1.0, 1.3)):
+        assert sc.factors["inertia"] == pytest.approx([want] * 3)
+        assert sc.plant["inertia"] == pytest.approx([v * want for v in nominal])
+        assert sc.delay_s == 0.0 and sc.noise_std == 0.0
+    with pytest.raises(Exception, match="common_factor"):
+        spec_from_mapping({"common_factor": 1})
+    with pytest.raises(Exception, match="lhs, random or grid"):
+        spec_from_mapping({"method": "sobol"})

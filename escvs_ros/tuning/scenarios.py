@@ -3,7 +3,11 @@
 A scenario file (``--scenarios FILE``, YAML; every key optional)::
 
     count: 8                      # runs per trial (including the nominal one)
-    method: lhs                   # lhs (Latin hypercube) or random (seeded uniform)
+    method: lhs                   # lhs (Latin hypercube), random (seeded uniform) or grid
+                                  # (every range on the same evenly spaced points, both ends
+                                  # included: a one-factor sweep, e.g. inertia x0.7 .. x1.3)
+    common_factor: false          # true: one factor for all elements of an array parameter
+                                  # (the whole inertia scaled), not one per element
     seed: 0                       # sampling seed; run i uses noise seed 1000*seed + i
     include_nominal: true         # run 0 is the nominal plant without delay or noise
     delay_s: [0.0, 0.02]          # measurement delay range [s]
@@ -34,7 +38,8 @@ from ..injector_config import DELAY_NODE, NOISE_NODE
 #: Plant parameters perturbed by default (inertia, mass, damping of the three plants).
 DEFAULT_PERTURBED = ("inertia", "wheel_inertia", "mass", "damping", "k_r", "d_omega", "d_v")
 
-_KEYS = {"count", "method", "seed", "include_nominal", "delay_s", "noise_std_rel", "noise_distribution", "perturb"}
+_KEYS = {"count", "method", "seed", "include_nominal", "delay_s", "noise_std_rel", "noise_distribution", "perturb",
+         "common_factor"}
 
 
 @dataclass(frozen=True)
@@ -49,12 +54,14 @@ class ScenarioSpec:
     noise_std_rel: tuple[float, float] = (0.0, 0.001)
     noise_distribution: str = "uniform"
     perturb: Mapping[str, float] | None = None      # None: DEFAULT_PERTURBED at 0.3
+    common_factor: bool = False                     # one factor per parameter, not per element
 
     def describe(self) -> dict[str, Any]:
         return {"count": self.count, "method": self.method, "seed": self.seed,
                 "include_nominal": self.include_nominal, "delay_s": list(self.delay_s),
                 "noise_std_rel": list(self.noise_std_rel), "noise_distribution": self.noise_distribution,
-                "perturb": None if self.perturb is None else dict(self.perturb)}
+                "perturb": None if self.perturb is None else dict(self.perturb),
+                "common_factor": self.common_factor}
 
 
 @dataclass(frozen=True)
@@ -99,13 +106,17 @@ def spec_from_mapping(doc: Mapping[str, Any], *, where: str = "scenarios") -> Sc
             raise ConfigError(f"{where}: 'count' = {c!r}: must be an integer >= 1", parameter="count")
         kw["count"] = c
     if "method" in doc:
-        if doc["method"] not in ("lhs", "random"):
-            raise ConfigError(f"{where}: 'method' = {doc['method']!r}: must be lhs or random", parameter="method")
+        if doc["method"] not in ("lhs", "random", "grid"):
+            raise ConfigError(f"{where}: 'method' = {doc['method']!r}: must be lhs, random or grid", parameter="method")
         kw["method"] = doc["method"]
     if "seed" in doc:
         if isinstance(doc["seed"], bool) or not isinstance(doc["seed"], int) or doc["seed"] < 0:
             raise ConfigError(f"{where}: 'seed' = {doc['seed']!r}: must be an integer >= 0", parameter="seed")
         kw["seed"] = doc["seed"]
+    if "common_factor" in doc:
+        if not isinstance(doc["common_factor"], bool):
+            raise ConfigError(f"{where}: 'common_factor' must be true or false", parameter="common_factor")
+        kw["common_factor"] = doc["common_factor"]
     if "include_nominal" in doc:
         if not isinstance(doc["include_nominal"], bool):
             raise ConfigError(f"{where}: 'include_nominal' must be true or false", parameter="include_nominal")
@@ -142,9 +153,13 @@ def load_spec(path: str | Path) -> ScenarioSpec:
 
 
 def _unit_samples(method: str, n: int, dims: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, dims) points in [0, 1): Latin hypercube (one point per stratum and axis) or uniform."""
+    """(n, dims) points in [0, 1): Latin hypercube (one point per stratum and axis) or uniform;
+    ``grid``: every axis on the same points 0, 1/(n-1), .., 1 (both ends; 0.5 for n = 1)."""
     if n == 0 or dims == 0:
         return np.zeros((n, dims))
+    if method == "grid":
+        pts = np.linspace(0.0, 1.0, n) if n > 1 else np.array([0.5])
+        return np.repeat(pts[:, None], dims, axis=1)
     if method == "random":
         return rng.random((n, dims))
     u = np.empty((n, dims))
@@ -172,7 +187,9 @@ def build_scenarios(spec: ScenarioSpec, plant_cls: type, plant_values: Mapping[s
                 raise ConfigError(f"scenarios: perturb '{name}' is not a numeric parameter of {plant_cls.NODE_NAME}",
                                   parameter=name)
     sizes = {n: (len(resolved[n]) if isinstance(resolved[n], list) else 0) for n in pert}
-    ndim = 2 + sum(max(1, s) for s in sizes.values())
+    # columns of the sample drawn per parameter: one per element, or one for all (common_factor)
+    ncols = {n: 1 if spec.common_factor else max(1, s) for n, s in sizes.items()}
+    ndim = 2 + sum(ncols.values())
     n_rand = spec.count - (1 if spec.include_nominal else 0)
     rng = np.random.default_rng(spec.seed)
     u = _unit_samples(spec.method, n_rand, ndim, rng)
@@ -188,9 +205,11 @@ def build_scenarios(spec: ScenarioSpec, plant_cls: type, plant_values: Mapping[s
         plant: dict[str, Any] = {}
         factors: dict[str, Any] = {}
         for name, w in pert.items():
-            m = max(1, sizes[name])
+            m = ncols[name]
             f = 1.0 - w + 2.0 * w * row[col:col + m]
             col += m
+            if sizes[name] and m == 1:
+                f = np.repeat(f, sizes[name])
             if sizes[name]:
                 plant[name] = [float(v) * float(x) for v, x in zip(resolved[name], f)]
                 factors[name] = [float(x) for x in f]
