@@ -278,3 +278,30 @@ def test_grid_and_common_factor_sweep_the_whole_inertia_from_end_to_end():
         spec_from_mapping({"common_factor": 1})
     with pytest.raises(Exception, match="lhs, random or grid"):
         spec_from_mapping({"method": "sobol"})
+
+
+def test_settle_objective_counts_a_re_rise_after_the_first_crossing(tmp_path):
+    import numpy as np
+
+    from escvs_ros.tuning.objective import ObjectiveSettings, run_score, settle_time
+
+    t = np.arange(6, dtype=float)
+    # below 1 % at t = 1, back above at t = 3, below again from t = 4
+    J = np.array([1.0, 0.005, 0.005, 0.5, 0.001, 0.001])
+    assert settle_time(t, J, 0.01) == 4.0
+    assert settle_time(t, J * 0.001, 0.01) == 0.0
+    assert settle_time(t, np.append(J, 0.02), 0.01) is None
+    s = ObjectiveSettings(objective="settle")
+    never = {"t_settle_1pct_s": None, "t_1pct_s": 1.0, "tail_over_J0": 0.1}
+    assert run_score(never, s, 10.0) > 10.0
+    assert run_score({"t_settle_1pct_s": 4.0, "t_1pct_s": 1.0, "tail_over_J0": 1e-4}, s, 10.0) == 4.0
+    # a short real study with it: the value is the worst settling time of the batch
+    out = tmp_path / "settle"
+    assert tune.main([QUAD, "--out", str(out), "--trials", "2", "--objective", "settle",
+                      "--space", str(_space(tmp_path)), *SHORT]) == 0
+    import optuna
+    st = optuna.load_study(study_name="escvs-quad-settle", storage=f"sqlite:///{out / 'study.db'}")
+    done = [tr for tr in st.trials if tr.state == optuna.trial.TrialState.COMPLETE]
+    assert done
+    for tr in done:
+        assert tr.value == pytest.approx(tr.user_attrs["t_settle_worst"])

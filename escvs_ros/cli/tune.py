@@ -1,7 +1,7 @@
 """escvs-tune: robust tuning of the ESC-VS controller with Optuna, on the offline simulator.
 
     escvs-tune CONFIG.yaml [CONFIG2.yaml ...] --out DIR [--trials N] [--jobs J] [--storage URL]
-               [--study NAME] [--space FILE] [--scenarios FILE] [--objective tail|t1pct|multi]
+               [--study NAME] [--space FILE] [--scenarios FILE] [--objective tail|t1pct|settle|multi]
                [--quantile Q] [--max-wheel-speed RAD_S] [--max-command X] [--max-tail X]
                [--duration S] [--timeout S] [--seed N] [--sampler tpe|random|nsga2]
 
@@ -41,8 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", metavar="FILE", help="scenario batch YAML (default: 8 runs, +-30 %% plant, "
                    "delay 0-20 ms, noise std 0-0.1 %% of J0, Latin hypercube)")
     p.add_argument("--n-scenarios", type=int, metavar="N", help="override the batch's count")
-    p.add_argument("--objective", choices=("tail", "t1pct", "multi"), default="tail",
+    p.add_argument("--objective", choices=("tail", "t1pct", "settle", "multi"), default="tail",
                    help="tail (default): J_tail_mean/J0 + time_weight*t_10pct/T; t1pct: t_1pct; "
+                   "settle: time from which J stays below 1 %% of J0; "
                    "multi: (t_1pct, J_tail_mean/J0) Pareto")
     p.add_argument("--quantile", type=float, default=1.0, metavar="Q", help="quantile over the batch (1: worst case)")
     p.add_argument("--time-weight", type=float, default=0.02, metavar="W", help="weight of t_10pct/T in 'tail'")

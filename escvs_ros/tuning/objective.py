@@ -8,6 +8,9 @@ same files. Scores, over the batch, with ``Q`` the ``quantile`` (1.0: worst case
   reached counts as 2 * duration);
 * ``t1pct``: ``Q(t_1pct)`` [s] (never reached: see :func:`t1pct_score`, above the duration and
   growing with the tail, so that the search still sees a slope);
+* ``settle``: ``Q(t_settle_1pct)`` [s], the time from which J stays below 1 % of J0 to the end
+  of the run (a first crossing followed by a re-rise does not count; never settled: as
+  ``t1pct``, above the duration);
 * ``multi``: the pair ``(Q(t_1pct score), Q(J_tail_mean/J0))``, both minimised (Pareto front).
 
 Constraints (feasible when <= 0; Optuna constraints, not penalties): peak wheel speed
@@ -26,7 +29,7 @@ import numpy as np
 from ..sim import Experiment, simulate
 from .scenarios import Scenario
 
-OBJECTIVES = ("tail", "t1pct", "multi")
+OBJECTIVES = ("tail", "t1pct", "settle", "multi")
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,7 @@ def run_metrics(exp: Experiment, record_every: int = 1) -> dict[str, Any]:
         "uhat_peak": m["uhat_peak"], "completed": r.completed, "error": r.error, "finite": finite,
         "J_peak_over_J0": float(np.max(J) / j0) if finite and j0 else math.inf,
         "command_peak_max": max(m["command_peak"].values()) if m["command_peak"] else 0.0,
+        "t_settle_1pct_s": settle_time(r.t, J, 0.01 * j0) if finite and j0 else None,
     }
     ok = finite and r.completed and j0 and out["J_tail_mean"] is not None and math.isfinite(out["J_tail_mean"])
     out["tail_over_J0"] = float(out["J_tail_mean"] / j0) if ok else math.inf
@@ -99,6 +103,25 @@ def _t(v: float | None, duration: float) -> float:
     return 2.0 * duration if v is None else float(v)
 
 
+def settle_time(t: np.ndarray, J: np.ndarray, level: float) -> float | None:
+    """The time [s] from which ``J < level`` holds to the end of the record: the sample after
+    the last one at or above ``level`` (0.0 if J is below from the start; None if the last
+    sample is not below)."""
+    above = np.nonzero(~(J < level))[0]
+    if not len(above):
+        return 0.0
+    if above[-1] == len(J) - 1:
+        return None
+    return float(t[above[-1] + 1])
+
+
+def settle_score(m: Mapping[str, Any], duration: float) -> float:
+    """t_settle_1pct [s]; a run that does not end below 1 % of J0 scores as in :func:`t1pct_score`."""
+    if m.get("t_settle_1pct_s") is not None:
+        return float(m["t_settle_1pct_s"])
+    return t1pct_score({**m, "t_1pct_s": None}, duration)
+
+
 def t1pct_score(m: Mapping[str, Any], duration: float) -> float:
     """t_1pct [s]; a run that never gets below 1 % of J0 scores
     ``duration * (1 + log10(100 * J_tail_mean/J0))`` (> duration, and smaller the closer it gets)."""
@@ -114,6 +137,8 @@ def run_score(m: Mapping[str, Any], s: ObjectiveSettings, duration: float) -> fl
     """Score of one run for the single objectives (lower is better)."""
     if s.objective == "t1pct":
         return t1pct_score(m, duration)
+    if s.objective == "settle":
+        return settle_score(m, duration)
     return m["tail_over_J0"] + s.time_weight * _t(m["t_10pct_s"], duration) / duration
 
 
@@ -132,6 +157,7 @@ def aggregate(per_run: Sequence[Mapping[str, Any]], s: ObjectiveSettings, durati
         "tail_q": quantile(tails, q), "tail_worst": max(tails), "tail_max_worst": max(
             (m["J_tail_max"] / m["J0"]) if m["finite"] and m["J0"] else math.inf for m in per_run),
         "t1pct_q": quantile(t1, q), "t1pct_worst": max(t1), "t10pct_q": quantile(t10, q),
+        "t_settle_worst": max(settle_score(m, duration) for m in per_run),
         "command_peak_worst": max(m["command_peak_max"] for m in per_run),
     }
     if all("wheel_speed_peak" in m for m in per_run):

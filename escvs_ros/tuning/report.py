@@ -59,7 +59,8 @@ def write_trials_csv(path: Path, study, settings: TuneSettings) -> Path:
     pnames = sorted({k for t in trials for k in t.params})
     nobj = settings.objective.n_objectives
     vnames = ["value"] if nobj == 1 else ["t1pct_q_s", "tail_q"]
-    attrs = ["feasible", "tail_worst", "tail_max_worst", "t1pct_worst", "t10pct_q", "wheel_speed_peak_worst",
+    attrs = ["feasible", "tail_worst", "tail_max_worst", "t1pct_worst", "t_settle_worst", "t10pct_q",
+             "wheel_speed_peak_worst",
              "command_peak_worst", "wall_s", "pruned_reason"]
     cons = [f"constraint_{c}" for c in settings.objective.constraint_names()]
     with path.open("w", newline="") as f:
