@@ -109,15 +109,16 @@ def main() -> int:
             f"  # + quadcopter_sim.inertia x{s}, escvs_controller.leak 0.2",
             controller={"leak": 0.2}, plant={"inertia": [x * s for x in QUAD_I]})
     # the averaged condition against simulation: variants of the proportional path
-    for label, extra, ctrl in (("kp=30, wl=0.5 (averaged: unstable)", "kp 30.0, lpf_cutoff 0.5",
-                                {"kp": 30.0, "lpf_cutoff": 0.5}),
-                               ("kp=3 (averaged: stable)", "kp 3.0", {"kp": 3.0}),
-                               ("leak only, kp=0 (averaged: stable)", "kp 0.0, leak 0.2", {"kp": 0.0, "leak": 0.2}),
-                               ("1 stage, kp*wl=7 (averaged: stable)", "lpf_stages 1",
-                                {"lpf_stages": 1})):
-        r = add(f"quad {label}", "robust", "quad_robust", 60.0, f"  # + escvs_controller.{extra}",
-                controller=ctrl)
-        r["averaged"] = eig("quad_robust", ctrl)
+    # (the label's "averaged: stable/unstable" is computed from the linearisation, not assumed)
+    for label, extra, ctrl in (("kp=30, wl=0.5", "kp 30.0, lpf_cutoff 0.5", {"kp": 30.0, "lpf_cutoff": 0.5}),
+                               ("kp=3", "kp 3.0", {"kp": 3.0}),
+                               ("leak only, kp=0", "kp 0.0, leak 0.2", {"kp": 0.0, "leak": 0.2}),
+                               ("1 stage", "lpf_stages 1", {"lpf_stages": 1})):
+        ev = eig("quad_robust", ctrl)
+        word = "stable" if ev["n_unstable"] == 0 else "unstable"
+        r = add(f"quad {label} (averaged: {word})", "robust", "quad_robust", 60.0,
+                f"  # + escvs_controller.{extra}", controller=ctrl)
+        r["averaged"] = ev
     # quadcopter: known delay, dither-period rule omega = 2 pi / tau_est
     for tau in (0.05, 0.1):
         add(f"quad delay {tau} s", "paper", "quad", 60.0, f" --delay {tau}", delay=tau, fig="quad_delay")
