@@ -9,6 +9,19 @@
 # unstable in the averaged system and in simulation; see README "Robust law").
 # No leak: leak = 0.2 1/s lowers the 60 s tail (6e-6 J0) but J re-rises to 13 % of J0 after its
 # first 1 % crossing, and in real time over DDS it ended at 29 % of J0 (README table).
+# Searched with escvs-tune (README "Tuning the quadcopter robust config"), worst case over the
+# whole inertia x0.7..x1.3 (docs/tuning/quad_inertia_scenarios.yaml), e.g.
+#   escvs-tune config/quad_robust.yaml --out /tmp/quad_rt --space docs/tuning/quad_robust_space_rt.yaml \
+#     --scenarios docs/tuning/quad_inertia_scenarios.yaml --objective settle --max-tail 1e-3 \
+#     --duration 60 --timeout 300 --jobs 1 --seed 5
+# These values are KEPT. The set that met every inertia target offline (omega 185 rad/s, kp 52,
+# docs/tuning/quad_fast_offline.yaml) reached the Euler singularity in real time at 0.86 s and
+# has a 0.54 J0 tail at 0.5 % noise; the best set with omega <= 30 (docs/tuning/quad_lowomega.yaml:
+# tails <= 5.7e-4 J0 over x0.7..x1.3) crosses 1 % only at 3.35 s nominal, settles at 12-30 s,
+# has a 0.11 J0 tail max at 0.5 % noise and also diverged in real time (at 12.9 s). On the same
+# loaded machine this set diverged in real time too (1 % at 0.87 s, singularity at 2.8 s; 650 of
+# 1000 steps/s achieved), so no candidate passed the real-time check that adoption required.
+# Missed here: settling (below 1 % only from 32 s) and inertia x1.3 (tail 0.11 J0).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.
 escvs_controller:
