@@ -18,9 +18,9 @@
 # docs/tuning/quad_fast_offline.yaml) reached the Euler singularity in real time at 0.86 s and
 # has a 0.54 J0 tail at 0.5 % noise; the best set with omega <= 30 (docs/tuning/quad_lowomega.yaml:
 # tails <= 5.7e-4 J0 over x0.7..x1.3) crosses 1 % only at 3.35 s nominal, settles at 12-30 s,
-# has a 0.11 J0 tail max at 0.5 % noise and also diverged in real time (at 12.9 s). On the same
-# loaded machine this set diverged in real time too (1 % at 0.87 s, singularity at 2.8 s; 650 of
-# 1000 steps/s achieved), so no candidate passed the real-time check that adoption required.
+# has a 0.11 J0 tail max at 0.5 % noise and diverged in real time (at 12.9 s; at load 3 it stayed
+# above 1 % from 3.35 s on). This set, in real time: load 3, 1 % at 1.92 s (tail 8.6e-4 J0);
+# load 5, 1 % at 0.87 s then the singularity at 2.8 s (650 of 1000 steps/s achieved).
 # Missed here: settling (below 1 % only from 32 s) and inertia x1.3 (tail 0.11 J0).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.
