@@ -186,6 +186,8 @@ def test_best_yaml_loads_in_the_controller_node(tuned, spawn, ros_probe):
 @pytest.mark.parametrize("doc, words", [
     ({"params": {"kk": {"low": 1.0, "high": 2.0}}}, ["'kk'", "unknown controller parameter"]),
     ({"params": {"k": {"low": 1.0, "hi": 2.0}}}, ["'k'", "hi"]),
+    # an unquoted `off:` key is a YAML boolean: named, with the fix, not a TypeError
+    ({"params": {"leak": {"low": 0.001, "high": 0.5, False: 0.0}}}, ["'leak'", "False", '"off"']),
     ({"params": {"k": {"low": 2.0, "high": 1.0}}}, ["'k'", "low"]),
     ({"params": {"k": {"low": 0.0, "high": 1.0, "log": True}}}, ["'k'", "log"]),
     ({"params": {"axes": {"choices": [["torque.x"]]}}}, ["'axes'", "not tunable"]),
@@ -255,3 +257,51 @@ def test_multi_objective_reports_a_pareto_front(tmp_path):
     # the chosen set is not dominated by any completed trial
     assert not any(all(a <= b for a, b in zip(t.values, best.values)) and t.values != best.values for t in done)
     assert (out / "pareto.png").stat().st_size > 1000
+
+
+def test_grid_and_common_factor_sweep_the_whole_inertia_from_end_to_end():
+    from escvs_ros.sim import Experiment
+    from escvs_ros.tuning.scenarios import build_scenarios, spec_from_mapping
+
+    exp = Experiment.from_files(QUAD)
+    spec = spec_from_mapping({"count": 4, "method": "grid", "common_factor": True, "delay_s": [0.0, 0.0],
+                              "noise_std_rel": [0.0, 0.0], "perturb": {"inertia": 0.3}})
+    s = build_scenarios(spec, exp.plant_cls, exp.plant_values, 1.0)
+    nominal = exp.plant_values["inertia"]
+    assert not s[0].plant
+    # 3 draws: x0.7, x1.0, x1.3, the same factor on Ixx, Iyy and Izz
+    for sc, want in zip(s[1:], (0.7, 1.0, 1.3)):
+        assert sc.factors["inertia"] == pytest.approx([want] * 3)
+        assert sc.plant["inertia"] == pytest.approx([v * want for v in nominal])
+        assert sc.delay_s == 0.0 and sc.noise_std == 0.0
+    with pytest.raises(Exception, match="common_factor"):
+        spec_from_mapping({"common_factor": 1})
+    with pytest.raises(Exception, match="lhs, random or grid"):
+        spec_from_mapping({"method": "sobol"})
+
+
+def test_settle_objective_counts_a_re_rise_after_the_first_crossing(tmp_path):
+    import numpy as np
+
+    from escvs_ros.tuning.objective import ObjectiveSettings, run_score, settle_time
+
+    t = np.arange(6, dtype=float)
+    # below 1 % at t = 1, back above at t = 3, below again from t = 4
+    J = np.array([1.0, 0.005, 0.005, 0.5, 0.001, 0.001])
+    assert settle_time(t, J, 0.01) == 4.0
+    assert settle_time(t, J * 0.001, 0.01) == 0.0
+    assert settle_time(t, np.append(J, 0.02), 0.01) is None
+    s = ObjectiveSettings(objective="settle")
+    never = {"t_settle_1pct_s": None, "t_1pct_s": 1.0, "tail_over_J0": 0.1}
+    assert run_score(never, s, 10.0) > 10.0
+    assert run_score({"t_settle_1pct_s": 4.0, "t_1pct_s": 1.0, "tail_over_J0": 1e-4}, s, 10.0) == 4.0
+    # a short real study with it: the value is the worst settling time of the batch
+    out = tmp_path / "settle"
+    assert tune.main([QUAD, "--out", str(out), "--trials", "2", "--objective", "settle",
+                      "--space", str(_space(tmp_path)), *SHORT]) == 0
+    import optuna
+    st = optuna.load_study(study_name="escvs-quad-settle", storage=f"sqlite:///{out / 'study.db'}")
+    done = [tr for tr in st.trials if tr.state == optuna.trial.TrialState.COMPLETE]
+    assert done
+    for tr in done:
+        assert tr.value == pytest.approx(tr.user_attrs["t_settle_worst"])
