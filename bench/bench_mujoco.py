@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from escvs_ros.config import load_params_files, node_params  # noqa: E402
+from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from plant_sims import MujocoPlant, Quadcopter, Satellite  # noqa: E402
 
 

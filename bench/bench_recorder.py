@@ -11,7 +11,7 @@
    keep_last(10) and keep_last(1000)) and each timestamp mode (reception time; sim time from
    /clock), it prints messages published vs recorded per topic and the recorder's CPU (user +
    sys from /proc over the publishing window, % of one core).
-2. Analysis: a 200 s, 1 kHz quadcopter run (escvs_ros.sim.simulate) written as a bag in the
+2. Analysis: a 200 s, 1 kHz quadcopter run (escvs_ros.offline.sim.simulate) written as a bag in the
    ros2-bag-record layout (test/bag_helpers.py; 8 topics, 1.6 M messages), then
    ``analyze_bag`` (all metrics) timed for MCAP and sqlite3, plus the plots and the CSV export.
 
@@ -129,7 +129,7 @@ def _stop(p: subprocess.Popen, timeout: float = 10.0) -> int | None:
 
 
 def record_once(tmp: Path, domain: int, seconds: float, rate: float, depth: int, sim_time: bool) -> dict:
-    from escvs_ros import bag_analysis as ba
+    from escvs_ros.analysis import bag_analysis as ba
 
     env = ros_env(domain, str(tmp / "roslog"))
     name = f"bag_d{depth}_{'sim' if sim_time else 'recv'}"
@@ -194,8 +194,8 @@ def bench_record(args, out: dict) -> None:
 def bench_analysis(args, out: dict) -> None:
     from bag_helpers import run_info_of, run_streams, write_bag
 
-    from escvs_ros import bag_analysis as ba
-    from escvs_ros.sim import Experiment, simulate
+    from escvs_ros.analysis import bag_analysis as ba
+    from escvs_ros.offline.sim import Experiment, simulate
 
     tmp = Path(tempfile.mkdtemp(prefix="escvs_bench_ana_"))
     try:
@@ -221,7 +221,7 @@ def bench_analysis(args, out: dict) -> None:
             sim_m = res.metrics()
             same = all(m[k] == sim_m[k] for k in ("J0", "J_tail_mean", "J_final", "uhat_peak", "final_state"))
             t0 = time.perf_counter()
-            from escvs_ros.plotting import plot_run
+            from escvs_ros.analysis.plotting import plot_run
 
             avg, _ = ba.averaged_prediction(run)
             plot_run(run, run.system, tmp / f"plots_{storage}", averaged=avg)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from escvs_ros.sim import Experiment, simulate, simulate_batch
+from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
 
 CONFIGS = {"satellite": "config/satellite.yaml", "quadcopter": "config/quad.yaml", "unicycle": "config/unicycle.yaml"}
 

@@ -1,5 +1,5 @@
 # Quadcopter attitude ESC-VS, ROBUST law: the paper's Table 2 (plant and law values exactly as in
-# config/quad.yaml) plus the proportional path of escvs_ros/law.py:
+# config/quad.yaml) plus the proportional path of escvs_ros/core/law.py:
 #   u = C*(uhat + kp*z) + A*omega*cos(omega t),  z = 3-stage low-pass (0.7 rad/s) of uhat's rate.
 # Why: the paper's averaged loop s^2 (s + d) + k a c has no s term (a marginal pair of poles);
 # kp supplies it (kp * k a c * s). The low-pass keeps the dither ripple (amplitude ~ k J omega at

@@ -11,11 +11,11 @@ from typing import Any, Mapping
 
 from escvs_ros.errors import ConfigError
 
-from .base import Plant
-from .mujoco_plant import MujocoPlant
-from .quadcopter import Quadcopter
-from .satellite import Satellite
-from .unicycle import Unicycle
+from plant_sims.base import Plant
+from plant_sims.mujoco_plant import MujocoPlant
+from plant_sims.quadcopter import Quadcopter
+from plant_sims.satellite import Satellite
+from plant_sims.unicycle import Unicycle
 
 PLANTS: dict[str, type[Plant]] = {c.NODE_NAME: c for c in (Satellite, Quadcopter, Unicycle, MujocoPlant)}
 

@@ -13,9 +13,9 @@ from typing import Any, ClassVar, Mapping
 import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError, SingularityError
-from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema
 
-from . import kernels
+from plant_sims import kernels
 
 #: Parameters every plant simulator node has, besides its physical ones.
 COMMON_SPECS: tuple[ParamSpec, ...] = (

@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from escvs_ros.errors import ConfigError
 from escvs_ros.ros.qos import TELEMETRY_QOS
 
-from .nodes import PlantNode
+from plant_sims.nodes import PlantNode
 
 
 class MujocoPlantNode(PlantNode):

@@ -51,10 +51,10 @@ from typing import Any, ClassVar, Mapping, Sequence
 import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError
-from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema
 
-from .base import COMMON_SPECS, Plant, finite
-from .mujoco_objectives import TERMS, Objective, Term
+from plant_sims.base import COMMON_SPECS, Plant, finite
+from plant_sims.mujoco_objectives import TERMS, Objective, Term
 
 #: Directory of the MJCF models shipped with the package.
 MODELS_DIR = Path(__file__).resolve().parent / "models"

@@ -56,7 +56,7 @@ Mode ``lockstep`` (default): deterministic, as fast as the loop allows
     Everything downstream runs on ``use_sim_time:=true`` and steps once per J it receives
     (controller ``trigger: measurement``): Clock(t_k) is published before J_k by the same writer
     thread, so each node's clock reads t_k when J_k arrives and the command comes back stamped
-    t_k. This is exactly the step sequence of :func:`escvs_ros.sim.simulate`.
+    t_k. This is exactly the step sequence of :func:`escvs_ros.offline.sim.simulate`.
 
     Watchdog (steady clock, every ``lockstep_resend_s / 2``): if no matching command arrived
     ``lockstep_resend_s`` after the last publication, Clock(t_k), J_k and the state are
@@ -114,16 +114,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from escvs_ros.errors import ConfigError, PlantError
-from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema
 from escvs_ros.ros.cdr import CDR_LE, F64 as _F64, TIME as _TIME
 from escvs_ros.ros.cdr import JointStateCdr as _JointStateCdr
 from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.qos import J_QOS, TELEMETRY_QOS
 from escvs_ros.ros.spin import run_node
 from escvs_ros.ros.wrench import AxisReader
-from escvs_ros.timeconv import ns_to_s, s_to_ns
+from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 
-from . import PLANTS, Plant, Quadcopter, Satellite, Unicycle
+from plant_sims import PLANTS, Plant, Quadcopter, Satellite, Unicycle
 
 #: Exit code of a plant node stopped by a PlantError (singularity, non-finite state).
 EXIT_PLANT_ERROR = 3

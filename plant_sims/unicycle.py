@@ -13,10 +13,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema
 
-from . import kernels
-from .base import COMMON_SPECS, Plant, finite, vec
+from plant_sims import kernels
+from plant_sims.base import COMMON_SPECS, Plant, finite, vec
 
 SCHEMA = Schema(
     node="unicycle_sim",

@@ -2,7 +2,7 @@
 
     python scripts/mujoco_crosscheck.py [--out docs/figures] [--closed-loop]
 
-Open loop (plant_sims.crosscheck): the 10 s torque sequence of the escvs-sim closed loop on
+Open loop (escvs_ros.offline.crosscheck): the 10 s torque sequence of the escvs-sim closed loop on
 config/quad.yaml and config/satellite.yaml (dither included) into the shipped MJCF models and
 the plant_sims models; prints a markdown table and writes ``mujoco_crosscheck.png``.
 ``--closed-loop``: escvs-run (lockstep over DDS, 20 s) on config/mujoco_quad.yaml and

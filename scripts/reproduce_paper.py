@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from escvs_ros.averaging import linearise_at_optimum
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.offline.averaging import linearise_at_optimum
+from escvs_ros.offline.sim import Experiment, simulate
 
 CASES = {"satellite": "config/satellite.yaml", "quadcopter": "config/quad.yaml", "unicycle": "config/unicycle.yaml"}
 TUNED = {"satellite": "config/satellite_tuned.yaml"}

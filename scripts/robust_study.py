@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from escvs_ros.averaging import linearise_at_optimum
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.offline.averaging import linearise_at_optimum
+from escvs_ros.offline.sim import Experiment, simulate
 
 REPO = Path(__file__).resolve().parent.parent
 CFG = REPO / "config"

@@ -2,7 +2,7 @@
 
 :func:`sim_bag` writes the topics a recorded run has (``/clock``, ``J_true``, ``J_delayed``,
 ``J``, ``command``, ``escvs_controller/state``, ``<plant>_sim/state``, ``odom``) from an offline
-:class:`escvs_ros.sim.SimResult`, stamped with the simulation time like the recorder does, in the
+:class:`escvs_ros.offline.sim.SimResult`, stamped with the simulation time like the recorder does, in the
 layout ``ros2 bag record`` produces (``<bag>_0.mcap`` / ``<bag>_0.db3``, ``ros_distro: jazzy``,
 offered QoS as DDS reports it; optionally split in two files and with zstd-compressed MCAP
 chunks). Messages are CDR-encoded with numpy from one template per topic (rosbags'
@@ -312,7 +312,7 @@ SIM_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final
 
 def sim_metrics(res) -> dict[str, Any]:
     """The metrics escvs-sim writes to metrics.json for ``res`` (escvs_ros.cli.sim.main)."""
-    from escvs_ros.io import flag_divergence
+    from escvs_ros.analysis.results import flag_divergence
 
     m = res.metrics()
     flag_divergence(m, J=res.J)

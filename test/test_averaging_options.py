@@ -7,8 +7,8 @@ import numpy as np
 
 from conftest import REPO
 
-from escvs_ros.averaging import linearise_at_optimum
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.offline.averaging import linearise_at_optimum
+from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
 QUAD_ROBUST = REPO / "config" / "quad_robust.yaml"
@@ -57,7 +57,7 @@ def test_bias_enters_the_averaged_field():
 def test_simulated_averaged_system_carries_the_options():
     """The nonlinear averaged system (used by escvs-sim --averaged and the bag analysis) with the
     proportional path decays where the paper's averaged system keeps oscillating."""
-    from escvs_ros.averaging import simulate_averaged
+    from escvs_ros.offline.averaging import simulate_averaged
 
     t = np.linspace(0.0, 60.0, 61)
     paper = simulate_averaged(Experiment.from_files([QUAD]), t)

@@ -1,9 +1,9 @@
-"""escvs_ros.bag_analysis and escvs-analyze on synthetic bags (rosbags only, no ROS processes).
+"""escvs_ros.analysis.bag_analysis and escvs-analyze on synthetic bags (rosbags only, no ROS processes).
 
 The bags are written with rosbags in the layout ``ros2 bag record`` (Jazzy) produces: storage
 file ``<bag>_0.mcap`` / ``<bag>_0.db3``, metadata version 9 with ``ros_distro: jazzy``, offered QoS
 as DDS reports it; optionally two files and zstd-compressed MCAP chunks. Their content is an
-offline run (escvs_ros.sim.simulate) stamped with the simulation time, so the metrics from the
+offline run (escvs_ros.offline.sim.simulate) stamped with the simulation time, so the metrics from the
 bag must equal escvs-sim's exactly.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from escvs_ros import bag_analysis as ba
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.analysis import bag_analysis as ba
+from escvs_ros.offline.sim import Experiment, simulate
 
 from bag_helpers import SIM_KEYS, run_info_of, run_streams, sim_metrics, typestore, write_bag
 

@@ -1,4 +1,4 @@
-"""escvs-sim (escvs_ros.cli.sim), the result writers (escvs_ros.io) and the plots (escvs_ros.plotting).
+"""escvs-sim (escvs_ros.cli.sim), the result writers (escvs_ros.analysis.results) and the plots (escvs_ros.analysis.plotting).
 
 Every CLI run here is a 5 s simulation of a config in config/ (5000 steps at dt = 1 ms).
 """
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from escvs_ros.cli.sim import EXIT_CONFIG, EXIT_OK, EXIT_PLANT, main
-from escvs_ros.io import (flag_divergence, read_timeseries_csv, to_jsonable, write_metrics_json,
+from escvs_ros.analysis.results import (flag_divergence, read_timeseries_csv, to_jsonable, write_metrics_json,
                           write_timeseries_csv)
-from escvs_ros.plotting import decimate, plot_overlay, plot_run
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.analysis.plotting import decimate, plot_overlay, plot_run
+from escvs_ros.offline.sim import Experiment, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {'quadcopter': ROOT / 'config' / 'quad.yaml',
@@ -339,7 +339,7 @@ def test_plot_overlay(tmp_path):
 def test_plotting_import_has_no_backend_side_effect():
     import subprocess
     import sys
-    code = ('import matplotlib; b = matplotlib.get_backend(); import escvs_ros.plotting; '
+    code = ('import matplotlib; b = matplotlib.get_backend(); import escvs_ros.analysis.plotting; '
             'import sys; sys.exit(0 if "matplotlib.pyplot" not in sys.modules else 1)')
     r = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env={'PYTHONPATH': str(ROOT), 'MPLBACKEND': 'Agg'},
                        capture_output=True, text=True, timeout=60)

@@ -13,9 +13,9 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from escvs_ros.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
+from escvs_ros.core.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.nodes.controller import state_names
-from escvs_ros.safety import FLAG_STALE
+from escvs_ros.core.safety import FLAG_STALE
 from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
@@ -205,7 +205,7 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     import yaml
 
     from conftest import REPO
-    from escvs_ros.controller_config import ControllerConfig
+    from escvs_ros.schemas.controller import ControllerConfig
 
     path = REPO / "config" / "ros2_control_example.yaml"
     doc = yaml.safe_load(path.read_text())

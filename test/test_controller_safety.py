@@ -14,7 +14,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
 from escvs_ros.ros.clock import stamp_to_ns
-from escvs_ros.safety import FLAG_DISABLED, FLAG_STALE
+from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE
 from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, QUAD, Diag, Feeder, call, cmd_of, diag_remap,
                             log_lines, log_time_s, sd, spin_feeding, stamps, subscribe_controller)
 

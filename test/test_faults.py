@@ -16,9 +16,9 @@ import pytest
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from escvs_ros.controller_config import ControllerConfig
+from escvs_ros.schemas.controller import ControllerConfig
 from escvs_ros.errors import ConfigError
-from escvs_ros.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
+from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
 from escvs_ros.ros.clock import set_stamp, stamp_to_ns
 from escvs_ros.ros.qos import CLOCK_QOS
 from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, PLANT, QUAD, QUAD_PLANT, Diag, Feeder,

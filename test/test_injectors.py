@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from std_msgs.msg import Float64
 
-from escvs_ros.measurement import NoiseModel
-from escvs_ros.timeconv import ns_to_s
+from escvs_ros.core.measurement import NoiseModel
+from escvs_ros.util.timeconv import ns_to_s
 
 DT_NS = 1_000_000          # 1 ms steps
 STEP_TIMEOUT_S = 3.0

@@ -6,8 +6,10 @@ import types
 
 from numba import njit
 
-from escvs_ros import law, sim
-from escvs_ros.jitcache import depend_on, source_hash
+from escvs_ros.core import law
+
+from escvs_ros.offline import sim
+from escvs_ros.util.jitcache import depend_on, source_hash
 from plant_sims import kernels
 
 

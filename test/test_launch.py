@@ -61,8 +61,8 @@ def test_every_launch_config_and_model_file_is_found_package_relative():
         hits = find_in_share(share, name)
         assert len(hits) == 1, (name, hits)
         assert Path(hits[0]).resolve().read_bytes() == next(REPO.rglob(name)).read_bytes()
-    # the config lookup of the launch files and of escvs_ros.config.find_config
-    from escvs_ros.config import find_config
+    # the config lookup of the launch files and of escvs_ros.schemas.files.find_config
+    from escvs_ros.schemas.files import find_config
 
     assert find_config("mujoco_quad").resolve() == (REPO / "config" / "mujoco_quad.yaml").resolve()
 

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from escvs_ros.errors import ConfigError
-from escvs_ros.law import (FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS,
+from escvs_ros.core.law import (FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS,
                            FLAG_UHAT_CLAMPED, EscVsLaw, EscVsParams, advance_law)
 
 K, OMEGA = 2.0, 30.0

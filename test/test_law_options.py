@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from escvs_ros.controller_config import ControllerConfig
+from escvs_ros.schemas.controller import ControllerConfig
 from escvs_ros.errors import ConfigError
-from escvs_ros.law import (MAX_LPF_STAGES, EscVsLaw, EscVsParams, advance_law, advance_leaky, law_step)
+from escvs_ros.core.law import (MAX_LPF_STAGES, EscVsLaw, EscVsParams, advance_law, advance_leaky, law_step)
 
 K, OMEGA = 2.0, 30.0
 

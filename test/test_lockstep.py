@@ -12,7 +12,7 @@ sim-time nodes, so it does not leave t = 0 before every endpoint is matched. The
 keyed by ``header.stamp`` (lockstep re-sends give duplicates, which must be identical).
 
 Expected equivalence: **bit-for-bit**. Both sides evaluate the same compiled kernels
-(plant_sims.kernels.rk4_step / objective, escvs_ros.law.law_step, delay_push/delay_query, the
+(plant_sims.kernels.rk4_step / objective, escvs_ros.core.law.law_step, delay_push/delay_query, the
 noise blocks) on the same float64 inputs in the same order: times are k * dt_ns / 1e9 on both
 sides (integer ns on the wire), J and the command travel as IEEE doubles (CDR keeps them
 exact), the command is held over each step. So the tests use exact equality; a difference
@@ -42,7 +42,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from escvs_ros.sim import Experiment, simulate  # noqa: E402
+from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
 from plant_sims.nodes import euler321_to_quaternion  # noqa: E402
 
 CONTROLLER = "escvs_ros.nodes.controller"
@@ -328,7 +328,7 @@ def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):
     from std_msgs.msg import Float64
 
     from plant_sims import PLANTS
-    from escvs_ros.config import load_params_files, node_params
+    from escvs_ros.schemas.files import load_params_files, node_params
 
     cls = next(c for c in PLANTS.values() if c.NAME == system)
     cfg = {"quadcopter": "quad.yaml", "satellite": "satellite.yaml", "unicycle": "unicycle.yaml"}[system]

@@ -11,7 +11,7 @@ pytest.importorskip("rclpy")
 
 from test_lockstep import QUAD, assert_same_as_offline, run_lockstep  # noqa: E402
 
-from escvs_ros.sim import Experiment, simulate  # noqa: E402
+from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
 
 ROBUST = {"kp": 10.0, "lpf_stages": 3, "lpf_cutoff": 0.5, "leak": 0.01, "demod_phase": 0.1,
           "bias": [1e-3, -1e-3, 0.0]}

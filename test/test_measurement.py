@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from escvs_ros.errors import ConfigError
-from escvs_ros.measurement import DelayLine, NoiseModel
+from escvs_ros.core.measurement import DelayLine, NoiseModel
 
 
 def test_delay_shifts_by_whole_samples():

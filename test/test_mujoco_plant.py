@@ -3,7 +3,7 @@
 * Physics cross-check (ROS-free): the shipped MJCF models and the plant_sims models under the
   same open-loop torque sequence (10 s of the escvs-sim closed loop's commands, dither
   included) agree within the tolerance derived from the two RK4 integrators
-  (:mod:`plant_sims.crosscheck`: step-halving error estimates at dt). A deliberately wrong
+  (:mod:`escvs_ros.offline.crosscheck`: step-halving error estimates at dt). A deliberately wrong
   model (the paper's satellite inertia against the MJCF's) is rejected by the same check.
 * Objectives, xfrc_applied frames, bad input (one line naming it, exit 2 for the node).
 * Over DDS: the node's topics at t = 0, and the closed loop (escvs-run, lockstep, recorded,
@@ -26,7 +26,7 @@ from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
 
 pytest.importorskip("mujoco")
 
-from escvs_ros.config import load_params_files, node_params  # noqa: E402
+from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from escvs_ros.errors import ConfigError  # noqa: E402
 from plant_sims import MujocoPlant, Quadcopter, Satellite  # noqa: E402
 from plant_sims import crosscheck as cc  # noqa: E402

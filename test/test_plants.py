@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from escvs_ros.config import load_params_files, node_params
+from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.errors import ConfigError, SingularityError
 from plant_sims import Quadcopter, Satellite, Unicycle
 

@@ -3,7 +3,7 @@
 * For any finite J sequence and any step times (forward, repeated, backward) and any valid
   parameters, the law's output is finite, every command entry is within its command_limit
   and |uhat| <= uhat_limit.
-* The same for the guarded law (escvs_ros.safety.GuardedLaw) under any sequence of J
+* The same for the guarded law (escvs_ros.core.safety.GuardedLaw) under any sequence of J
   messages (also NaN/inf), ticks, clock jumps, enable/disable, resets and parameter swaps;
   its output is exactly zero while disabled, and while stale with timeout_action 'zero'.
 * Any single invalid parameter makes EscVsParams / ControllerConfig.from_values raise a
@@ -23,10 +23,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from escvs_ros.controller_config import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, ControllerConfig
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, ControllerConfig
 from escvs_ros.errors import ConfigError
-from escvs_ros.law import E_MIN, EscVsLaw, EscVsParams
-from escvs_ros.safety import FLAG_DISABLED, FLAG_STALE, GuardedLaw
+from escvs_ros.core.law import E_MIN, EscVsLaw, EscVsParams
+from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE, GuardedLaw
 
 SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

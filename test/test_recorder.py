@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from escvs_ros import bag_analysis as ba
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.analysis import bag_analysis as ba
+from escvs_ros.offline.sim import Experiment, simulate
 
 from bag_helpers import SIM_KEYS, sim_metrics
 from conftest import SESSION_DOMAIN_ID
@@ -265,7 +265,7 @@ def test_sweep_two_cases_figure_table_and_resume(spawn, ros_ns, tmp_path):
 
 def test_sim_time_assignment_survives_lost_clocks():
     """Lockstep message order with /clock samples lost: every message still gets its step."""
-    from escvs_ros.recorder_timing import assign_sim_times
+    from escvs_ros.analysis.recorder_timing import assign_sim_times
 
     dt = 1_000_000
     lost = {5, 6, 12}

@@ -13,8 +13,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from escvs_ros.errors import ConfigError
-from escvs_ros.injector_config import NOISE_SCHEMA
-from escvs_ros.params import ParamSpec, Schema
+from escvs_ros.schemas.injector import NOISE_SCHEMA
+from escvs_ros.schemas.params import ParamSpec, Schema
 from escvs_ros.ros.node_params import (add_validated_param_callback, declare_schema,
                                        descriptor_for)
 from escvs_ros.ros.wrench import AxisReader, AxisWriter, get_axis, set_axis

@@ -19,8 +19,8 @@ import yaml
 from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
 
 from escvs_ros.cli import run as escvs_run
-from escvs_ros.io import flag_divergence
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.analysis.results import flag_divergence
+from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
 LAUNCH = REPO / "launch" / "escvs.launch.py"

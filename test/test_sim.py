@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from escvs_ros.averaging import effective_gains, linearise_at_optimum, simulate_averaged
+from escvs_ros.offline.averaging import effective_gains, linearise_at_optimum, simulate_averaged
 from escvs_ros.errors import ConfigError
-from escvs_ros.sim import Experiment, simulate, simulate_batch
+from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
 
 CONFIGS = ["config/quad.yaml", "config/satellite.yaml", "config/unicycle.yaml"]
 

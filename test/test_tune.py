@@ -220,8 +220,8 @@ def test_bad_scenario_file_names_the_parameter(tmp_path, capsys):
 
 
 def test_default_space_is_derived_from_the_schema_and_scenarios_are_seeded():
-    from escvs_ros.controller_config import CONTROLLER_SCHEMA
-    from escvs_ros.sim import Experiment
+    from escvs_ros.schemas.controller import CONTROLLER_SCHEMA
+    from escvs_ros.offline.sim import Experiment
     from escvs_ros.tuning.scenarios import ScenarioSpec, build_scenarios
     from escvs_ros.tuning.space import DEFAULT_RULES, default_space
 
@@ -260,7 +260,7 @@ def test_multi_objective_reports_a_pareto_front(tmp_path):
 
 
 def test_grid_and_common_factor_sweep_the_whole_inertia_from_end_to_end():
-    from escvs_ros.sim import Experiment
+    from escvs_ros.offline.sim import Experiment
     from escvs_ros.tuning.scenarios import build_scenarios, spec_from_mapping
 
     exp = Experiment.from_files(QUAD)

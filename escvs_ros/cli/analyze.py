@@ -5,7 +5,7 @@
 
 A BAG is a bag directory (metadata.yaml + .mcap/.db3), or a directory holding bag directories
 (e.g. the ``--record DIR`` of escvs-run): every bag below it is analysed. Bags written by the
-``recorder`` node and by ``ros2 bag record`` are both read (:mod:`escvs_ros.bag_analysis`).
+``recorder`` node and by ``ros2 bag record`` are both read (:mod:`escvs_ros.analysis.bag_analysis`).
 
 Per bag, into ``DIR/<bag name>/``:
 
@@ -14,8 +14,8 @@ Per bag, into ``DIR/<bag name>/``:
   plant state), plus ``controller`` (rate, period and jitter p50/p99 from the command stamps,
   flag counters), ``controller_rate_hz``, ``J_rate_hz``, ``measured_delay_s``,
   ``measured_noise_std``, ``missing_samples`` (per topic), ``recorder_lost`` and ``bag`` (files,
-  topics, roles, run description) -- see :mod:`escvs_ros.bag_analysis`;
-* ``<system>_panels.png`` and ``<system>_J.png`` (:func:`escvs_ros.plotting.plot_run`; J also on
+  topics, roles, run description) -- see :mod:`escvs_ros.analysis.bag_analysis`;
+* ``<system>_panels.png`` and ``<system>_J.png`` (:func:`escvs_ros.analysis.plotting.plot_run`; J also on
   a log axis), with the averaged-system prediction overlaid when the run's config is known
   (``escvs_run.json`` in the bag, written by the recorder from escvs-run's description);
 * with ``--csv``: ``csv/<topic>.csv``, every topic of the bag as a flat table (``t`` = bag time
@@ -26,7 +26,7 @@ Into ``DIR/``: ``summary.json`` and ``summary.md`` (one row per bag) and, with s
 them (delay, noise, gains, seed ...).
 
 ``--repair``: first make each bag readable after its recorder was killed (rebuilds the bag from
-the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.bag_analysis.repair_bag`);
+the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.analysis.bag_analysis.repair_bag`);
 without ``--out`` nothing else is done.
 
 Exit codes: 0 done; 2 usage error or a bag that cannot be read (one line on stderr per bag);
@@ -183,8 +183,8 @@ def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMM
 
 def write_csv_tables(run, out: Path) -> list[Path]:
     """Every topic of the bag as a flat CSV (decodes the topics not read for the metrics)."""
-    from ..bag_analysis import read_topics, topic_table
-    from ..io import write_timeseries_csv
+    from escvs_ros.analysis.bag_analysis import read_topics, topic_table
+    from escvs_ros.analysis.results import write_timeseries_csv
 
     out.mkdir(parents=True, exist_ok=True)
     missing = [t for t in run.metrics["bag"]["topics"] if t not in run.topics]
@@ -204,8 +204,8 @@ def write_csv_tables(run, out: Path) -> list[Path]:
 
 def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool,
                 progress) -> tuple[dict[str, Any], Any]:
-    from ..bag_analysis import analyze_bag, averaged_prediction
-    from ..io import write_metrics_json
+    from escvs_ros.analysis.bag_analysis import analyze_bag, averaged_prediction
+    from escvs_ros.analysis.results import write_metrics_json
 
     t0 = time.perf_counter()
     run = analyze_bag(path)
@@ -217,7 +217,7 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
         avg, note = averaged_prediction(run)
         m["bag"]["notes"].append(note)
     if plots:
-        from ..plotting import plot_run
+        from escvs_ros.analysis.plotting import plot_run
 
         system = run.system or "unknown"
         extra = path.name
@@ -245,7 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
 
-    from ..bag_analysis import BagError, repair_bag
+    from escvs_ros.analysis.bag_analysis import BagError, repair_bag
 
     def progress(msg: str) -> None:
         if not args.quiet:
@@ -296,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         overlay.append((label, run.t, run.cols["J"]))
     if not rows:
         return code
-    from ..io import to_jsonable
+    from escvs_ros.analysis.results import to_jsonable
 
     diff = differing_keys(descs)
     summary = {"bags": {lb: str(b) for b, lb in zip(bags, labels) if lb in metrics_all},
@@ -306,7 +306,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     (out / "summary.md").write_text("# escvs-analyze summary\n\n" + markdown_table(rows)
                                     + (f"\nDiffering: {', '.join(diff)}\n" if diff else ""))
     if len(overlay) > 1 and not args.no_plots:
-        from ..plotting import plot_overlay
+        from escvs_ros.analysis.plotting import plot_overlay
 
         legend = legend_labels(descs, [o[0] for o in overlay])
         systems = sorted({str(r["system"]) for r in rows})

@@ -129,8 +129,8 @@ def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: i
 
 def write_run_end(bag_dir: Path, end: dict[str, Any]) -> Path | None:
     """Write the run's end record (``escvs_run_end.json``) into a bag directory, if it exists."""
-    from ..io import to_jsonable
-    from ..recorder_config import RUN_END_NAME
+    from escvs_ros.analysis.results import to_jsonable
+    from escvs_ros.schemas.recorder import RUN_END_NAME
 
     if not bag_dir.is_dir():
         return None
@@ -209,7 +209,7 @@ class RunPlan:
 
 
 def _parse_sets(items: Sequence[str]) -> dict[str, list[str]]:
-    from ..errors import ConfigError
+    from escvs_ros.errors import ConfigError
 
     out: dict[str, list[str]] = {}
     for it in items:
@@ -239,7 +239,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
               full_chain: bool = False, sets: Sequence[str] = (), probe: bool = True,
               probe_state_topic: bool = True) -> RunPlan:
     """Merged params and node specs of a run (also used by the tests and launch checks)."""
-    from ..errors import ConfigError
+    from escvs_ros.errors import ConfigError
 
     pcls = exp.plant_cls
     plant_name = pcls.NODE_NAME
@@ -256,7 +256,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     nodes: list[NodeSpec] = []
     n_clock = 1 if probe else 0          # the probe subscribes /clock once it is ready
     if record_dir is not None:
-        from ..recorder_config import new_bag_path
+        from escvs_ros.schemas.recorder import new_bag_path
 
         params[RECORDER] = {"output_dir": str(record_dir), "use_sim_time": bool(lockstep),
                             "bag_name": new_bag_path(record_dir).name,
@@ -517,8 +517,8 @@ def _rows(rows: list, width: int) -> np.ndarray:
 
 def _result_from_probe(exp, probe: Probe, *, lockstep: bool, error: str | None):
     """A SimResult built from the probe's samples (lockstep: the stamps k*dt of the run)."""
-    from ..nodes.controller import state_names
-    from ..sim import SimResult
+    from escvs_ros.nodes.controller import state_names
+    from escvs_ros.offline.sim import SimResult
 
     pcls = exp.plant_cls
     plant = exp.plant()
@@ -566,7 +566,7 @@ def _package_root() -> Path:
 
 def _fastdds_profile() -> Path | None:
     try:
-        from ..config import find_config
+        from escvs_ros.schemas.files import find_config
 
         p = find_config("fastdds_profile.xml")
         return Path(p).resolve()
@@ -859,7 +859,7 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
 
     from plant_sims.nodes import plant_node_class
 
-    from ..ros.spin import run_nodes
+    from escvs_ros.ros.spin import run_nodes
 
     exp = plan.experiment
     for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE",
@@ -880,21 +880,21 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
                 n.shutdown_on_finish = False        # the probe ends the run once it has every sample
                 n.on_state = holder["probe"].add_plant      # exact states, no DDS round trip
             elif spec.role == "controller":
-                from ..nodes.controller import ControllerNode
+                from escvs_ros.nodes.controller import ControllerNode
                 n = ControllerNode(**cli(spec))
                 n.on_state = holder["probe"].add_ctrl       # exact states, no DDS round trip
             elif spec.role == "delay":
-                from ..nodes.delay_injector import DelayInjectorNode
+                from escvs_ros.nodes.delay_injector import DelayInjectorNode
                 n = DelayInjectorNode(**cli(spec))
             elif spec.role == "noise":
-                from ..nodes.noise_injector import NoiseInjectorNode
+                from escvs_ros.nodes.noise_injector import NoiseInjectorNode
                 n = NoiseInjectorNode(**cli(spec))
             else:
                 import importlib
                 mod = importlib.import_module(RECORDER_MODULE)
                 cls = getattr(mod, "RecorderNode", None)
                 if cls is None:
-                    from ..errors import ConfigError
+                    from escvs_ros.errors import ConfigError
                     raise ConfigError("recording not available in --single-process "
                                       f"({RECORDER_MODULE} has no RecorderNode class)")
                 n = cls(**cli(spec))
@@ -976,9 +976,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(args):
-    from ..config import find_config
-    from ..errors import ConfigError
-    from ..sim import Experiment
+    from escvs_ros.schemas.files import find_config
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.offline.sim import Experiment
 
     path = find_config(args.config)
     exp = Experiment.from_files([path], duration_s=args.duration, delay_s=args.delay,
@@ -1000,8 +1000,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
 
-    from ..errors import ConfigError
-    from ..io import flag_divergence, write_metrics_json, write_timeseries_csv
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.analysis.results import flag_divergence, write_metrics_json, write_timeseries_csv
 
     def progress(msg: str) -> None:
         if not args.quiet:
@@ -1073,7 +1073,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if outcome.failures:
         metrics["completed"] = False
         metrics["error"] = metrics.get("error") or "; ".join(f"{n}: {r}" for n, r in outcome.failures)
-    from ..io import to_jsonable
+    from escvs_ros.analysis.results import to_jsonable
 
     if args.out:
         write_metrics_json(Path(args.out) / "metrics.json", metrics)

@@ -5,13 +5,13 @@
               [--no-plots] [--averaged] --out DIR
 
 Reads the same ROS 2 params file(s) as the nodes (later files win), applies the command-line
-overrides, runs :func:`escvs_ros.sim.simulate` and writes into DIR:
+overrides, runs :func:`escvs_ros.offline.sim.simulate` and writes into DIR:
 
-* ``metrics.json``: :meth:`SimResult.metrics` + ``diverged`` (:func:`escvs_ros.io.flag_divergence`)
+* ``metrics.json``: :meth:`SimResult.metrics` + ``diverged`` (:func:`escvs_ros.analysis.results.flag_divergence`)
   + ``config_files``, ``record_every``, ``samples``;
 * ``timeseries.csv``: :meth:`SimResult.columns` (one row per recorded step);
 * ``<system>_panels.png``, ``<system>_J.png``: the paper's panels (unless ``--no-plots``);
-* ``averaged.csv`` with ``--averaged`` when :mod:`escvs_ros.averaging` provides
+* ``averaged.csv`` with ``--averaged`` when :mod:`escvs_ros.offline.averaging` provides
   ``simulate_averaged(experiment, t_eval)``; the prediction is overlaid on the plots.
 
 Exit codes: 0 run completed (also when J diverged: see ``diverged`` in metrics.json and the
@@ -73,9 +73,9 @@ def _fmt(v: Any, unit: str = "", spec: str = ".6g") -> str:
 
 
 def _load_experiment(args: argparse.Namespace):
-    from ..config import find_config
-    from ..errors import ConfigError
-    from ..sim import Experiment
+    from escvs_ros.schemas.files import find_config
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.offline.sim import Experiment
 
     if args.record_every < 1:
         raise ConfigError(f"--record-every = {args.record_every}: must be >= 1", parameter="record_every")
@@ -96,12 +96,12 @@ def _load_experiment(args: argparse.Namespace):
 def _averaged(exp, t: np.ndarray) -> tuple[dict[str, np.ndarray] | None, str]:
     """(averaged columns or None, note)."""
     try:
-        mod = importlib.import_module("escvs_ros.averaging")
+        mod = importlib.import_module("escvs_ros.offline.averaging")
     except ImportError as exc:
-        return None, f"--averaged skipped: escvs_ros.averaging is not available ({exc})"
+        return None, f"--averaged skipped: escvs_ros.offline.averaging is not available ({exc})"
     fn = getattr(mod, "simulate_averaged", None)
     if not callable(fn):
-        return None, "--averaged skipped: escvs_ros.averaging has no simulate_averaged(experiment, t_eval)"
+        return None, "--averaged skipped: escvs_ros.offline.averaging has no simulate_averaged(experiment, t_eval)"
     if t.size == 0:
         return None, "--averaged skipped: the run recorded no samples"
     t_eval = np.linspace(float(t[0]), float(t[-1]), min(t.size, AVERAGED_SAMPLES))
@@ -142,9 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: usage error (2) or --help (0), message already printed
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
 
-    from ..errors import ConfigError
-    from ..io import flag_divergence, write_metrics_json, write_timeseries_csv
-    from ..sim import simulate
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.analysis.results import flag_divergence, write_metrics_json, write_timeseries_csv
+    from escvs_ros.offline.sim import simulate
 
     try:
         exp, paths = _load_experiment(args)
@@ -177,7 +177,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if averaged is not None:
             written.append(write_timeseries_csv(out / "averaged.csv", averaged))
     if not args.no_plots:
-        from ..plotting import plot_run
+        from escvs_ros.analysis.plotting import plot_run
 
         written.extend(plot_run(result, exp.system, out, averaged=averaged))
 

@@ -6,7 +6,7 @@
 
 Each case is one ``escvs-run CONFIG --record ...`` subprocess (lockstep, deterministic), with its
 own ``ROS_DOMAIN_ID`` (``--domain-base`` + worker slot; at most ``--jobs`` cases run at the same
-time), then its bag is analysed with :func:`escvs_ros.bag_analysis.analyze_bag`. Layout::
+time), then its bag is analysed with :func:`escvs_ros.analysis.bag_analysis.analyze_bag`. Layout::
 
     DIR/cases/<case>/bags/<bag>/        the recorded bag (MCAP)
     DIR/cases/<case>/run/               escvs-run's metrics.json, params.yaml, logs/
@@ -120,7 +120,7 @@ def case_complete(case_dir: Path) -> bool:
     if bag is None:
         return False
     try:
-        from ..bag_analysis import BagReader
+        from escvs_ros.analysis.bag_analysis import BagReader
 
         BagReader(bag)
         json.loads(done.read_text())
@@ -182,8 +182,8 @@ class Progress:
 
 def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dict[str, Any]:
     """One recorded escvs-run subprocess + the analysis of its bag; returns the case record."""
-    from ..bag_analysis import analyze_bag, averaged_prediction
-    from ..io import write_metrics_json
+    from escvs_ros.analysis.bag_analysis import analyze_bag, averaged_prediction
+    from escvs_ros.analysis.results import write_metrics_json
 
     if case_dir.exists():
         shutil.rmtree(case_dir)                   # incomplete leftovers of an earlier sweep
@@ -224,7 +224,7 @@ def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dic
     m = run.metrics
     m["case"] = case.describe()
     if not args.no_case_plots:
-        from ..plotting import plot_run
+        from escvs_ros.analysis.plotting import plot_run
 
         avg, note = averaged_prediction(run)
         m["bag"]["notes"].append(note)
@@ -245,8 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
-    from ..config import find_config
-    from ..errors import ConfigError
+    from escvs_ros.schemas.files import find_config
+    from escvs_ros.errors import ConfigError
 
     try:
         config = Path(find_config(args.config)).resolve()
@@ -260,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not (0 <= base and base + args.jobs - 1 <= 232):
             raise ConfigError(f"--domain-base {base} with --jobs {args.jobs}: domain ids must be in [0, 232]")
         # validate the config and every case's overrides before starting anything
-        from ..sim import Experiment
+        from escvs_ros.offline.sim import Experiment
 
         for d, n in itertools.product(args.delay, args.noise_std):
             Experiment.from_files([config], duration_s=args.duration, delay_s=d, noise_std=n,
@@ -318,7 +318,7 @@ def case_J(case_dir: Path, bag: Path):
     """(t, J) of a case: analysis/J.npz, else read from the bag."""
     import numpy as np
 
-    from ..bag_analysis import clean_j
+    from escvs_ros.analysis.bag_analysis import clean_j
 
     f = case_dir / "analysis" / "J.npz"
     if f.exists():
@@ -329,8 +329,8 @@ def case_J(case_dir: Path, bag: Path):
 
 def _compare(out: Path, cases: Sequence[Case], records: dict[str, dict[str, Any]]) -> int:
     """Comparison figure and table of every finished case."""
-    from ..io import to_jsonable
-    from .analyze import SUMMARY_COLUMNS, legend_labels, markdown_table, summary_row
+    from escvs_ros.analysis.results import to_jsonable
+    from escvs_ros.cli.analyze import SUMMARY_COLUMNS, legend_labels, markdown_table, summary_row
 
     rows, runs, descs, failed = [], [], [], []
     for c in cases:
@@ -351,7 +351,7 @@ def _compare(out: Path, cases: Sequence[Case], records: dict[str, dict[str, Any]
         for c, bag in runs:
             overlay.append(case_J(out / "cases" / c.name, bag))
         labels = legend_labels(descs, [c.name for c, _ in runs])
-        from ..plotting import plot_overlay
+        from escvs_ros.analysis.plotting import plot_overlay
 
         plot_overlay([(lb, t, J) for lb, (t, J) in zip(labels, overlay)], out / "J_comparison.png",
                      title=f"J of {len(runs)} recorded runs (delay / noise / seed sweep)")

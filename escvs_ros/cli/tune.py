@@ -64,13 +64,13 @@ def build_parser() -> argparse.ArgumentParser:
 def _settings(args: argparse.Namespace):
     from dataclasses import replace
 
-    from ..config import find_config
-    from ..errors import ConfigError
-    from ..sim import Experiment
-    from ..tuning.objective import ObjectiveSettings
-    from ..tuning.scenarios import ScenarioSpec, load_spec
-    from ..tuning.space import default_space, load_space
-    from ..tuning.study import TuneSettings
+    from escvs_ros.schemas.files import find_config
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.offline.sim import Experiment
+    from escvs_ros.tuning.objective import ObjectiveSettings
+    from escvs_ros.tuning.scenarios import ScenarioSpec, load_spec
+    from escvs_ros.tuning.space import default_space, load_space
+    from escvs_ros.tuning.study import TuneSettings
 
     if args.trials < 0:
         raise ConfigError(f"--trials = {args.trials}: must be >= 0", parameter="trials")
@@ -114,9 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
-    from ..errors import ConfigError, EscVsError
-    from ..tuning.report import write_outputs
-    from ..tuning.study import Problem, open_study, run
+    from escvs_ros.errors import ConfigError, EscVsError
+    from escvs_ros.tuning.report import write_outputs
+    from escvs_ros.tuning.study import Problem, open_study, run
 
     command = [PROG, *(argv if argv is not None else sys.argv[1:])]
     try:

@@ -1,14 +1,14 @@
 """ESC-VS controller node ``escvs_controller``.
 
-Parameters: :data:`escvs_ros.controller_config.CONTROLLER_SCHEMA` (declared with descriptors
+Parameters: :data:`escvs_ros.schemas.controller.CONTROLLER_SCHEMA` (declared with descriptors
 by :func:`escvs_ros.ros.node_params.declare_schema`). All numerics are in
-:class:`escvs_ros.law.EscVsLaw` and every output decision (stale input, safe output,
-enable, resume) in :class:`escvs_ros.safety.GuardedLaw`; this node only moves data between
+:class:`escvs_ros.core.law.EscVsLaw` and every output decision (stale input, safe output,
+enable, resume) in :class:`escvs_ros.core.safety.GuardedLaw`; this node only moves data between
 DDS and those classes.
 
 Topics and services (relative names, remappable)
     ``j_topic`` (default ``J``, std_msgs/Float64, in)
-        The objective. Each message is classified by :class:`escvs_ros.safety.InputGuard`
+        The objective. Each message is classified by :class:`escvs_ros.core.safety.InputGuard`
         (good / non-finite / out of order) at its node-clock arrival time.
     ``command_topic`` (default ``command``, out)
         geometry_msgs/WrenchStamped (``command_type: wrench``) or geometry_msgs/Vector3Stamped
@@ -68,7 +68,7 @@ Topics and services (relative names, remappable)
         One status every ``diagnostics_period_s`` (steady clock), name
         ``<fully qualified node name>: control loop``: achieved rate, period jitter, J age and
         rate, J counts (non-finite, out of order, superseded), saturation, enabled, stale;
-        level OK/WARN/ERROR with the ``diag_*`` thresholds (:mod:`escvs_ros.health`).
+        level OK/WARN/ERROR with the ``diag_*`` thresholds (:mod:`escvs_ros.core.health`).
     ``~/enable`` (std_srvs/SetBool)
         false: zero command published at once (measurement trigger: once a first J was
         received) and at every step, the law is not stepped;
@@ -94,7 +94,7 @@ Triggers
     first J has been received (before it nothing is published: in lockstep a command stamped
     0 that does not answer J_0 would be taken for step 0's command).
 
-Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.safety`)
+Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.core.safety`)
     After ``j_timeout_s`` of node-clock time without a good J the output is the safe output
     (zero command by default), flag 32 and ``stale`` = 1 in ``~/state``, one warning in the
     log; the next good J resumes (one info line) without integrating over the gap. In sim
@@ -136,17 +136,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
-from ..controller_config import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
-from ..health import LEVEL_NAMES, HealthMonitor, evaluate
-from ..law import EscVsLaw
-from ..ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
-from ..ros.clock import SimTimeOrderGate, ns_reader, set_stamp
-from ..ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
-from ..ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
-from ..ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
-from ..ros.spin import run_node
-from ..ros.wrench import ArrayWriter, AxisWriter
-from ..safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
+from escvs_ros.core.health import LEVEL_NAMES, HealthMonitor, evaluate
+from escvs_ros.core.law import EscVsLaw
+from escvs_ros.ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
+from escvs_ros.ros.clock import SimTimeOrderGate, ns_reader, set_stamp
+from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
+from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
+from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
+from escvs_ros.ros.spin import run_node
+from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
+from escvs_ros.core.safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
 
 #: Fixed leading entries of ``~/state``.
 STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")

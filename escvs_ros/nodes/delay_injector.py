@@ -1,10 +1,10 @@
 """Delay injector node ``delay_injector``: ``J_out(t) = J_in(t - delay_s)``.
 
-Parameters: :data:`escvs_ros.injector_config.DELAY_SCHEMA` (none may change at run time; a
+Parameters: :data:`escvs_ros.schemas.injector.DELAY_SCHEMA` (none may change at run time; a
 change is refused with the reason).
 
 Each message on ``input_topic`` (std_msgs/Float64) is pushed into a
-:class:`escvs_ros.measurement.DelayLine` at ``t`` = node-clock time of its arrival, and the
+:class:`escvs_ros.core.measurement.DelayLine` at ``t`` = node-clock time of its arrival, and the
 delay line's output at ``t`` is published on ``output_topic`` immediately (one output per
 input; the latest sample at or before ``t - delay_s``, the oldest sample until the delay has
 elapsed). Non-finite inputs are forwarded as-is (the controller rejects them). Nothing is
@@ -23,12 +23,12 @@ from typing import Sequence
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from ..injector_config import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
-from ..ros.node_params import add_validated_param_callback, declare_schema
-from ..ros.clock import SimTimeOrderGate
-from ..ros.qos import J_QOS
-from ..ros.spin import run_node
-from ..timeconv import ns_to_s
+from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
+from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
+from escvs_ros.ros.clock import SimTimeOrderGate
+from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.spin import run_node
+from escvs_ros.util.timeconv import ns_to_s
 
 
 class DelayInjectorNode(Node):

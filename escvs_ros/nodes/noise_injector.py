@@ -1,10 +1,10 @@
 """Noise injector node ``noise_injector``: ``J_out(t) = J_in + noise(t)``.
 
-Parameters: :data:`escvs_ros.injector_config.NOISE_SCHEMA` (none may change at run time; a
+Parameters: :data:`escvs_ros.schemas.injector.NOISE_SCHEMA` (none may change at run time; a
 change is refused with the reason).
 
 Each message on ``input_topic`` (std_msgs/Float64) is published on ``output_topic``
-immediately with the value of a seeded :class:`escvs_ros.measurement.NoiseModel` at ``t`` =
+immediately with the value of a seeded :class:`escvs_ros.core.measurement.NoiseModel` at ``t`` =
 node-clock time of its arrival added. The noise is a deterministic function of (seed, sample
 period index counted from the first message), so in lockstep sim time (``use_sim_time:=true``,
 ``/clock`` = t published before the J of time t) two runs with the same seed produce the
@@ -19,12 +19,12 @@ from typing import Sequence
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from ..injector_config import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
-from ..ros.node_params import add_validated_param_callback, declare_schema
-from ..ros.clock import SimTimeOrderGate
-from ..ros.qos import J_QOS
-from ..ros.spin import run_node
-from ..timeconv import ns_to_s
+from escvs_ros.schemas.injector import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
+from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
+from escvs_ros.ros.clock import SimTimeOrderGate
+from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.spin import run_node
+from escvs_ros.util.timeconv import ns_to_s
 
 
 class NoiseInjectorNode(Node):

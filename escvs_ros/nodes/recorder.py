@@ -1,6 +1,6 @@
 """Bag recorder node ``recorder``: every run to a rosbag2 bag (format 9, Jazzy layout).
 
-Parameters: :data:`escvs_ros.recorder_config.RECORDER_SCHEMA` (``topics``, ``output_dir``,
+Parameters: :data:`escvs_ros.schemas.recorder.RECORDER_SCHEMA` (``topics``, ``output_dir``,
 ``bag_name``, ``storage``, ``discovery_timeout_s``, ``discovery_period_s``, ``poll_period_s``,
 ``flush_period_s``, ``queue_depth``, ``ack_topic``, ``ack_topics``, ``run_info``, ``run_info_file``).
 
@@ -35,7 +35,7 @@ What it does
       - ``use_sim_time:=true`` (lockstep): the timestamp is the sim time of the step the message
         belongs to: the value of the latest ``/clock`` published before it (ordered by the DDS
         source timestamps; across lost /clock samples the stamp of the next header-stamped
-        message of the step; :mod:`escvs_ros.recorder_timing`) -- what a sim-time node's clock
+        message of the step; :mod:`escvs_ros.analysis.recorder_timing`) -- what a sim-time node's clock
         reads when it receives the message in order. ``/clock`` is taken by the recorder itself
         for this (and recorded if listed);
         rclpy's own /clock subscription of the node is switched off (it would cost one
@@ -82,12 +82,12 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from ..errors import ConfigError
-from ..recorder_config import (CUSTOM_DATA_LOST, CUSTOM_DATA_RECORDER, CUSTOM_DATA_RUN, NODE_NAME,
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.recorder import (CUSTOM_DATA_LOST, CUSTOM_DATA_RECORDER, CUSTOM_DATA_RUN, NODE_NAME,
                                RECORDER_SCHEMA, SIDECAR_NAME, new_bag_path)
-from ..recorder_timing import assign_sim_times
-from ..ros.node_params import declare_schema
-from ..ros.spin import run_node
+from escvs_ros.analysis.recorder_timing import assign_sim_times
+from escvs_ros.ros.node_params import declare_schema
+from escvs_ros.ros.spin import run_node
 
 #: Subscribe /clock at the latest this long after it appeared, matched or not [s].
 CLOCK_GRACE_S = 3.0
@@ -288,7 +288,7 @@ class RecorderNode(Node):
         self.sink.set_custom_data(CUSTOM_DATA_RECORDER, json.dumps({
             "node": self.get_fully_qualified_name(),
             "use_sim_time": self.sim_time,
-            "timestamps": "sim time of the step the message belongs to (escvs_ros.recorder_timing)"
+            "timestamps": "sim time of the step the message belongs to (escvs_ros.analysis.recorder_timing)"
                           if self.sim_time else "DDS reception time (system clock)",
             "topics_requested": sorted(self.wanted),
             "storage": values["storage"],
@@ -463,7 +463,7 @@ class RecorderNode(Node):
         gets the stamp of the first header-stamped message (plant state, command, controller
         state ...) sent at or after it and before the next received clock ("B"), else A. A
         message waits (at most ``PENDING_MAX_POLLS`` polls) until a later /clock is known. See
-        :func:`escvs_ros.recorder_timing.assign_sim_times`.
+        :func:`escvs_ros.analysis.recorder_timing.assign_sim_times`.
         """
         sink = self.sink
         if sink is None or sink.closed:

@@ -1,6 +1,6 @@
 """Node-clock time in seconds and builtin_interfaces/Time conversions.
 
-Seconds are computed only through :func:`escvs_ros.timeconv.ns_to_s`, so a node and the
+Seconds are computed only through :func:`escvs_ros.util.timeconv.ns_to_s`, so a node and the
 offline simulator see the same float for the same integer-nanosecond time.
 """
 
@@ -10,7 +10,7 @@ from typing import Callable
 
 from builtin_interfaces.msg import Time as TimeMsg
 
-from ..timeconv import join_ns, ns_to_s, split_ns
+from escvs_ros.util.timeconv import join_ns, ns_to_s, split_ns
 
 
 def now_ns(node) -> int:

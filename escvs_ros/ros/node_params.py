@@ -1,4 +1,4 @@
-"""Declare and validate rclpy node parameters from a core :class:`~escvs_ros.params.Schema`.
+"""Declare and validate rclpy node parameters from a core :class:`~escvs_ros.schemas.params.Schema`.
 
 Start-up (:func:`declare_schema`)
     1. The values given to this node (params files, ``-p``) are read from the node's
@@ -46,9 +46,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.parameter import Parameter
 
-from ..config import load_params_files, node_params
-from ..errors import ConfigError
-from ..params import ParamSpec, Schema
+from escvs_ros.schemas.files import load_params_files, node_params
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.params import ParamSpec, Schema
 
 ROS_TYPES = {
     "double": Parameter.Type.DOUBLE,

@@ -37,7 +37,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from ..errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 EXECUTORS = ("events", "single")
 #: spin_once timeout [s]: upper bound of the reaction time to a stop signal.

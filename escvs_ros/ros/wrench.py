@@ -1,6 +1,6 @@
 """Wrench / Vector3 components addressed by axis name.
 
-Axis names are those of :data:`escvs_ros.controller_config.AXIS_NAMES`:
+Axis names are those of :data:`escvs_ros.schemas.controller.AXIS_NAMES`:
 ``force.x force.y force.z torque.x torque.y torque.z`` (``none`` = not published).
 
 * On a ``geometry_msgs/Wrench`` an axis ``group.c`` is ``wrench.<group>.<c>``.
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Iterable, Sequence
 
-from ..errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 WRENCH_AXES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
 VECTOR3_AXES = ("torque.x", "torque.y", "torque.z")

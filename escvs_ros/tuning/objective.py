@@ -1,6 +1,6 @@
 """One trial: run the scenario batch with the offline simulator and score it.
 
-Every run goes through :func:`escvs_ros.sim.simulate` (the compiled closed loop that
+Every run goes through :func:`escvs_ros.offline.sim.simulate` (the compiled closed loop that
 ``escvs-sim`` runs), so the metrics of a trial are exactly those ``escvs-sim`` reports for the
 same files. Scores, over the batch, with ``Q`` the ``quantile`` (1.0: worst case):
 
@@ -26,8 +26,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..sim import Experiment, simulate
-from .scenarios import Scenario
+from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.tuning.scenarios import Scenario
 
 OBJECTIVES = ("tail", "t1pct", "settle", "multi")
 

@@ -13,12 +13,12 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
-from ..averaging import linearise_at_optimum
-from ..config import load_params_files
-from ..controller_config import NODE_NAME as CONTROLLER_NODE
-from ..sim import Experiment, simulate
-from .scenarios import write_scenario_file
-from .study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
+from escvs_ros.offline.averaging import linearise_at_optimum
+from escvs_ros.schemas.files import load_params_files
+from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
+from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.tuning.scenarios import write_scenario_file
+from escvs_ros.tuning.study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
 
 #: Keys of escvs-sim's metrics.json that the report quotes (and the tests compare exactly).
 SIM_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
@@ -295,7 +295,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     for d in problem.space.dims:
         rng = (", ".join(map(str, d.choices)) if d.kind == "categorical" else
                f"{d.low:.4g} .. {d.high:.4g}{' (log)' if d.log else ''}")
-        from ..controller_config import CONTROLLER_SCHEMA
+        from escvs_ros.schemas.controller import CONTROLLER_SCHEMA
 
         base_v = CONTROLLER_SCHEMA.resolve(problem.base.controller_values).get(d.name)
         if d.off is not None and not best.params.get(f"{d.name}_on", True):

@@ -32,8 +32,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..errors import ConfigError
-from ..injector_config import DELAY_NODE, NOISE_NODE
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.injector import DELAY_NODE, NOISE_NODE
 
 #: Plant parameters perturbed by default (inertia, mass, damping of the three plants).
 DEFAULT_PERTURBED = ("inertia", "wheel_inertia", "mass", "damping", "k_r", "d_omega", "d_v")

@@ -1,6 +1,6 @@
 """Search space of the tuner, derived from the controller's parameter schema.
 
-A dimension names a controller parameter of :data:`escvs_ros.controller_config.CONTROLLER_SCHEMA`.
+A dimension names a controller parameter of :data:`escvs_ros.schemas.controller.CONTROLLER_SCHEMA`.
 
 * a ``double`` parameter is searched in ``[low, high]`` (absolute values), or, with
   ``relative: true``, as a factor of the config's value;
@@ -33,8 +33,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..controller_config import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
-from ..errors import ConfigError
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
+from escvs_ros.errors import ConfigError
 
 #: Controller parameters that are never tuned (wiring, topics, safety, diagnostics, initial states).
 NOT_TUNABLE = frozenset({

@@ -17,12 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from ..controller_config import NODE_NAME as CONTROLLER_NODE
-from ..errors import ConfigError, EscVsError
-from ..sim import Experiment
-from .objective import ObjectiveSettings, aggregate, experiment_for, is_hopeless, run_metrics, run_score
-from .scenarios import Scenario, ScenarioSpec, build_scenarios
-from .space import SearchSpace, space_from_description
+from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
+from escvs_ros.errors import ConfigError, EscVsError
+from escvs_ros.offline.sim import Experiment
+from escvs_ros.tuning.objective import ObjectiveSettings, aggregate, experiment_for, is_hopeless, run_metrics, run_score
+from escvs_ros.tuning.scenarios import Scenario, ScenarioSpec, build_scenarios
+from escvs_ros.tuning.space import SearchSpace, space_from_description
 
 ATTR = "escvs_tune"
 SAMPLERS = ("tpe", "random", "nsga2")

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .controller_config import _topic_check
-from .measurement import NOISE_DISTRIBUTIONS, DelayLine, NoiseModel
-from .params import ParamSpec, Schema
+from escvs_ros.schemas.controller import _topic_check
+from escvs_ros.core.measurement import NOISE_DISTRIBUTIONS, DelayLine, NoiseModel
+from escvs_ros.schemas.params import ParamSpec, Schema
 
 DELAY_NODE = "delay_injector"
 NOISE_NODE = "noise_injector"

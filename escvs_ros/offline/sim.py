@@ -1,7 +1,7 @@
 """Offline closed-loop simulator: ESC-VS law + plant + measurement models, ROS-free.
 
 One step k (t_k = k * dt, time counted in integer nanoseconds and converted with
-:func:`escvs_ros.timeconv.ns_to_s`, exactly as the lockstep ROS loop does)::
+:func:`escvs_ros.util.timeconv.ns_to_s`, exactly as the lockstep ROS loop does)::
 
     J_k      = J(x_k)                              plant objective (clean)
     Jd_k     = DelayLine(delay_s)(t_k, J_k)        measurement delay
@@ -28,16 +28,16 @@ from numba import njit, prange
 from plant_sims import PLANTS, Plant, plant_class_for_sections
 from plant_sims import kernels as pk
 
-from . import law as lawmod
-from . import measurement as measmod
-from .jitcache import depend_on
-from .config import load_params_files, node_params
-from .controller_config import NODE_NAME as CONTROLLER_NODE
-from .controller_config import ControllerConfig
-from .errors import ConfigError
-from .injector_config import DELAY_NODE, DELAY_SCHEMA, NOISE_NODE, NOISE_SCHEMA
-from .measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
-from .timeconv import s_to_ns
+from escvs_ros.core import law as lawmod
+from escvs_ros.core import measurement as measmod
+from escvs_ros.util.jitcache import depend_on
+from escvs_ros.schemas.files import load_params_files, node_params
+from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
+from escvs_ros.schemas.controller import ControllerConfig
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, NOISE_NODE, NOISE_SCHEMA
+from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
+from escvs_ros.util.timeconv import s_to_ns
 
 
 @dataclass(frozen=True)
@@ -277,8 +277,8 @@ class SimResult:
         return self.error is None
 
     def metrics(self) -> dict[str, Any]:
-        """Metrics (see :mod:`escvs_ros.metrics`)."""
-        from .metrics import compute_metrics
+        """Metrics (see :mod:`escvs_ros.core.metrics`)."""
+        from escvs_ros.core.metrics import compute_metrics
 
         m = compute_metrics(self.t, self.J, self.uhat, self.command, axes=self.axes,
                             duration_s=self.experiment.duration_s,
@@ -383,7 +383,7 @@ class BatchResult:
 
     def metrics(self) -> list[dict[str, Any]]:
         """Per-run J metrics (same definitions as single runs; no command/uhat)."""
-        from .metrics import j_metrics
+        from escvs_ros.core.metrics import j_metrics
 
         return [j_metrics(self.t, self.J[i][np.isfinite(self.J[i])], duration_s=self.experiment.duration_s)
                 for i in range(len(self.seeds))]

@@ -331,7 +331,7 @@ def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
     """Write the paper's panels of one run as PNGs; returns the written paths.
 
     Args:
-        columns_or_result: a :class:`escvs_ros.sim.SimResult` or its ``columns()`` dict (t, J,
+        columns_or_result: a :class:`escvs_ros.offline.sim.SimResult` or its ``columns()`` dict (t, J,
             J_measured, uhat, h, plant states, cmd.<axis>), e.g. read back from timeseries.csv.
         system: ``satellite``, ``quadcopter`` or ``unicycle`` (others: a generic layout).
         out_dir: directory for ``<system>_panels.png`` and ``<system>_J.png``.

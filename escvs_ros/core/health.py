@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from .law import FLAG_NONFINITE_J, FLAG_SATURATED, FLAG_TIME_BACKWARDS, FLAG_UHAT_CLAMPED
-from .safety import FLAG_STALE, GOOD, NONFINITE, OUT_OF_ORDER, WAITING, GuardedLaw
-from .timeconv import ns_to_s
+from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_SATURATED, FLAG_TIME_BACKWARDS, FLAG_UHAT_CLAMPED
+from escvs_ros.core.safety import FLAG_STALE, GOOD, NONFINITE, OUT_OF_ORDER, WAITING, GuardedLaw
+from escvs_ros.util.timeconv import ns_to_s
 
 OK_LEVEL, WARN_LEVEL, ERROR_LEVEL = 0, 1, 2
 LEVEL_NAMES = {OK_LEVEL: "OK", WARN_LEVEL: "WARN", ERROR_LEVEL: "ERROR"}

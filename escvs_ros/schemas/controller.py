@@ -13,11 +13,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import ConfigError
-from .health import HealthThresholds
-from .law import MAX_LPF_STAGES, EscVsParams
-from .params import ParamSpec, Schema, same_length
-from .safety import TIMEOUT_ACTIONS
+from escvs_ros.errors import ConfigError
+from escvs_ros.core.health import HealthThresholds
+from escvs_ros.core.law import MAX_LPF_STAGES, EscVsParams
+from escvs_ros.schemas.params import ParamSpec, Schema, same_length
+from escvs_ros.core.safety import TIMEOUT_ACTIONS
 
 NODE_NAME = "escvs_controller"
 #: Command messages: WrenchStamped, Vector3Stamped, std_msgs/Float64MultiArray (ros2_control).
@@ -110,7 +110,7 @@ CONTROLLER_SCHEMA = Schema(
                   min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "
                   "(N or N m); empty = none", allow_empty=True, min=0.0, dynamic=True),
-        # ---- robust options (escvs_ros/law.py, EscVsParams); all off by default = the paper's law
+        # ---- robust options (escvs_ros/core/law.py, EscVsParams); all off by default = the paper's law
         ParamSpec("kp", "double", 0.0,
                   "proportional path gain kp [s]: u = C*(uhat + kp*z) + dither + bias, z an "
                   "lpf_stages-stage low-pass of the demodulated signal (uhat's rate); 0 = off",
@@ -130,7 +130,7 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("bias", "double_array", [],
                   "constant generalized input per axis added to u (unit of u per axis, e.g. an "
                   "angular acceleration that holds a spin); empty = zeros", allow_empty=True, dynamic=True),
-        # ---- safety (escvs_ros/safety.py)
+        # ---- safety (escvs_ros/core/safety.py)
         ParamSpec("j_timeout_s", "double", 0.5,
                   "input timeout [s, node clock]: after this long without a good (finite, in-order) "
                   "J the controller publishes its safe output (timeout_action); must be >= 2/rate_hz",
@@ -147,7 +147,7 @@ CONTROLLER_SCHEMA = Schema(
                   "(std_msgs/Float64MultiArray, one row [sec, nanosec, ~/state fields...] per "
                   "control step, each step once; flushed after 0.1 s at the latest); 0 = off. "
                   "A lossless low-rate feed for probes and recorders", min=0, max=100000),
-        # ---- health on /diagnostics (escvs_ros/health.py)
+        # ---- health on /diagnostics (escvs_ros/core/health.py)
         ParamSpec("diagnostics_period_s", "double", 1.0,
                   "period of the /diagnostics status [s, steady clock]", min=0.05, max=60.0,
                   dynamic=True),

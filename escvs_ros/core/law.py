@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 # Layout of the law's state vector (float64 array).
 S_INIT = 0      # 1.0 once the first sample has been taken
@@ -408,7 +408,7 @@ class EscVsParams:
 
     ``z_n`` is an n-stage low-pass of the demodulated signal, i.e. of uhat's rate: the
     proportional path adds ``kp * uhat'`` (kp in seconds), the ``s`` term the paper's
-    averaged loop lacks (see :mod:`escvs_ros.averaging`).
+    averaged loop lacks (see :mod:`escvs_ros.offline.averaging`).
 
     Attributes:
         kp: Proportional gain [s] (>= 0; 0 disables the path).

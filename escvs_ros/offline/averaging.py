@@ -14,7 +14,7 @@ differences: exact for f quadratic in qd, assumption A2). ``grad_q J . A`` is th
 when the velocities equal A: ``dJ/ds`` along ``g' = kinematics(g, A)``. The high-pass filter
 does not change the first-order average (its state is slow), so it is not part of it.
 
-Robust options (:class:`escvs_ros.law.EscVsParams`) in the averaged system, at first order::
+Robust options (:class:`escvs_ros.core.law.EscVsParams`) in the averaged system, at first order::
 
     qd'   += C kp z_n + bias
     uhat' = cos(phi) G - leak uhat,           G = -(k/2) grad_q J . A
@@ -46,8 +46,8 @@ from numba import njit
 
 from plant_sims import kernels as pk
 
-from .jitcache import depend_on
-from .sim import Experiment
+from escvs_ros.util.jitcache import depend_on
+from escvs_ros.offline.sim import Experiment
 
 _FD_H = 1e-3
 

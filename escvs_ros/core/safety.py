@@ -5,14 +5,14 @@ The controller node (:mod:`escvs_ros.nodes.controller`) only moves data between 
 property-tested without ROS (``test/test_safety.py``, ``test/test_properties.py``).
 
 All times are integer nanoseconds of the **node clock** (wall time, or sim time with
-``use_sim_time``); seconds only through :func:`escvs_ros.timeconv.ns_to_s`.
+``use_sim_time``); seconds only through :func:`escvs_ros.util.timeconv.ns_to_s`.
 
 Input guard (:class:`InputGuard`)
     Every J message is classified on arrival:
 
     * ``good``: finite, and not earlier (on the node clock) than the previous good J;
     * ``nonfinite``: NaN or inf -- never used by the law (the law holds its last good sample,
-      see :func:`escvs_ros.law.law_step`); counted;
+      see :func:`escvs_ros.core.law.law_step`); counted;
     * ``out_of_order``: finite but arriving at a node-clock time *before* the latest node-clock
       time already seen (the clock went backwards, e.g. /clock re-published with older stamps,
       and has not caught up yet); the law ignores steps at such times
@@ -50,7 +50,7 @@ Resuming "smoothly"
     When J comes back (or the controller is re-enabled) the law is *not* integrated across
     the gap -- its normal step would integrate from the last step before the gap to now with
     J linearly interpolated over seconds, i.e. feed invented data into uhat. Instead
-    :meth:`escvs_ros.law.EscVsLaw.resume` restarts the J hold at the new sample: the gap
+    :meth:`escvs_ros.core.law.EscVsLaw.resume` restarts the J hold at the new sample: the gap
     contributes nothing, uhat is kept, the high-pass filter state is re-seeded to its steady
     state for the new J (so the change of J across the gap does not kick uhat through the
     filter), and the dither phase is still ``omega * (t - t0)``. The output then continues
@@ -64,7 +64,7 @@ Enable / reset (:meth:`GuardedLaw.set_enabled`, :meth:`GuardedLaw.reset`)
 
 Flags
     The controller's ``~/state`` ``flags`` field carries the law's bits (1, 2, 4, 8, 16, see
-    :mod:`escvs_ros.law`; bit 1 is set at every output whose latest received J is non-finite,
+    :mod:`escvs_ros.core.law`; bit 1 is set at every output whose latest received J is non-finite,
     also while the output is the safe output or the controller is disabled, so the
     ``n_nonfinite_j`` counter counts every step of a non-finite flood) plus :data:`FLAG_STALE` (32: safe output because J is stale) and
     :data:`FLAG_DISABLED` (64: disabled through ``~/enable``).
@@ -77,9 +77,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
-from .law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
-from .timeconv import ns_to_s, s_to_ns
+from escvs_ros.errors import ConfigError
+from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
+from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 
 #: State flag: the output is the safe output because no good J arrived for j_timeout_s.
 FLAG_STALE = 32

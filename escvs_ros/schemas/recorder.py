@@ -15,8 +15,8 @@ import re
 import time
 from pathlib import Path
 
-from .controller_config import _topic_check
-from .params import ParamSpec, Schema
+from escvs_ros.schemas.controller import _topic_check
+from escvs_ros.schemas.params import ParamSpec, Schema
 
 NODE_NAME = "recorder"
 

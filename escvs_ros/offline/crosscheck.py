@@ -21,13 +21,13 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from escvs_ros.sim import Experiment, simulate
+from escvs_ros.offline.sim import Experiment, simulate
 
-from .base import Plant
-from .mujoco_objectives import euler321, euler321_to_quat_wxyz
-from .mujoco_plant import MujocoPlant
-from .quadcopter import Quadcopter
-from .satellite import Satellite
+from plant_sims.base import Plant
+from plant_sims.mujoco_objectives import euler321, euler321_to_quat_wxyz
+from plant_sims.mujoco_plant import MujocoPlant
+from plant_sims.quadcopter import Quadcopter
+from plant_sims.satellite import Satellite
 
 #: Rounding floor of the comparison (float64 state, 10^4 steps).
 ROUND_FLOOR = 1e-11
@@ -118,7 +118,7 @@ def _richardson(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[float, flo
 def compare(system: str, ps_config: str, mj_config: str, duration_s: float = 10.0,
             ps_overrides: Mapping[str, Any] | None = None) -> Comparison:
     """Drive both models with the closed-loop torque sequence of ``ps_config`` (see the module doc)."""
-    from escvs_ros.config import load_params_files, node_params
+    from escvs_ros.schemas.files import load_params_files, node_params
 
     tau, dt = torque_sequence(ps_config, duration_s, ps_overrides)
     pcls = {"satellite": Satellite, "quadcopter": Quadcopter}[system]

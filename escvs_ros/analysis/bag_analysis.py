@@ -20,7 +20,7 @@ Column names are the dotted field paths (``data``, ``header.stamp`` [int ns], ``
 ``pose.pose.position.x``, ``pose.covariance.0`` ...); JointState arrays are named by joint:
 ``position.<name>``, ``velocity.<name>``, ``effort.<name>``.
 
-:func:`analyze_bag` computes the run metrics with :func:`escvs_ros.metrics.compute_metrics`,
+:func:`analyze_bag` computes the run metrics with :func:`escvs_ros.core.metrics.compute_metrics`,
 with the same keys and definitions as ``escvs-sim``'s metrics.json (J from ``J_true`` -- or from
 ``J`` when the chain has no injector, escvs-run then remaps the plant's output to ``J`` -- uhat
 from the controller's ``~/state``, command from the ``command`` components, final_state from the
@@ -70,14 +70,14 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .metrics import compute_metrics
-from .recorder_config import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
+from escvs_ros.core.metrics import compute_metrics
+from escvs_ros.schemas.recorder import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
 
 #: Fixed leading entries of the controller's ~/state (escvs_ros.nodes.controller.STATE_HEAD).
 CONTROLLER_STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")
 WRENCH_AXES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
 
-# controller ~/state flag bits (escvs_ros.law.FLAG_*)
+# controller ~/state flag bits (escvs_ros.core.law.FLAG_*)
 FLAG_BITS = {"nonfinite_j": 1, "uhat_clamped": 2, "saturated": 4, "time_backwards": 8, "not_started": 16}
 
 #: Samples at which the averaged system is evaluated for the plots.
@@ -904,8 +904,8 @@ def experiment_from_run_info(info: Mapping[str, Any] | None) -> tuple[Any, str |
     if not files:
         return None, "run description has no config_files"
     try:
-        from .config import find_config
-        from .sim import Experiment
+        from escvs_ros.schemas.files import find_config
+        from escvs_ros.offline.sim import Experiment
 
         paths = [find_config(str(f)) for f in files]
         ov = dict(info.get("overrides") or {})
@@ -1071,7 +1071,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
                              f"({exp.duration_s:g} s at dt = {exp.dt_s:g} s)")
 
     m = compute_metrics(t, J, uhat, command, axes=axes, duration_s=duration, final_state=final_state)
-    from .io import flag_divergence
+    from escvs_ros.analysis.results import flag_divergence
 
     m["system"] = system
     m["completed"] = completed
@@ -1122,7 +1122,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     m["measured_noise_std"] = delay_info.get("noise_std")
     m["delay_estimate"] = delay_info
     try:
-        from .recorder_config import CUSTOM_DATA_LOST
+        from escvs_ros.schemas.recorder import CUSTOM_DATA_LOST
 
         rec_lost = json.loads(reader.custom_data.get(CUSTOM_DATA_LOST, "null"))
     except ValueError:
@@ -1182,7 +1182,7 @@ def averaged_prediction(run: BagRun) -> tuple[dict[str, np.ndarray] | None, str]
     if run.t.size == 0:
         return None, "averaged prediction skipped: no samples"
     try:
-        from .averaging import simulate_averaged
+        from escvs_ros.offline.averaging import simulate_averaged
     except ImportError as exc:
         return None, f"averaged prediction skipped: {exc}"
     t_eval = np.linspace(float(run.t[0]), float(run.t[-1]), min(run.t.size, AVERAGED_SAMPLES))

@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 #: Tolerance on time comparisons [s] (absorbs float rounding of integer-ns stamps).
 TIME_TOL_S = 1e-9

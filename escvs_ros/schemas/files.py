@@ -13,7 +13,7 @@ from typing import Any, Iterable
 
 import yaml
 
-from .errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 
 def _section_targets(key: str) -> str:

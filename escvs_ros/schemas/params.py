@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from .errors import ConfigError
+from escvs_ros.errors import ConfigError
 
 KINDS = ("double", "integer", "bool", "string", "double_array", "string_array", "integer_array")
 
