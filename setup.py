@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """ament_python package definition for escvs_ros (layout of ros2/demos, ros2/examples).
 
 Works with both build front ends used by this project:

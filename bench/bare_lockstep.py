@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Reference for bench_lockstep.py: a bare lockstep loop of the same shape, doing no work.
 
 Same processes, message types, QoS and executor loop as ``escvs-run`` in lockstep, but no

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Reference for bench_controller.py: a bare rclpy timer publishing WrenchStamped at a rate.
 
 Same executor and loop as the escvs_ros nodes (EventsExecutor driven by spin_once), so the

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Controller timing in real time, against a bare rclpy timer in the same run.
 
 For each rate (1 kHz, 2 kHz) the controller (config/quad.yaml, trigger=timer) and a bare timer

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Lockstep speed over DDS as a multiple of real time, per plant, at the config's dt (1 ms),
 beside a bare loop of the same shape measured in the same run.
 

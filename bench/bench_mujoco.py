@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Cost of one plant step from Python: MuJoCo plant (mj_step RK4 + mj_kinematics + J) against
 the plant_sims kernel plant, for the quadcopter and the satellite (prints figures, asserts nothing).
 

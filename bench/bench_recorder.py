@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Recorder and bag-analysis benchmark.
 
     python bench/bench_recorder.py [--seconds 20] [--rate 1000] [--domain-id 96]

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Offline simulator speed: closed-loop steps per second, single run and a 100-seed batch.
 
 Goal (issue 2): a 200 s run at dt = 1 ms in under 4 s (50k steps/s); the 100-seed batch at

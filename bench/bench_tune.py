@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-tune wall time: per trial and per study, with --jobs 1 and --jobs 2.
 
 Runs the same fresh study (same seed, same batch) once per --jobs value in a temporary

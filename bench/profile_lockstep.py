@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Per-step cost breakdown of the lockstep loop, sampled with py-spy.
 
     python bench/profile_lockstep.py [--config config/quad.yaml] [--mode single|multi]

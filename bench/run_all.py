@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Run every benchmark in bench/ (bench_*.py) one after the other and print their figures.
 
 `make bench` runs this with the project's ROS environment (loopback discovery, own domain).

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Error classes of escvs_ros. Every error the package raises on purpose derives from EscVsError."""
 
 from __future__ import annotations

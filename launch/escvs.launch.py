@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Launch the ESC-VS closed loop with launch_ros -- the same nodes, params and remaps as escvs-run.
 
     ros2 launch escvs_ros escvs.launch.py config:=quad                     # lockstep (default)
@@ -32,11 +34,12 @@ parsed in this project's tests.
 import os
 
 import yaml
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, RegisterEventHandler, Shutdown
 from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = 'escvs_ros'
 PLANT_EXECUTABLES = {

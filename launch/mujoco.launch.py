@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Launch the closed loop on the MuJoCo plant: escvs.launch.py with config:=mujoco_quad by default.
 
     ros2 launch escvs_ros mujoco.launch.py [model_config:=mujoco_satellite] [duration:=20] ...
@@ -10,10 +12,11 @@ escvs.launch.py. A lockstep run ends the whole launch when the plant exits.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
+
+from launch import LaunchDescription
 
 
 def generate_launch_description():

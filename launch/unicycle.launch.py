@@ -1,14 +1,17 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Launch the unicycle closed loop: escvs.launch.py with config:=unicycle (other arguments pass through).
 
-    ros2 launch escvs_ros unicycle.launch.py [mode:=realtime] [duration:=30] [delay:=0.05] ...
+ros2 launch escvs_ros unicycle.launch.py [mode:=realtime] [duration:=30] [delay:=0.05] ...
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+from launch import LaunchDescription
 
 
 def generate_launch_description():

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """plant_sims: ROS-free rigid-body plant models of the paper's three case studies, and a
 plant on the MuJoCo physics engine for any MJCF model (:mod:`plant_sims.mujoco_plant`; the
 ``mujoco`` package is imported only when such a plant is built).
@@ -7,10 +9,10 @@ The rclpy simulator nodes live in :mod:`plant_sims.nodes`.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from escvs_ros.errors import ConfigError
-
 from plant_sims.base import Plant
 from plant_sims.mujoco_plant import MujocoPlant
 from plant_sims.quadcopter import Quadcopter

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Common base of the plant models (ROS-free).
 
 A plant owns its parameters (a float array for the compiled kernels plus named values), its
@@ -8,13 +10,13 @@ state, and steps with a fixed-step RK4 under a zero-order-held physical input ``
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar, Mapping
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError, SingularityError
 from escvs_ros.schemas.params import ParamSpec, Schema
-
 from plant_sims import kernels
 
 #: Parameters every plant simulator node has, besides its physical ones.

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Compiled dynamics of the three plants (numba), shared by the offline simulator and the nodes.
 
 Every plant is written as ``x = [g, qd]``: configuration ``g`` (attitude or pose) and

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Objectives J of a MuJoCo model (ROS-free), for :class:`plant_sims.mujoco_plant.MujocoPlant`.
 
 Each term reads the forward kinematics of an ``mujoco.MjData`` (``xquat``, ``site_xpos``; the
@@ -20,8 +22,8 @@ configured terms. The terms reproduce the objectives of the paper's three plants
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

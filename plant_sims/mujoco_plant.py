@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """A plant on the MuJoCo physics engine, for any MJCF model (ROS-free).
 
 :class:`MujocoPlant` implements the :class:`plant_sims.base.Plant` interface that
@@ -45,14 +47,14 @@ site that cannot move, wrong lengths), an initial state of the wrong size.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, ClassVar, Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError
 from escvs_ros.schemas.params import ParamSpec, Schema
-
 from plant_sims.base import COMMON_SPECS, Plant, finite
 from plant_sims.mujoco_objectives import TERMS, Objective, Term
 

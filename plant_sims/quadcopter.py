@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Quadcopter attitude (paper section 3.2, Table 2).
 
 Dynamics (body frame, diagonal inertia, linear rotational drag; the paper's later line with
@@ -16,12 +18,12 @@ theta = +-90 deg: the simulation stops with :class:`escvs_ros.errors.Singularity
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from escvs_ros.schemas.params import ParamSpec, Schema
-
 from plant_sims import kernels
 from plant_sims.base import COMMON_SPECS, Plant, finite, nonneg, positive, vec
 

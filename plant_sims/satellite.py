@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Satellite attitude with three body-axis reaction wheels (paper section 3.1, Table 1).
 
 Dynamics (body frame, diagonal inertias)::
@@ -14,12 +16,12 @@ J is the squared vector part of the error quaternion ``Qe = M(Qd) Q`` (paper's m
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from escvs_ros.schemas.params import ParamSpec, Schema
-
 from plant_sims import kernels
 from plant_sims.base import COMMON_SPECS, Plant, finite, nonneg, positive, vec
 

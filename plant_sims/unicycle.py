@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Acceleration-controlled unicycle with dissipation (paper section 3.3, Table 3).
 
     W' = -d_W W + tau,   v' = -d_v v + F,   x' = v cos(heading),  y' = v sin(heading),  heading' = W
@@ -9,14 +11,14 @@ The paper gives no initial heading; the default 0 rad is this package's reading.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from escvs_ros.schemas.params import ParamSpec, Schema
-
 from plant_sims import kernels
-from plant_sims.base import COMMON_SPECS, Plant, finite, vec
+from plant_sims.base import COMMON_SPECS, Plant, finite
 
 SCHEMA = Schema(
     node="unicycle_sim",

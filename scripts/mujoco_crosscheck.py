@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """MuJoCo vs plant_sims: open-loop cross-check table and figure, optional closed loop over DDS.
 
     python scripts/mujoco_crosscheck.py [--out docs/figures] [--closed-loop]

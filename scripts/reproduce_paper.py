@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Reproduce the paper's three case studies offline and search the tuning guidelines.
 
 Writes OUT/reproduction.json and OUT/reproduction.md (the README's tables):

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Paper law against the robust configs, on the same runs (offline simulator, escvs-sim kernels).
 
 Usage::

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Markdown tables of the delay / noise studies (escvs-sweep outputs under one directory).
 
 Usage: python scripts/studies_table.py out/studies > table.md

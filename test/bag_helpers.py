@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Synthetic rosbag2 bags for the analysis tests and benchmarks (rosbags only, no ROS).
 
 :func:`sim_bag` writes the topics a recorded run has (``/clock``, ``J_true``, ``J_delayed``,
@@ -13,8 +15,9 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -30,8 +33,7 @@ def typestore():
 
 def dds_qos(reliable: bool = True, depth: int = 0):
     """An offered QoS profile as Fast DDS reports it (history unknown, depth 0, infinite times)."""
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
-                                    QosTime)
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     inf = QosTime(sec=9223372036, nsec=854775807)
     return Qos(history=QosHistory.UNKNOWN, depth=depth,

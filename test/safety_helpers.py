@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Helpers shared by test_controller_safety.py and test_faults.py (real processes, real DDS)."""
 
 from __future__ import annotations
@@ -7,6 +9,7 @@ import re
 import time
 from typing import Any
 
+from conftest import QUAD_AXES, QUAD_CONTROLLER
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -14,8 +17,6 @@ from std_msgs.msg import Float64
 from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.wrench import AxisReader
-
-from conftest import QUAD_AXES, QUAD_CONTROLLER
 
 CONTROLLER = "escvs_ros.nodes.controller"
 PLANT = "plant_sims.nodes"

@@ -1,10 +1,11 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The averaged system with the robust options: its linearisation at the optimum, held against
 the simulation (ROS-free)."""
 
 from __future__ import annotations
 
 import numpy as np
-
 from conftest import REPO
 
 from escvs_ros.offline.averaging import linearise_at_optimum
@@ -42,7 +43,7 @@ def test_stable_linearisation_converges_in_simulation():
 
 
 def test_too_much_kp_for_the_filter_lag_is_unstable():
-    """kp is bounded above by the filter's lag: kp = 30 at 0.5 rad/s has an unstable pair."""
+    """Kp is bounded above by the filter's lag: kp = 30 at 0.5 rad/s has an unstable pair."""
     lin = linearise_at_optimum(Experiment.from_files([QUAD_ROBUST], controller={"kp": 30.0, "lpf_cutoff": 0.5}))
     assert _top(lin).real > 0
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs_ros.analysis.bag_analysis and escvs-analyze on synthetic bags (rosbags only, no ROS processes).
 
 The bags are written with rosbags in the layout ``ros2 bag record`` (Jazzy) produces: storage
@@ -15,11 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_helpers import SIM_KEYS, run_info_of, run_streams, sim_metrics, typestore, write_bag
 
 from escvs_ros.analysis import bag_analysis as ba
 from escvs_ros.offline.sim import Experiment, simulate
-
-from bag_helpers import SIM_KEYS, run_info_of, run_streams, sim_metrics, typestore, write_bag
 
 REPO = Path(__file__).resolve().parent.parent
 QUAD = REPO / "config" / "quad.yaml"

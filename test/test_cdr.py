@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Hand-made CDR of the per-step messages (escvs_ros.ros.cdr) against rclpy's serializer."""
 
 from __future__ import annotations

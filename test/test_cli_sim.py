@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-sim (escvs_ros.cli.sim), the result writers (escvs_ros.analysis.results) and the plots (escvs_ros.analysis.plotting).
 
 Every CLI run here is a 5 s simulation of a config in config/ (5000 steps at dt = 1 ms).
@@ -9,10 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from escvs_ros.cli.sim import EXIT_CONFIG, EXIT_OK, EXIT_PLANT, main
-from escvs_ros.analysis.results import (flag_divergence, read_timeseries_csv, to_jsonable, write_metrics_json,
-                          write_timeseries_csv)
 from escvs_ros.analysis.plotting import decimate, plot_overlay, plot_run
+from escvs_ros.analysis.results import (
+    flag_divergence,
+    read_timeseries_csv,
+    to_jsonable,
+    write_metrics_json,
+    write_timeseries_csv,
+)
+from escvs_ros.cli.sim import EXIT_CONFIG, EXIT_OK, EXIT_PLANT, main
 from escvs_ros.offline.sim import Experiment, simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The escvs_controller node in a separate process over real DDS.
 
 Speed is measured in the benchmarks; here the timer rate is only checked against a broad band.
@@ -9,18 +11,17 @@ import math
 import signal
 
 import pytest
+from conftest import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from escvs_ros.core.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
-from escvs_ros.nodes.controller import state_names
 from escvs_ros.core.safety import FLAG_STALE
+from escvs_ros.nodes.controller import state_names
 from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
-
-from conftest import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
 
 MODULE = "escvs_ros.nodes.controller"
 NODE = "escvs_controller"
@@ -34,7 +35,7 @@ def _state(msg: JointState) -> dict[str, float]:
 
 
 def _check_state_consistent(st: dict[str, float]) -> None:
-    """cmd = B * u (no command limit configured) on every axis."""
+    """Cmd = B * u (no command limit configured) on every axis."""
     for ax, b in zip(AXES, SCALE):
         assert st[f"cmd.{ax}"] == pytest.approx(b * st[f"u.{ax}"], rel=1e-12, abs=1e-300)
 
@@ -203,8 +204,8 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     """config/ros2_control_example.yaml: our joints = the forward_command_controller's joints, the
     command goes to /<controller>/commands, one entry per joint, over DDS."""
     import yaml
-
     from conftest import REPO
+
     from escvs_ros.schemas.controller import ControllerConfig
 
     path = REPO / "config" / "ros2_control_example.yaml"

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Run-time rules of the robust law options on the escvs_controller node, over real DDS."""
 
 from __future__ import annotations
@@ -6,12 +8,12 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from conftest import QUAD_AXES, QUAD_CONTROLLER  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
-
-from conftest import QUAD_AXES, QUAD_CONTROLLER  # noqa: E402
-from escvs_ros.ros.qos import STATE_QOS  # noqa: E402
 from test_controller_node import MODULE, NODE, _state, connect  # noqa: E402
+
+from escvs_ros.ros.qos import STATE_QOS  # noqa: E402
 
 
 def test_robust_options_at_run_time(spawn, ros_probe, params_file):

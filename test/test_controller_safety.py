@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Controller safety features over real DDS: ~/enable, ~/reset, start_enabled, the ~/state
 safety fields, /diagnostics levels, run-time rate change, structural parameters refused,
 start-up validation of the new parameters, the final zero command on SIGTERM and on an
@@ -10,13 +12,28 @@ import signal
 import time
 
 import pytest
+from safety_helpers import (
+    CONTROLLER,
+    LENIENT_DIAG,
+    NODE,
+    QUAD,
+    Diag,
+    Feeder,
+    call,
+    cmd_of,
+    diag_remap,
+    log_lines,
+    log_time_s,
+    sd,
+    spin_feeding,
+    stamps,
+    subscribe_controller,
+)
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE
-from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, QUAD, Diag, Feeder, call, cmd_of, diag_remap,
-                            log_lines, log_time_s, sd, spin_feeding, stamps, subscribe_controller)
+from escvs_ros.ros.clock import stamp_to_ns
 
 
 def start(spawn, ros_probe, params_file, **params):
@@ -209,10 +226,10 @@ def test_rclpy_shutdown_by_someone_else_publishes_one_final_zero(ros_probe, para
     """In-process: the controller's context is shut down by another party (as escvs-run
     --single-process does); the final zero command must still go out, once."""
     import rclpy
+    from conftest import SESSION_DOMAIN_ID
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
 
-    from conftest import SESSION_DOMAIN_ID
     from escvs_ros.nodes.controller import ControllerNode
 
     pf = params_file(NODE, {**QUAD, "rate_hz": 200.0})

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Fault injection on the controller with real processes over real DDS.
 
 Each test prints one ``FAULT ...`` line with its measured figures (``pytest -s`` shows them;
@@ -14,16 +16,32 @@ import time
 
 import pytest
 from rosgraph_msgs.msg import Clock
+from safety_helpers import (
+    CONTROLLER,
+    LENIENT_DIAG,
+    NODE,
+    PLANT,
+    QUAD,
+    QUAD_PLANT,
+    Diag,
+    Feeder,
+    cmd_of,
+    diag_remap,
+    finite_within,
+    log_lines,
+    log_time_s,
+    sd,
+    spin_feeding,
+    stamps,
+    subscribe_controller,
+)
 from std_msgs.msg import Float64, String
 
-from escvs_ros.schemas.controller import ControllerConfig
-from escvs_ros.errors import ConfigError
 from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
+from escvs_ros.errors import ConfigError
 from escvs_ros.ros.clock import set_stamp, stamp_to_ns
 from escvs_ros.ros.qos import CLOCK_QOS
-from safety_helpers import (CONTROLLER, LENIENT_DIAG, NODE, PLANT, QUAD, QUAD_PLANT, Diag, Feeder,
-                            cmd_of, diag_remap, finite_within, log_lines, log_time_s, sd, spin_feeding,
-                            stamps, subscribe_controller)
+from escvs_ros.schemas.controller import ControllerConfig
 
 PLANT_NODE = "quadcopter_sim"
 RATE = 250.0                 # controller timer [Hz]
@@ -481,7 +499,6 @@ def test_parameter_change_storm(spawn, ros_probe, params_file):
 
     from rcl_interfaces.srv import SetParameters, SetParametersAtomically
     from rclpy.parameter import Parameter
-
     from safety_helpers import call
 
     current = {**QUAD, **LENIENT_DIAG, "rate_hz": 200.0, "j_timeout_s": TIMEOUT,

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Delay and noise injector nodes in separate processes over real DDS, in lockstep sim time.
 
 The probe plays the plant: for each step k it publishes ``/clock`` = t_k (remapped into the

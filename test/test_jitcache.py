@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The numba cache key of the compiled loops includes the sources of the modules they call."""
 
 from __future__ import annotations
@@ -7,7 +9,6 @@ import types
 from numba import njit
 
 from escvs_ros.core import law
-
 from escvs_ros.offline import sim
 from escvs_ros.util.jitcache import depend_on, source_hash
 from plant_sims import kernels

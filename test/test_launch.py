@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Launch files: registration in the venv's ament index, package-relative lookup, and the
 structure of the launch descriptions.
 
@@ -23,7 +25,6 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-
 from conftest import REPO
 
 LAUNCH_DIR = REPO / "launch"

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The ESC-VS law: exact dither integration, O(dt^2) against the continuous law, validation."""
 
 from __future__ import annotations
@@ -8,9 +10,17 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from escvs_ros.core.law import (
+    FLAG_NONFINITE_J,
+    FLAG_NOT_STARTED,
+    FLAG_SATURATED,
+    FLAG_TIME_BACKWARDS,
+    FLAG_UHAT_CLAMPED,
+    EscVsLaw,
+    EscVsParams,
+    advance_law,
+)
 from escvs_ros.errors import ConfigError
-from escvs_ros.core.law import (FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS,
-                           FLAG_UHAT_CLAMPED, EscVsLaw, EscVsParams, advance_law)
 
 K, OMEGA = 2.0, 30.0
 

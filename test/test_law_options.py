@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The robust options of the ESC-VS law (proportional path, leak, demodulation phase, bias):
 off they leave the paper's law bit for bit; on, the kernel matches the continuous law to
 O(dt^2); validation names the parameter. ROS-free."""
@@ -10,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from escvs_ros.schemas.controller import ControllerConfig
+from escvs_ros.core.law import MAX_LPF_STAGES, EscVsLaw, EscVsParams, advance_law, advance_leaky, law_step
 from escvs_ros.errors import ConfigError
-from escvs_ros.core.law import (MAX_LPF_STAGES, EscVsLaw, EscVsParams, advance_law, advance_leaky, law_step)
+from escvs_ros.schemas.controller import ControllerConfig
 
 K, OMEGA = 2.0, 30.0
 
@@ -98,7 +100,7 @@ def test_advance_leaky_matches_quadrature(e, leak, phase):
     dict(e=0.0, leak=0.0, phase=0.0, n=2, wl=5.0, kp=1.0),
 ])
 def test_options_second_order_against_continuous_law(opts):
-    """uhat and every low-pass stage converge at O(dt^2) to the continuous law (first-order hold of J)."""
+    """Uhat and every low-pass stage converge at O(dt^2) to the continuous law (first-order hold of J)."""
     t_end = 2.0
     n = opts["n"] if opts["kp"] > 0 else 0
     ref = continuous_reference(t_end, e=opts["e"], leak=opts["leak"], phase=opts["phase"], n=n, wl=opts["wl"])
@@ -144,7 +146,7 @@ def test_bias_adds_a_constant_generalized_input():
 
 
 def test_proportional_path_output_and_hold_average():
-    """u = C (uhat + kp z_n) + dither + bias; with hold compensation uhat and z_n are taken at the
+    """U = C (uhat + kp z_n) + dither + bias; with hold compensation uhat and z_n are taken at the
     hold-interval midpoint (J held), compared with the law stepped there."""
     T = 1e-3
     kw = dict(C=[1.5], A=[0.2], k=K, omega=OMEGA, e=4.0, kp=3.0, lpf_stages=3, lpf_cutoff=2.0, bias=[0.1])

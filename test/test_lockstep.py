@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The closed loop over real DDS, across processes: lockstep equivalence with the offline simulator,
 determinism, the realtime plant, and the plant's standard topics.
 
@@ -26,13 +28,12 @@ import os
 import re
 import signal
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pytest
 import yaml
-
 from conftest import REPO
 
 rclpy = pytest.importorskip("rclpy")
@@ -235,7 +236,7 @@ def test_lockstep_survives_stalled_nodes(spawn, ros_probe, tmp_path):
 
 
 def test_lockstep_identity_injectors_equal_direct(spawn, ros_probe, tmp_path):
-    """delay 0 / noise std 0 injectors in the chain change nothing (escvs-run may skip them)."""
+    """Delay 0 / noise std 0 injectors in the chain change nothing (escvs-run may skip them)."""
     exp = Experiment.from_files([QUAD], duration_s=1.0)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
     assert_same_as_offline(online, simulate(exp))
@@ -327,8 +328,8 @@ def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
 
-    from plant_sims import PLANTS
     from escvs_ros.schemas.files import load_params_files, node_params
+    from plant_sims import PLANTS
 
     cls = next(c for c in PLANTS.values() if c.NAME == system)
     cfg = {"quadcopter": "quad.yaml", "satellite": "satellite.yaml", "unicycle": "unicycle.yaml"}[system]

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The robust law options over real DDS: the lockstep loop (plant, delay, noise and controller
 processes) stays bit-identical to the offline simulator with every option on."""
 

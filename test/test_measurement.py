@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Delay line and noise model."""
 
 from __future__ import annotations
@@ -7,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from escvs_ros.errors import ConfigError
 from escvs_ros.core.measurement import DelayLine, NoiseModel
+from escvs_ros.errors import ConfigError
 
 
 def test_delay_shifts_by_whole_samples():

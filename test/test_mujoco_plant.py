@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The MuJoCo plant (``mujoco_sim``): real MuJoCo, real nodes over DDS.
 
 * Physics cross-check (ROS-free): the shipped MJCF models and the plant_sims models under the
@@ -21,13 +23,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
 
 pytest.importorskip("mujoco")
 
-from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from escvs_ros.errors import ConfigError  # noqa: E402
+from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from plant_sims import MujocoPlant, Quadcopter, Satellite  # noqa: E402
 from plant_sims import crosscheck as cc  # noqa: E402
 from plant_sims.mujoco_objectives import euler321, euler321_to_quat_wxyz  # noqa: E402
@@ -204,8 +205,8 @@ def test_node_bad_input_exits_2_with_one_line(spawn, tmp_path, case):
 # ------------------------------------------------------------------ over DDS
 def test_mujoco_node_topics_at_t0(spawn, ros_probe, tmp_path):
     from nav_msgs.msg import Odometry
-    from rosgraph_msgs.msg import Clock
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 

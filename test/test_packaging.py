@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Packaging checks: package.xml, setup.py/setup.cfg, a real colcon build, the Fast DDS profile.
 
 The colcon build (about 10 s for this one ament_python package) runs once per module through

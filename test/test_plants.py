@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Plant physics: quaternion norm, conservation laws, unicycle closed form, singularity."""
 
 from __future__ import annotations
@@ -7,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.errors import ConfigError, SingularityError
+from escvs_ros.schemas.files import load_params_files, node_params
 from plant_sims import Quadcopter, Satellite, Unicycle
 
 

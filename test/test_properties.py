@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Property-based tests (hypothesis) of the law, the guarded law and parameter validation.
 
 * For any finite J sequence and any step times (forward, repeated, backward) and any valid
@@ -23,10 +25,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, ControllerConfig
-from escvs_ros.errors import ConfigError
 from escvs_ros.core.law import E_MIN, EscVsLaw, EscVsParams
 from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE, GuardedLaw
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, ControllerConfig
 
 SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

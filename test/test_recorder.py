@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The recorder node with real nodes and real bags on disk.
 
 * a recorded lockstep run (escvs-run --record) analysed from its bag gives escvs-sim's metrics
@@ -19,12 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_helpers import SIM_KEYS, sim_metrics
+from conftest import SESSION_DOMAIN_ID
 
 from escvs_ros.analysis import bag_analysis as ba
 from escvs_ros.offline.sim import Experiment, simulate
-
-from bag_helpers import SIM_KEYS, sim_metrics
-from conftest import SESSION_DOMAIN_ID
 
 REPO = Path(__file__).resolve().parent.parent
 QUAD = REPO / "config" / "quad.yaml"
@@ -204,8 +205,9 @@ def test_interrupted_bag_is_complete(spawn, ros_probe, tmp_path, sig):
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_sigkilled_recorder_bag_can_be_repaired(spawn, ros_probe, tmp_path, storage):
-    from escvs_ros.cli.analyze import main as analyze_main
     from std_msgs.msg import Float64
+
+    from escvs_ros.cli.analyze import main as analyze_main
 
     p = _recorder(spawn, tmp_path, "topics:=[J_true]", f"storage:={storage}")
     pub = ros_probe.publisher(Float64, "J_true", _deep_qos())

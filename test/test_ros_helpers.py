@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """In-process checks of the rclpy helpers (no second process): wrench axes, descriptors,
 declare_schema (unknown keys, empty arrays, validation) and the validated parameter callback."""
 
@@ -13,11 +15,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from escvs_ros.errors import ConfigError
+from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema, descriptor_for
+from escvs_ros.ros.wrench import AxisReader, AxisWriter, get_axis, set_axis
 from escvs_ros.schemas.injector import NOISE_SCHEMA
 from escvs_ros.schemas.params import ParamSpec, Schema
-from escvs_ros.ros.node_params import (add_validated_param_callback, declare_schema,
-                                       descriptor_for)
-from escvs_ros.ros.wrench import AxisReader, AxisWriter, get_axis, set_axis
 
 SCHEMA = Schema(node="helper_test", specs=(
     ParamSpec("gain", "double", None, "a gain [1/s]", min=0.0, dynamic=True),

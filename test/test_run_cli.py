@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-run end to end (real processes, real DDS) and its consistency with the launch files.
 
 Each escvs-run gets the session's ROS_DOMAIN_ID and a namespace of its own (``--namespace``), so
@@ -15,11 +17,10 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
 
-from escvs_ros.cli import run as escvs_run
 from escvs_ros.analysis.results import flag_divergence
+from escvs_ros.cli import run as escvs_run
 from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Input guard, guarded law, safe output and health evaluation (ROS-free: escvs_ros.core.safety/health)."""
 
 from __future__ import annotations
@@ -7,15 +9,33 @@ import math
 import numpy as np
 import pytest
 
-from escvs_ros.schemas.controller import ControllerConfig
+from escvs_ros.core.health import ERROR_LEVEL, OK_LEVEL, WARN_LEVEL, HealthMonitor, HealthThresholds, evaluate
+from escvs_ros.core.law import (
+    FLAG_NONFINITE_J,
+    FLAG_NOT_STARTED,
+    FLAG_SATURATED,
+    FLAG_TIME_BACKWARDS,
+    EscVsLaw,
+    EscVsParams,
+)
+from escvs_ros.core.safety import (
+    EV_CLOCK_RESET,
+    EV_FIRST,
+    EV_RESUMED,
+    EV_STALE,
+    FLAG_DISABLED,
+    FLAG_STALE,
+    GOOD,
+    NONFINITE,
+    OUT_OF_ORDER,
+    STALE,
+    WAITING,
+    GuardedLaw,
+    InputGuard,
+    safe_output,
+)
 from escvs_ros.errors import ConfigError
-from escvs_ros.core.health import (ERROR_LEVEL, OK_LEVEL, WARN_LEVEL, HealthMonitor, HealthThresholds,
-                              evaluate)
-from escvs_ros.core.law import (FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS,
-                           EscVsLaw, EscVsParams)
-from escvs_ros.core.safety import (EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, FLAG_DISABLED, FLAG_STALE,
-                              GOOD, NONFINITE, OUT_OF_ORDER, STALE, WAITING, GuardedLaw, InputGuard,
-                              safe_output)
+from escvs_ros.schemas.controller import ControllerConfig
 
 MS = 1_000_000
 S = 1_000_000_000

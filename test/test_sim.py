@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Offline closed loop: reproduction facts, determinism, averaged system, config validation."""
 
 from __future__ import annotations
@@ -5,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from escvs_ros.offline.averaging import effective_gains, linearise_at_optimum, simulate_averaged
 from escvs_ros.errors import ConfigError
+from escvs_ros.offline.averaging import effective_gains, linearise_at_optimum, simulate_averaged
 from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
 
 CONFIGS = ["config/quad.yaml", "config/satellite.yaml", "config/unicycle.yaml"]

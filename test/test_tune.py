@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-tune: resumable Optuna studies, shared storage, best.yaml in the node and escvs-sim.
 
 Real studies (short runs, few trials) on real SQLite storage; the controller is the real node
@@ -15,9 +17,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from std_msgs.msg import Float64
-from sensor_msgs.msg import JointState
 from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 from escvs_ros.cli import sim as sim_cli
 from escvs_ros.cli import tune
@@ -220,8 +222,8 @@ def test_bad_scenario_file_names_the_parameter(tmp_path, capsys):
 
 
 def test_default_space_is_derived_from_the_schema_and_scenarios_are_seeded():
-    from escvs_ros.schemas.controller import CONTROLLER_SCHEMA
     from escvs_ros.offline.sim import Experiment
+    from escvs_ros.schemas.controller import CONTROLLER_SCHEMA
     from escvs_ros.tuning.scenarios import ScenarioSpec, build_scenarios
     from escvs_ros.tuning.space import DEFAULT_RULES, default_space
 

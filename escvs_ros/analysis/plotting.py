@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Figures of a run, laid out like the paper's (matplotlib, Agg backend, PNG files).
 
 * :func:`plot_run`: one figure with every panel of the paper's figure for that system, plus a
@@ -17,8 +19,9 @@ from __future__ import annotations
 
 import math
 import textwrap
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

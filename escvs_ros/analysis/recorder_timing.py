@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Sim-time stamps of recorded messages in a lockstep run (ROS-free; used by the recorder node).
 
 In a lockstep run the plant publishes ``Clock(t_k)`` before anything of step k, and
@@ -20,7 +22,8 @@ at the end), so that a gap after it can be detected.
 from __future__ import annotations
 
 from bisect import bisect_right
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 #: A message waits at most this many polls for a later /clock before it is timed.
 PENDING_MAX_POLLS = 200

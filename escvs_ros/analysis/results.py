@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Result writers/readers of the offline tools: ``metrics.json`` and ``timeseries.csv``.
 
 * :func:`write_metrics_json`: JSON (indent 2, sorted keys), non-finite floats written as
@@ -14,8 +16,9 @@ import json
 import math
 import os
 import warnings
+from collections.abc import Mapping, MutableMapping
 from pathlib import Path
-from typing import Any, Mapping, MutableMapping
+from typing import Any
 
 import numpy as np
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-analyze: metrics, plots and tables from rosbag2 bags of ESC-VS runs (no ROS needed).
 
     escvs-analyze BAG [BAG ...] --out DIR [--csv] [--repair] [--no-plots] [--no-averaged]
@@ -41,8 +43,9 @@ import math
 import re
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 PROG = "escvs-analyze"
 EXIT_OK = 0

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-sim: offline (ROS-free) closed-loop simulation of one experiment.
 
     escvs-sim CONFIG.yaml [CONFIG2.yaml ...] [--duration S] [--dt S] [--delay S]
@@ -26,8 +28,9 @@ import importlib
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -73,9 +76,9 @@ def _fmt(v: Any, unit: str = "", spec: str = ".6g") -> str:
 
 
 def _load_experiment(args: argparse.Namespace):
-    from escvs_ros.schemas.files import find_config
     from escvs_ros.errors import ConfigError
     from escvs_ros.offline.sim import Experiment
+    from escvs_ros.schemas.files import find_config
 
     if args.record_every < 1:
         raise ConfigError(f"--record-every = {args.record_every}: must be >= 1", parameter="record_every")
@@ -142,8 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: usage error (2) or --help (0), message already printed
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
 
-    from escvs_ros.errors import ConfigError
     from escvs_ros.analysis.results import flag_divergence, write_metrics_json, write_timeseries_csv
+    from escvs_ros.errors import ConfigError
     from escvs_ros.offline.sim import simulate
 
     try:

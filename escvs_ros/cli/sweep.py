@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-sweep: a grid of recorded lockstep runs (delay x noise x seed), compared from the bags.
 
     escvs-sweep CONFIG --delay 0,0.01,0.02,0.05 [--noise-std 0,1e-4] [--seeds N] [--duration S]
@@ -35,10 +37,11 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 PROG = "escvs-sweep"
 EXIT_OK = 0
@@ -245,8 +248,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
-    from escvs_ros.schemas.files import find_config
     from escvs_ros.errors import ConfigError
+    from escvs_ros.schemas.files import find_config
 
     try:
         config = Path(find_config(args.config)).resolve()

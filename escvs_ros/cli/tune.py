@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """escvs-tune: robust tuning of the ESC-VS controller with Optuna, on the offline simulator.
 
     escvs-tune CONFIG.yaml [CONFIG2.yaml ...] --out DIR [--trials N] [--jobs J] [--storage URL]
@@ -20,8 +22,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 PROG = "escvs-tune"
 EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -64,9 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _settings(args: argparse.Namespace):
     from dataclasses import replace
 
-    from escvs_ros.schemas.files import find_config
     from escvs_ros.errors import ConfigError
     from escvs_ros.offline.sim import Experiment
+    from escvs_ros.schemas.files import find_config
     from escvs_ros.tuning.objective import ObjectiveSettings
     from escvs_ros.tuning.scenarios import ScenarioSpec, load_spec
     from escvs_ros.tuning.space import default_space, load_space

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Health statistics of the ESC-VS controller and their OK/WARN/ERROR evaluation (ROS-free).
 
 The controller node publishes one ``diagnostic_msgs/DiagnosticStatus`` on ``/diagnostics``

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The ESC-VS law (one scalar estimate ``uhat``, one dither), ROS-free.
 
 Continuous law (paper, eqs. control, law_hat, adaptive_control_estimate_hpf)::

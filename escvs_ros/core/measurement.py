@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Measurement models for J: a fixed delay and seeded additive noise. ROS-free.
 
 Both models take time as an argument (seconds, float) and never read a clock, so the same

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Run metrics: one definition, used by ``escvs-sim`` (metrics.json) and the bag analysis.
 
 Definitions (J is the clean objective J(x), not the measured one):
@@ -15,7 +17,8 @@ Definitions (J is the clean objective J(x), not the measured one):
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -80,7 +83,7 @@ def compute_metrics(t: np.ndarray, J: np.ndarray, uhat: np.ndarray, command: np.
 
 
 def ratio(a: float | None, b: float | None) -> float | None:
-    """a / b, None if either is missing or b is 0."""
+    """A / b, None if either is missing or b is 0."""
     if a is None or b is None or b == 0 or not math.isfinite(b):
         return None
     return a / b

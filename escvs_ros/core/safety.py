@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Input conditioning and safe output of the ESC-VS controller (ROS-free).
 
 The controller node (:mod:`escvs_ros.nodes.controller`) only moves data between DDS and a
@@ -77,8 +79,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from escvs_ros.errors import ConfigError
 from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
+from escvs_ros.errors import ConfigError
 from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 
 #: State flag: the output is the safe output because no good J arrived for j_timeout_s.

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """ESC-VS controller node ``escvs_controller``.
 
 Parameters: :data:`escvs_ros.schemas.controller.CONTROLLER_SCHEMA` (declared with descriptors
@@ -124,7 +126,7 @@ from __future__ import annotations
 import array
 import sys
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -136,9 +138,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
-from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 from escvs_ros.core.health import LEVEL_NAMES, HealthMonitor, evaluate
 from escvs_ros.core.law import EscVsLaw
+from escvs_ros.core.safety import (
+    EV_CLOCK_RESET,
+    EV_FIRST,
+    EV_RESUMED,
+    EV_STALE,
+    NONFINITE,
+    OUT_OF_ORDER,
+    GuardedLaw,
+)
 from escvs_ros.ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
 from escvs_ros.ros.clock import SimTimeOrderGate, ns_reader, set_stamp
 from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
@@ -146,7 +156,7 @@ from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shu
 from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.spin import run_node
 from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
-from escvs_ros.core.safety import EV_CLOCK_RESET, EV_FIRST, EV_RESUMED, EV_STALE, NONFINITE, OUT_OF_ORDER, GuardedLaw
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 
 #: Fixed leading entries of ``~/state``.
 STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")

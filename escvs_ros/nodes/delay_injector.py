@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Delay injector node ``delay_injector``: ``J_out(t) = J_in(t - delay_s)``.
 
 Parameters: :data:`escvs_ros.schemas.injector.DELAY_SCHEMA` (none may change at run time; a
@@ -18,16 +20,16 @@ the offline simulator's.
 from __future__ import annotations
 
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
-from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
 from escvs_ros.ros.clock import SimTimeOrderGate
+from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
 from escvs_ros.ros.qos import J_QOS
 from escvs_ros.ros.spin import run_node
+from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
 from escvs_ros.util.timeconv import ns_to_s
 
 

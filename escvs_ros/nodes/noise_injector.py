@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Noise injector node ``noise_injector``: ``J_out(t) = J_in + noise(t)``.
 
 Parameters: :data:`escvs_ros.schemas.injector.NOISE_SCHEMA` (none may change at run time; a
@@ -14,16 +16,16 @@ same sequence, identical to the offline simulator's. Non-finite inputs stay non-
 from __future__ import annotations
 
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from escvs_ros.schemas.injector import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
-from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
 from escvs_ros.ros.clock import SimTimeOrderGate
+from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
 from escvs_ros.ros.qos import J_QOS
 from escvs_ros.ros.spin import run_node
+from escvs_ros.schemas.injector import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
 from escvs_ros.util.timeconv import ns_to_s
 
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Bag recorder node ``recorder``: every run to a rosbag2 bag (format 9, Jazzy layout).
 
 Parameters: :data:`escvs_ros.schemas.recorder.RECORDER_SCHEMA` (``topics``, ``output_dir``,
@@ -72,22 +74,29 @@ import struct
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import rclpy
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from escvs_ros.errors import ConfigError
-from escvs_ros.schemas.recorder import (CUSTOM_DATA_LOST, CUSTOM_DATA_RECORDER, CUSTOM_DATA_RUN, NODE_NAME,
-                               RECORDER_SCHEMA, SIDECAR_NAME, new_bag_path)
 from escvs_ros.analysis.recorder_timing import assign_sim_times
+from escvs_ros.errors import ConfigError
 from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.spin import run_node
+from escvs_ros.schemas.recorder import (
+    CUSTOM_DATA_LOST,
+    CUSTOM_DATA_RECORDER,
+    CUSTOM_DATA_RUN,
+    NODE_NAME,
+    RECORDER_SCHEMA,
+    SIDECAR_NAME,
+    new_bag_path,
+)
 
 #: Subscribe /clock at the latest this long after it appeared, matched or not [s].
 CLOCK_GRACE_S = 3.0
@@ -119,7 +128,7 @@ def _enum_by_name(enum_cls, value, default: str):
 
 
 def rosbags_qos(profile) -> Any:
-    """rclpy QoSProfile (as offered by a publisher) -> :class:`rosbags.interfaces.Qos`."""
+    """Rclpy QoSProfile (as offered by a publisher) -> :class:`rosbags.interfaces.Qos`."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 
     return Qos(

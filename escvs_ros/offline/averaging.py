@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The VOC-averaged system of the paper and its linearisation at the optimum (ROS-free).
 
 For ``qdd = f(q, qd) + u`` with ``u = C uhat + A omega cos(omega t)`` the averaged system is::
@@ -44,10 +46,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from plant_sims import kernels as pk
-
-from escvs_ros.util.jitcache import depend_on
 from escvs_ros.offline.sim import Experiment
+from escvs_ros.util.jitcache import depend_on
+from plant_sims import kernels as pk
 
 _FD_H = 1e-3
 

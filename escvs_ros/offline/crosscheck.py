@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Open-loop cross-check of the MuJoCo models against the plant_sims models (ROS-free).
 
 Both plants get the same torque sequence, held over each interval of ``dt`` (the torque the
@@ -16,13 +18,13 @@ errors; the test allows twice that, plus a rounding floor.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from escvs_ros.offline.sim import Experiment, simulate
-
 from plant_sims.base import Plant
 from plant_sims.mujoco_objectives import euler321, euler321_to_quat_wxyz
 from plant_sims.mujoco_plant import MujocoPlant

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Offline closed-loop simulator: ESC-VS law + plant + measurement models, ROS-free.
 
 One step k (t_k = k * dt, time counted in integer nanoseconds and converted with
@@ -18,26 +20,26 @@ the same J(t).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
-from plant_sims import PLANTS, Plant, plant_class_for_sections
-from plant_sims import kernels as pk
-
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
-from escvs_ros.util.jitcache import depend_on
-from escvs_ros.schemas.files import load_params_files, node_params
+from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
+from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.controller import ControllerConfig
-from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, NOISE_NODE, NOISE_SCHEMA
-from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
+from escvs_ros.util.jitcache import depend_on
 from escvs_ros.util.timeconv import s_to_ns
+from plant_sims import PLANTS, Plant, plant_class_for_sections
+from plant_sims import kernels as pk
 
 
 @dataclass(frozen=True)
@@ -67,7 +69,7 @@ class Experiment:
         self.input_map  # checks the axis mapping
 
     @classmethod
-    def from_files(cls, paths: str | Path | Sequence[str | Path], **overrides: Any) -> "Experiment":
+    def from_files(cls, paths: str | Path | Sequence[str | Path], **overrides: Any) -> Experiment:
         """Read a config (params file(s)) and apply :meth:`with_overrides` keywords."""
         if isinstance(paths, (str, Path)):
             paths = [paths]
@@ -86,7 +88,7 @@ class Experiment:
                        delay_s: float | None = None, noise_std: float | None = None,
                        noise_distribution: str | None = None, seed: int | None = None,
                        controller: Mapping[str, Any] | None = None,
-                       plant: Mapping[str, Any] | None = None) -> "Experiment":
+                       plant: Mapping[str, Any] | None = None) -> Experiment:
         """A copy with some values replaced (``None`` keeps the current value)."""
         pv = dict(self.plant_values)
         cv = dict(self.controller_values)

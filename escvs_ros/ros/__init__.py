@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Thin rclpy helpers shared by the escvs_ros and plant_sims nodes.
 
 * :mod:`.qos` -- QoS profiles of every topic (and why).

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Hand-made CDR for the per-step messages of the loop (little endian, XCDR1).
 
 rclpy converts a Python message to C on every ``publish(msg)`` and back on every take; for the
@@ -17,7 +19,7 @@ deserializer; the nodes use the hand-made path only when it passes (else the mes
 from __future__ import annotations
 
 import struct
-from typing import Sequence
+from collections.abc import Sequence
 
 #: CDR encapsulation header (little endian, XCDR1) of every hand-serialized message.
 CDR_LE = b"\x00\x01\x00\x00"

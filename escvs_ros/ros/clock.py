@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Node-clock time in seconds and builtin_interfaces/Time conversions.
 
 Seconds are computed only through :func:`escvs_ros.util.timeconv.ns_to_s`, so a node and the
@@ -6,7 +8,7 @@ offline simulator see the same float for the same integer-nanosecond time.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from builtin_interfaces.msg import Time as TimeMsg
 

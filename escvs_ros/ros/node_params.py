@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Declare and validate rclpy node parameters from a core :class:`~escvs_ros.schemas.params.Schema`.
 
 Start-up (:func:`declare_schema`)
@@ -38,16 +40,16 @@ from __future__ import annotations
 import array
 import math
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import yaml
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 
-from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.schemas.params import ParamSpec, Schema
 
 ROS_TYPES = {

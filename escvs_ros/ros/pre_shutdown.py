@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Callbacks that run *before* an rclpy Context shuts down (rclpy 7.1.6 has none).
 
 ``Context.on_shutdown`` callbacks run after ``rcl_shutdown``: by then a publisher is invalid
@@ -20,8 +22,8 @@ from __future__ import annotations
 
 import traceback
 import weakref
+from collections.abc import Callable
 from inspect import ismethod
-from typing import Callable
 
 _ATTR = "_escvs_pre_shutdown_callbacks"
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles of the escvs_ros topics.
 
 All data topics are **reliable and volatile**; the command keeps the last 10 samples, the

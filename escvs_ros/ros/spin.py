@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Run rclpy nodes: init, executor loop, signals, shutdown hook, exit codes.
 
 :func:`run_node` / :func:`run_nodes` are the ``main()`` of every escvs_ros node::
@@ -29,7 +31,7 @@ import signal
 import sys
 import threading
 import traceback
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -90,7 +92,7 @@ class _StopFlag:
         return self.signum is not None
 
 
-def _spin(ex, context, stop: "_StopFlag") -> None:
+def _spin(ex, context, stop: _StopFlag) -> None:
     """Run the executor until the context is shut down or ``stop`` is set.
 
     EventsExecutor: ``spin_until_future_complete(never_done, timeout_sec=SPIN_TIMEOUT_S)``

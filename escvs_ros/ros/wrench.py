@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Wrench / Vector3 components addressed by axis name.
 
 Axis names are those of :data:`escvs_ros.schemas.controller.AXIS_NAMES`:
@@ -13,7 +15,7 @@ the per-message cost is one ``getattr``/``setattr`` pair per axis.
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from escvs_ros.errors import ConfigError
 

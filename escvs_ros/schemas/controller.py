@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Configuration of the generic ESC-VS controller (ROS-free).
 
 The parameter schema below is the single source of truth: the ROS node
@@ -8,16 +10,17 @@ specs) and the offline simulator reads the same section of the same params file.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from escvs_ros.errors import ConfigError
 from escvs_ros.core.health import HealthThresholds
 from escvs_ros.core.law import MAX_LPF_STAGES, EscVsParams
-from escvs_ros.schemas.params import ParamSpec, Schema, same_length
 from escvs_ros.core.safety import TIMEOUT_ACTIONS
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.params import ParamSpec, Schema, same_length
 
 NODE_NAME = "escvs_controller"
 #: Command messages: WrenchStamped, Vector3Stamped, std_msgs/Float64MultiArray (ros2_control).
@@ -205,7 +208,7 @@ class ControllerConfig:
         return tuple((i, a) for i, a in enumerate(self.axes) if a != "none")
 
     @classmethod
-    def from_values(cls, values: Mapping[str, Any]) -> "ControllerConfig":
+    def from_values(cls, values: Mapping[str, Any]) -> ControllerConfig:
         """Build from parameter values (a params-file section or a node's parameters).
 
         Raises:

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Reading ROS 2 params files (``--params-file`` YAML) without ROS.
 
 The config files in ``config/`` are ordinary ROS 2 params files: one section per node name,
@@ -8,8 +10,9 @@ later sections win).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import yaml
 

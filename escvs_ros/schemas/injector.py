@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Parameter schemas of the delay and noise injector nodes (ROS-free).
 
 The offline simulator reads the same sections of a params file, so a config that adds a delay
@@ -6,10 +8,11 @@ or noise applies identically offline and over ROS.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
-from escvs_ros.schemas.controller import _topic_check
 from escvs_ros.core.measurement import NOISE_DISTRIBUTIONS, DelayLine, NoiseModel
+from escvs_ros.schemas.controller import _topic_check
 from escvs_ros.schemas.params import ParamSpec, Schema
 
 DELAY_NODE = "delay_injector"

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Parameter schemas shared by the params-file loader and the ROS nodes.
 
 A :class:`Schema` lists the parameters of one node (name, type, default, description with
@@ -12,8 +14,9 @@ Types follow ROS 2 parameter typing strictly: a ``double`` must be written ``3.0
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 from escvs_ros.errors import ConfigError
 

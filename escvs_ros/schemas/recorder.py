@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Parameters of the ``recorder`` node and bag-naming helpers (ROS-free).
 
 The recorder (:mod:`escvs_ros.nodes.recorder`) writes every run to a rosbag2 bag (format

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Robust tuning of the ESC-VS controller with Optuna (ROS-free).
 
 * :mod:`.space` -- the search space, derived from the controller schema and config, or read

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """One trial: run the scenario batch with the offline simulator and score it.
 
 Every run goes through :func:`escvs_ros.offline.sim.simulate` (the compiled closed loop that
@@ -21,8 +23,9 @@ A run whose J leaves ``prune_factor * J0`` or whose plant stops makes the trial 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Outputs of ``escvs-tune`` in DIR: best.yaml, scenario files, trials.csv, report.md, PNGs."""
 
 from __future__ import annotations
@@ -7,16 +9,17 @@ import json
 import math
 import shlex
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
 
 from escvs_ros.offline.averaging import linearise_at_optimum
-from escvs_ros.schemas.files import load_params_files
-from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
+from escvs_ros.schemas.files import load_params_files
 from escvs_ros.tuning.scenarios import write_scenario_file
 from escvs_ros.tuning.study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
 

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The batch of runs one trial is scored on: noise seeds, delays and perturbed plants.
 
 A scenario file (``--scenarios FILE``, YAML; every key optional)::
@@ -25,9 +27,10 @@ perturbed by +-30 %. Each scenario is written as a params file (:func:`scenario_
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Search space of the tuner, derived from the controller's parameter schema.
 
 A dimension names a controller parameter of :data:`escvs_ros.schemas.controller.CONTROLLER_SCHEMA`.
@@ -27,14 +29,15 @@ a ``--space`` file::
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
-from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
 from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
 
 #: Controller parameters that are never tuned (wiring, topics, safety, diagnostics, initial states).
 NOT_TUNABLE = frozenset({
@@ -191,7 +194,7 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
     if not isinstance(entry, Mapping):
         raise ConfigError(f"{where}: entry of '{name}' must be a mapping (low/high/log/relative or choices), "
                           f"got {entry!r}", parameter=name)
-    bad = sorted((repr(k) for k in entry if k not in _KEYS))
+    bad = sorted(repr(k) for k in entry if k not in _KEYS)
     if bad:
         hint = " (YAML reads an unquoted off/on/yes/no key as a boolean: write \"off\")" if any(
             isinstance(k, bool) for k in entry) else ""

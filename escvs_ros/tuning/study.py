@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """The Optuna study of ``escvs-tune``: problem, objective, storage, worker processes.
 
 The study lives in Optuna storage (a SQLite file by default, any SQLAlchemy RDB URL with
@@ -13,14 +15,21 @@ import json
 import math
 import multiprocessing as mp
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
-from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.errors import ConfigError, EscVsError
 from escvs_ros.offline.sim import Experiment
-from escvs_ros.tuning.objective import ObjectiveSettings, aggregate, experiment_for, is_hopeless, run_metrics, run_score
+from escvs_ros.tuning.objective import (
+    ObjectiveSettings,
+    aggregate,
+    experiment_for,
+    is_hopeless,
+    run_metrics,
+    run_score,
+)
 from escvs_ros.tuning.scenarios import Scenario, ScenarioSpec, build_scenarios
 from escvs_ros.tuning.space import SearchSpace, space_from_description
 
@@ -63,7 +72,7 @@ class Problem:
     controller_base: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def build(cls, settings: TuneSettings) -> "Problem":
+    def build(cls, settings: TuneSettings) -> Problem:
         base = Experiment.from_files(list(settings.configs))
         J0 = float(base.plant().objective())
         scs = build_scenarios(settings.scenarios, base.plant_cls, base.plant_values, J0)
@@ -107,7 +116,7 @@ def make_objective(problem: Problem) -> Callable[[Any], Any]:
     dur = problem.settings.duration_s
     big = 1e12
 
-    def objective(trial: "optuna.Trial"):
+    def objective(trial: optuna.Trial):
         params = problem.space.suggest(trial)
         controller = problem.controller_for(params)
         worst = [0.0]
@@ -239,7 +248,7 @@ def _worker_entry(settings: TuneSettings, n_trials: int, worker_id: int, timeout
 
 
 def split_trials(n: int, jobs: int) -> list[int]:
-    """n trials over jobs workers, as even as possible (sums to n exactly)."""
+    """N trials over jobs workers, as even as possible (sums to n exactly)."""
     return [n // jobs + (1 if i < n % jobs else 0) for i in range(jobs)]
 
 
@@ -265,7 +274,6 @@ def run(settings: TuneSettings, n_trials: int, jobs: int, timeout_s: float | Non
 
     Shows a progress bar (best feasible value, trial rate) on stderr.
     """
-    import optuna
     from tqdm import tqdm
 
     _quiet_optuna()

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Keep numba's on-disk cache honest across modules.
 
 numba invalidates a cached function when *its own* source file changes, but not when a

@@ -1,3 +1,5 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
 """Time conversions shared by the offline simulator and the ROS nodes.
 
 Time on the wire (ROS messages, the lockstep clock) is an integer number of nanoseconds.
