@@ -74,10 +74,10 @@ class Plant:
     NAME: ClassVar[str]
     NODE_NAME: ClassVar[str]
     PLANT_ID: ClassVar[int]
-    STATE_NAMES: ClassVar[tuple[str, ...]]
-    STATE_UNITS: ClassVar[tuple[str, ...]]
+    STATE_NAMES: tuple[str, ...]
+    STATE_UNITS: tuple[str, ...]
     #: Wrench component of each physical input (same order as tau).
-    INPUT_AXES: ClassVar[tuple[str, ...]]
+    INPUT_AXES: tuple[str, ...]
     SCHEMA: ClassVar[Schema]
 
     def __init__(self, values: Mapping[str, Any]) -> None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def quat_error_vec_sq(q_wxyz: Sequence[float], qd_xyzw: Sequence[float]) -> floa
     return e1 * e1 + e2 * e2 + e3 * e3
 
 
-def euler321(q_wxyz: Sequence[float]) -> tuple[float, float, float]:
+def euler321(q_wxyz: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
     """3-2-1 Euler angles ``(psi, theta, phi)`` [rad] of a unit quaternion (scalar first) with
     ``q = q_z(psi) q_y(theta) q_x(phi)`` (body -> world)."""
     w, x, y, z = q_wxyz
@@ -79,7 +80,7 @@ class Term:
     index: int
     target: tuple[float, ...]
 
-    def value(self, data) -> float:
+    def value(self, data: Any) -> float:
         """The term's value on ``data`` (forward kinematics up to date)."""
         if self.kind == "orientation":
             return quat_error_vec_sq(data.xquat[self.index], self.target)
@@ -100,7 +101,7 @@ class Objective:
         # one term of weight 1 (the paper's cases): no multiplication, same rounding as the kernels
         self._single = self.terms[0] if len(self.terms) == 1 and self.terms[0].weight == 1.0 else None
 
-    def __call__(self, data) -> float:
+    def __call__(self, data: Any) -> float:
         if self._single is not None:
             return self._single.value(data)
         return float(sum(t.weight * t.value(data) for t in self.terms))

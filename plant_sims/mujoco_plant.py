@@ -49,7 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -156,9 +156,9 @@ class MujocoPlant(Plant):
     NAME = "mujoco"
     NODE_NAME = NODE_NAME
     PLANT_ID = -1                                     # no compiled kernel: escvs-sim refuses it
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ()
-    STATE_UNITS: ClassVar[tuple[str, ...]] = ()
-    INPUT_AXES: ClassVar[tuple[str, ...]] = ()
+    STATE_NAMES: tuple[str, ...] = ()
+    STATE_UNITS: tuple[str, ...] = ()
+    INPUT_AXES: tuple[str, ...] = ()
     SCHEMA = SCHEMA
     #: The PlantNode subclass that publishes this plant's odometry (plant_sims.nodes.plant_node_class).
     NODE_CLASS = "plant_sims.mujoco_node:MujocoPlantNode"
@@ -332,7 +332,7 @@ class MujocoPlant(Plant):
         d = self.data
         return np.concatenate((d.qpos, d.qvel, d.act))
 
-    def _write_state(self, data, x: np.ndarray) -> None:
+    def _write_state(self, data: Any, x: np.ndarray) -> None:
         m = self.model
         data.qpos[:] = x[:m.nq]
         data.qvel[:] = x[m.nq:m.nq + m.nv]
@@ -364,7 +364,7 @@ class MujocoPlant(Plant):
         self.t_s = 0.0
         self._warn_counts = self._warnings()
 
-    def apply_input(self, tau: Sequence[float]) -> None:
+    def apply_input(self, tau: Sequence[float] | np.ndarray) -> None:
         """Write the physical inputs (``INPUT_AXES`` order) into ctrl or xfrc_applied."""
         d = self.data
         if self.input_mode == "actuators":
@@ -379,7 +379,7 @@ class MujocoPlant(Plant):
             f6[3:6] = R @ f6[3:6]
         d.xfrc_applied[self._body] = f6
 
-    def step(self, tau: Sequence[float], dt_s: float | None = None) -> None:
+    def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
         """One MuJoCo RK4 step of ``dt_s`` with ``tau`` held.
 
         Raises:

@@ -21,9 +21,12 @@ import math
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:                   # matplotlib itself is imported lazily (Agg backend)
+    from matplotlib.axes import Axes
 
 #: Points kept per series after decimation (two per bucket).
 MAX_POINTS = 4000
@@ -123,7 +126,7 @@ CLIP_FACTOR = 1e3
 LOG_CLIP_DECADES_FACTOR = 1e6
 
 
-def _finite_limits(ax, series: Sequence[np.ndarray], *, log: bool = False) -> None:
+def _finite_limits(ax: Axes, series: Sequence[np.ndarray], *, log: bool = False) -> None:
     """Set y limits from finite data only; clip astronomically large (divergent) excursions."""
     lims = _limits(series, log=log)
     if lims is None:
@@ -171,7 +174,7 @@ class _Panel:
         self.refs, self.kind, self.custom = tuple(refs), kind, custom
 
 
-def _draw_series(ax, cols: Mapping[str, np.ndarray], panel: _Panel, averaged: Mapping[str, np.ndarray] | None,
+def _draw_series(ax: Axes, cols: Mapping[str, np.ndarray], panel: _Panel, averaged: Mapping[str, np.ndarray] | None,
                  t_fail: float | None) -> None:
     t = cols["t"]
     drawn = []
@@ -214,7 +217,7 @@ def _draw_series(ax, cols: Mapping[str, np.ndarray], panel: _Panel, averaged: Ma
         ax.legend(fontsize=7, loc="best", framealpha=0.8)
 
 
-def _draw_path(ax, cols: Mapping[str, np.ndarray], target: Sequence[float] | None,
+def _draw_path(ax: Axes, cols: Mapping[str, np.ndarray], target: Sequence[float] | None,
                averaged: Mapping[str, np.ndarray] | None) -> None:
     x, y = np.asarray(cols["x"], dtype=np.float64), np.asarray(cols["y"], dtype=np.float64)
     ok = np.isfinite(x) & np.isfinite(y)
@@ -232,7 +235,7 @@ def _draw_path(ax, cols: Mapping[str, np.ndarray], target: Sequence[float] | Non
         ax.plot(target[0], target[1], "*", color="red", ms=12, label="source (target)")
     xl = _limits([x[ok]])
     yl = _limits([y[ok]])
-    if (xl and xl[2]) or (yl and yl[2]):
+    if xl is not None and yl is not None and (xl[2] or yl[2]):
         # divergent path: show the part near the start and the target, say what was cut
         ax.set_xlim(xl[0], xl[1])
         ax.set_ylim(yl[0], yl[1])
@@ -386,6 +389,7 @@ def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
         jm = cols.get("J_measured")
         show_meas = jm is not None and np.size(jm) == J.size and not np.array_equal(
             np.asarray(jm), J, equal_nan=True)
+        jm = np.asarray(jm if jm is not None else J, dtype=np.float64)
         for ax, log in ((a_lin, False), (a_log, True)):
             drawn = []
             if show_meas:

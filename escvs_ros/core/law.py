@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -371,7 +372,7 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
     return flags
 
 
-def _vector(name: str, value, n: int | None = None) -> np.ndarray:
+def _vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
     if arr.size == 0:
         raise ConfigError(f"{name} must not be empty", parameter=name)
@@ -476,9 +477,9 @@ class EscVsParams:
         object.__setattr__(self, "hold_s", hs)
         if abs(float(self.uhat0)) > ul:
             raise ConfigError(f"uhat0 = {self.uhat0!r} exceeds uhat_limit = {ul!r}", parameter="uhat0")
-        for name, v in (("C", c), ("A", a), ("scale", scale), ("command_limit", lim)):
-            v.setflags(write=False)
-            object.__setattr__(self, name, v)
+        for name, arr in (("C", c), ("A", a), ("scale", scale), ("command_limit", lim)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
         object.__setattr__(self, "k", float(self.k))
         object.__setattr__(self, "omega", float(self.omega))
         object.__setattr__(self, "e", e)

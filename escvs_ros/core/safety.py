@@ -297,11 +297,11 @@ def safe_output(action: str, params: EscVsParams, uhat: float, u_out: np.ndarray
                           parameter="timeout_action")
     with np.errstate(over="ignore", invalid="ignore"):
         u = params.C * float(uhat)
-        c = params.scale * u
+        c = np.asarray(params.scale) * u
     bad = ~(np.isfinite(u) & np.isfinite(c))
     u[bad] = 0.0
     c[bad] = 0.0
-    lim = params.command_limit
+    lim = np.asarray(params.command_limit)
     sat = bool(np.any(np.abs(c) > lim))
     u_out[:] = u
     cmd_out[:] = np.clip(c, -lim, lim)

@@ -185,8 +185,8 @@ def effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     sa = np.zeros(len(idx))
     for j, i in enumerate(idx):
         if i >= 0:
-            sc[j] = cfg.law.scale[i] * cfg.law.C[i]
-            sa[j] = cfg.law.scale[i] * cfg.law.A[i]
+            sc[j] = np.asarray(cfg.law.scale)[i] * cfg.law.C[i]
+            sa[j] = np.asarray(cfg.law.scale)[i] * cfg.law.A[i]
     return G @ sc, G @ sa
 
 
@@ -198,7 +198,7 @@ def _effective_bias(exp: Experiment) -> np.ndarray:
     sb = np.zeros(len(exp.input_map))
     for j, i in enumerate(exp.input_map):
         if i >= 0:
-            sb[j] = cfg.law.scale[i] * cfg.law.bias[i]
+            sb[j] = np.asarray(cfg.law.scale)[i] * np.asarray(cfg.law.bias)[i]
     return G @ sb
 
 

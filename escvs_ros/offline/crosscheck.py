@@ -18,7 +18,7 @@ errors; the test allows twice that, plus a rounding floor.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,7 +72,8 @@ def torque_sequence(config: str, duration_s: float, plant: Mapping[str, Any] | N
     return tau, exp.dt_s
 
 
-def run_open_loop(plant: Plant, tau: np.ndarray, dt_s: float, sub: int, to_ps=None) -> np.ndarray:
+def run_open_loop(plant: Plant, tau: np.ndarray, dt_s: float, sub: int,
+                  to_ps: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """States at the start of every held interval and at the end ([n+1, nx], plant_sims layout)."""
     h = dt_s / sub
     out = []

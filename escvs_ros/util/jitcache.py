@@ -21,6 +21,8 @@ def source_hash(*modules: ModuleType) -> str:
     """SHA-256 over the source files of ``modules``."""
     h = hashlib.sha256()
     for m in modules:
+        if m.__file__ is None:
+            raise ValueError(f"module {m.__name__} has no source file")
         h.update(Path(m.__file__).read_bytes())
     return h.hexdigest()
 
