@@ -23,9 +23,10 @@ from __future__ import annotations
 import mmap
 import sqlite3
 import struct
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -88,10 +89,12 @@ class BagReader:
 
     @property
     def duration_ns(self) -> int:
+        """Bag duration from metadata.yaml [ns] (0 when absent)."""
         return int((self.meta.get("duration") or {}).get("nanoseconds", 0))
 
     @property
     def message_count(self) -> int:
+        """Message count from metadata.yaml (0 when absent)."""
         return int(self.meta.get("message_count", 0))
 
     # ------------------------------------------------------------------ segments
@@ -158,7 +161,8 @@ def _mcap_segments(path: Path, want: set[str], out: dict[str, list[Segment]]) ->
                             continue
                         log_ns = idx[:, 0].astype(np.int64)
                         rec = idx[:, 1].astype(np.int64)
-                        rec_len = np.ascontiguousarray(_gather(cbuf, rec + 1, 8)).view("<u8")[:, 0].astype(np.int64)
+                        rec_len = (np.ascontiguousarray(_gather(cbuf, rec + 1, 8)).view("<u8")[:, 0]
+                                   .astype(np.int64))
                         seg = Segment(log_ns, cbuf, rec + 31, rec_len - 22)
                         out[chans[cid]].append(seg)
                 # keep the mapping alive as long as the arrays reference it
@@ -209,9 +213,9 @@ def _anyreader_segments(path: Path, want: set[str], out: dict[str, list[Segment]
     acc: dict[str, tuple[list, list]] = {t: ([], []) for t in want}
     with AnyReader([path], default_typestore=typestore()) as reader:
         conns = [c for c in reader.connections if c.topic in want]
-        for c, t, raw in reader.messages(connections=conns):
+        for c, t_ns, raw in reader.messages(connections=conns):
             a = acc[c.topic]
-            a[0].append(t)
+            a[0].append(t_ns)
             a[1].append(raw)
     for t, (ts, raws) in acc.items():
         out[t] = [Segment.from_list(ts, raws)] if ts else []
@@ -229,13 +233,16 @@ class TopicData:
 
     @property
     def n(self) -> int:
+        """Number of messages."""
         return int(self.log_ns.size)
 
     @property
     def stamp_ns(self) -> np.ndarray | None:
+        """Header stamps [int ns], None for a topic without header."""
         return self.cols.get("header.stamp")
 
     def joint_names(self, fld: str = "position") -> list[str]:
+        """Joint names of a JointState topic (from the ``<fld>.<name>`` columns)."""
         p = fld + "."
         return [k[len(p):] for k in self.cols if k.startswith(p)]
 

@@ -17,12 +17,15 @@ Column names are the dotted field paths (``data``, ``header.stamp`` [int ns], ``
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 WRENCH_AXES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
+
+
 def _typestore():
     from rosbags.typesys import Stores, get_typestore
 
@@ -39,6 +42,7 @@ def typestore():
         _TS = _typestore()
     return _TS
 
+
 @dataclass
 class Segment:
     """Raw messages of one topic from one chunk/file: CDR bytes at ``buf[starts[i]:starts[i]+lengths[i]]``."""
@@ -50,20 +54,24 @@ class Segment:
 
     @property
     def n(self) -> int:
+        """Number of messages."""
         return int(self.log_ns.size)
 
     def raw(self, i: int) -> bytes:
+        """CDR bytes of message ``i``."""
         s = int(self.starts[i])
         return bytes(self.buf[s:s + int(self.lengths[i])])
 
     @classmethod
-    def from_list(cls, log_ns: Sequence[int], raws: Sequence[bytes]) -> "Segment":
+    def from_list(cls, log_ns: Sequence[int] | np.ndarray, raws: Sequence[bytes]) -> Segment:
+        """Segment of the messages ``raws`` (CDR bytes) logged at ``log_ns`` [ns]."""
         lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
         starts = np.zeros(len(raws), dtype=np.int64)
         if len(raws) > 1:
             np.cumsum(lengths[:-1], out=starts[1:])
         buf = np.frombuffer(b"".join(raws), dtype=np.uint8)
         return cls(np.asarray(log_ns, dtype=np.int64), buf, starts, lengths)
+
 
 # ============================================================================= CDR decoding
 _AR = np.arange(8 * 128, dtype=np.int64)
@@ -95,23 +103,23 @@ def _gather(buf: np.ndarray, pos: np.ndarray, nbytes: int) -> np.ndarray:
     return out
 
 
-def _u32(buf, pos):
+def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(_gather(buf, pos, 4)).view("<u4")[:, 0].astype(np.int64)
 
 
-def _i32(buf, pos):
+def _i32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(_gather(buf, pos, 4)).view("<i4")[:, 0].astype(np.int64)
 
 
-def _f64(buf, pos, count: int) -> np.ndarray:
+def _f64(buf: np.ndarray, pos: np.ndarray, count: int) -> np.ndarray:
     return np.ascontiguousarray(_gather(buf, pos, 8 * count)).view("<f8")
 
 
-def _align(rel, a: int):
+def _align(rel: Any, a: int) -> Any:
     return (rel + (a - 1)) // a * a
 
 
-class _Irregular(Exception):
+class _IrregularError(Exception):
     """The fast decoder cannot handle these bytes: use the generic path."""
 
 
@@ -119,10 +127,10 @@ def _check_le(seg: Segment, min_len: int) -> None:
     if seg.n == 0:
         return
     if np.any(seg.lengths < min_len):
-        raise _Irregular("short message")
+        raise _IrregularError("short message")
     enc = _gather(seg.buf, seg.starts, 2)
     if np.any(enc[:, 0] != 0) or np.any(enc[:, 1] != 1):
-        raise _Irregular("not little-endian plain CDR")
+        raise _IrregularError("not little-endian plain CDR")
 
 
 def _header(seg: Segment) -> tuple[np.ndarray, np.ndarray]:
@@ -133,7 +141,7 @@ def _header(seg: Segment) -> tuple[np.ndarray, np.ndarray]:
     flen = _u32(seg.buf, base + 8)
     rel = 12 + flen
     if np.any(rel > seg.lengths - 4):
-        raise _Irregular("bad frame_id length")
+        raise _IrregularError("bad frame_id length")
     return sec * 1_000_000_000 + nsec, rel
 
 
@@ -148,7 +156,8 @@ def _dec_clock(seg: Segment) -> dict[str, np.ndarray]:
     return {"clock": _i32(seg.buf, base) * 1_000_000_000 + _u32(seg.buf, base + 4)}
 
 
-def _stamped_doubles(seg: Segment, names: Sequence[str], *, extra_string: bool = False) -> dict[str, np.ndarray]:
+def _stamped_doubles(seg: Segment, names: Sequence[str], *,
+                     extra_string: bool = False) -> dict[str, np.ndarray]:
     _check_le(seg, 16)
     stamp, rel = _header(seg)
     if extra_string:                           # e.g. Odometry.child_frame_id
@@ -157,7 +166,7 @@ def _stamped_doubles(seg: Segment, names: Sequence[str], *, extra_string: bool =
         rel = rel + 4 + slen
     rel = _align(rel, 8)
     if np.any(seg.starts + 4 + rel + 8 * len(names) > seg.starts + seg.lengths):
-        raise _Irregular("message too short")
+        raise _IrregularError("message too short")
     vals = _f64(seg.buf, seg.starts + 4 + rel, len(names))
     cols = {"header.stamp": stamp}
     for i, n in enumerate(names):
@@ -243,7 +252,7 @@ def _dec_joint_state(seg: Segment) -> tuple[dict[str, np.ndarray], np.ndarray]:
             # same frame_id, names and array counts as the first row of the group?
             region = _gather(seg.buf, base + 8, names_end - 8)
             same = np.all(region == region[0], axis=1)
-            for fld, (cpos, off, cnt) in arrays.items():
+            for cpos, _off, cnt in arrays.values():
                 same &= _u32(seg.buf, base + cpos) == cnt
             good = rows[same]
             gbase = seg.starts[good] + 4
@@ -341,6 +350,6 @@ def decode_segment(seg: Segment, msgtype: str) -> dict[str, np.ndarray]:
                         cols[k] = np.full(seg.n, np.nan) if v.dtype.kind == "f" else np.zeros(seg.n, v.dtype)
                     cols[k][todo] = v[todo]
             return cols
-    except _Irregular:
+    except _IrregularError:
         pass
     return _generic(seg, msgtype)

@@ -25,6 +25,8 @@ from escvs_ros.schemas.recorder import CUSTOM_DATA_RUN
 # ============================================================================= repair
 @dataclass
 class RepairReport:
+    """Outcome of :func:`repair_bag`: path, status, messages kept (total, per topic), span [ns], notes."""
+
     path: Path
     status: str                 # "complete" | "repaired"
     messages: int
@@ -228,9 +230,9 @@ def repair_bag(path: str | Path, *, keep_damaged: bool = True) -> RepairReport:
             wconn[key] = c
             counts[key[0]] = 0
         for key, t, d in messages:
-            c = wconn.get(key)
-            if c is not None:
-                writer.write(c, t, d)
+            wc = wconn.get(key)
+            if wc is not None:
+                writer.write(wc, t, d)
                 counts[key[0]] += 1
         writer.close()
     except BaseException:
