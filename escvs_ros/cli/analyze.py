@@ -5,7 +5,7 @@
 
 A BAG is a bag directory (metadata.yaml + .mcap/.db3), or a directory holding bag directories
 (e.g. the ``--record DIR`` of escvs-run): every bag below it is analysed. Bags written by the
-``recorder`` node and by ``ros2 bag record`` are both read (:mod:`escvs_ros.analysis.bag_analysis`).
+``recorder`` node and by ``ros2 bag record`` are both read (:mod:`escvs_ros.analysis.bags`).
 
 Per bag, into ``DIR/<bag name>/``:
 
@@ -14,7 +14,7 @@ Per bag, into ``DIR/<bag name>/``:
   plant state), plus ``controller`` (rate, period and jitter p50/p99 from the command stamps,
   flag counters), ``controller_rate_hz``, ``J_rate_hz``, ``measured_delay_s``,
   ``measured_noise_std``, ``missing_samples`` (per topic), ``recorder_lost`` and ``bag`` (files,
-  topics, roles, run description) -- see :mod:`escvs_ros.analysis.bag_analysis`;
+  topics, roles, run description) -- see :mod:`escvs_ros.analysis.bag_metrics`;
 * ``<system>_panels.png`` and ``<system>_J.png`` (:func:`escvs_ros.analysis.plotting.plot_run`; J also on
   a log axis), with the averaged-system prediction overlaid when the run's config is known
   (``escvs_run.json`` in the bag, written by the recorder from escvs-run's description);
@@ -26,7 +26,7 @@ Into ``DIR/``: ``summary.json`` and ``summary.md`` (one row per bag) and, with s
 them (delay, noise, gains, seed ...).
 
 ``--repair``: first make each bag readable after its recorder was killed (rebuilds the bag from
-the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.analysis.bag_analysis.repair_bag`);
+the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.analysis.repair.repair_bag`);
 without ``--out`` nothing else is done.
 
 Exit codes: 0 done; 2 usage error or a bag that cannot be read (one line on stderr per bag);
@@ -183,7 +183,7 @@ def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMM
 
 def write_csv_tables(run, out: Path) -> list[Path]:
     """Every topic of the bag as a flat CSV (decodes the topics not read for the metrics)."""
-    from escvs_ros.analysis.bag_analysis import read_topics, topic_table
+    from escvs_ros.analysis.bags import read_topics, topic_table
     from escvs_ros.analysis.results import write_timeseries_csv
 
     out.mkdir(parents=True, exist_ok=True)
@@ -204,7 +204,7 @@ def write_csv_tables(run, out: Path) -> list[Path]:
 
 def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool,
                 progress) -> tuple[dict[str, Any], Any]:
-    from escvs_ros.analysis.bag_analysis import analyze_bag, averaged_prediction
+    from escvs_ros.analysis.bag_metrics import analyze_bag, averaged_prediction
     from escvs_ros.analysis.results import write_metrics_json
 
     t0 = time.perf_counter()
@@ -245,7 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
 
-    from escvs_ros.analysis.bag_analysis import BagError, repair_bag
+    from escvs_ros.analysis.bags import BagError
+    from escvs_ros.analysis.repair import repair_bag
 
     def progress(msg: str) -> None:
         if not args.quiet:

@@ -6,7 +6,7 @@
 
 Each case is one ``escvs-run CONFIG --record ...`` subprocess (lockstep, deterministic), with its
 own ``ROS_DOMAIN_ID`` (``--domain-base`` + worker slot; at most ``--jobs`` cases run at the same
-time), then its bag is analysed with :func:`escvs_ros.analysis.bag_analysis.analyze_bag`. Layout::
+time), then its bag is analysed with :func:`escvs_ros.analysis.bag_metrics.analyze_bag`. Layout::
 
     DIR/cases/<case>/bags/<bag>/        the recorded bag (MCAP)
     DIR/cases/<case>/run/               escvs-run's metrics.json, params.yaml, logs/
@@ -120,7 +120,7 @@ def case_complete(case_dir: Path) -> bool:
     if bag is None:
         return False
     try:
-        from escvs_ros.analysis.bag_analysis import BagReader
+        from escvs_ros.analysis.bags import BagReader
 
         BagReader(bag)
         json.loads(done.read_text())
@@ -182,7 +182,7 @@ class Progress:
 
 def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dict[str, Any]:
     """One recorded escvs-run subprocess + the analysis of its bag; returns the case record."""
-    from escvs_ros.analysis.bag_analysis import analyze_bag, averaged_prediction
+    from escvs_ros.analysis.bag_metrics import analyze_bag, averaged_prediction
     from escvs_ros.analysis.results import write_metrics_json
 
     if case_dir.exists():
@@ -318,7 +318,7 @@ def case_J(case_dir: Path, bag: Path):
     """(t, J) of a case: analysis/J.npz, else read from the bag."""
     import numpy as np
 
-    from escvs_ros.analysis.bag_analysis import clean_j
+    from escvs_ros.analysis.runs import clean_j
 
     f = case_dir / "analysis" / "J.npz"
     if f.exists():
