@@ -1,0 +1,244 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""escvs-run, the run plan: which nodes start, their merged params file, remaps, namespace.
+
+Also the constants the other ``run_*`` modules share (tool name, exit codes, node names).
+Nothing here touches ROS; :func:`make_plan` is used by the tests and the launch checks too.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+PROG = "escvs-run"
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_CONFIG = 2
+EXIT_PLANT = 3
+
+#: Exit code of a plant node stopped by a PlantError (plant_sims.nodes.EXIT_PLANT_ERROR).
+PLANT_ERROR_CODE = 3
+
+CONTROLLER = "escvs_controller"
+DELAY = "delay_injector"
+NOISE = "noise_injector"
+RECORDER = "recorder"
+RECORDER_MODULE = "escvs_ros.nodes.recorder"
+
+#: Console-script executable and module of each node (launch files use the executables).
+EXECUTABLES = {
+    "satellite_sim": "satellite_sim", "quadcopter_sim": "quadcopter_sim", "unicycle_sim": "unicycle_sim",
+    "mujoco_sim": "mujoco_sim",
+    CONTROLLER: "controller", DELAY: "delay_injector", NOISE: "noise_injector", RECORDER: "recorder",
+}
+MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.delay_injector",
+           NOISE: "escvs_ros.nodes.noise_injector", RECORDER: RECORDER_MODULE}
+PLANT_MODULE = "plant_sims.nodes"
+
+#: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
+#: (one DDS sample per batch instead of one per step: each sample costs ~0.1 ms of CPU here).
+PLANT_STATE_BATCH = 200
+#: Lockstep recording: the plant never runs more than this many steps ahead of what the recorder
+#: holds (plant ``record_window``; below the 1000-sample writer histories, docs/LOCKSTEP.md).
+RECORD_WINDOW = 500
+#: Lockstep recording: the recorder's acknowledgements (recorder ``ack_topic``, plant
+#: ``record_ack_topic``), relative to the run's namespace.
+RECORD_ACK_TOPIC = "recorder/acked"
+#: Telemetry topics join the acknowledged set only when published at least this often [steps].
+ACK_TELEMETRY_MAX_EVERY = 50
+
+
+def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: int) -> list[str]:
+    """Topics of a lockstep run published (about) once per step: what the recorder acknowledges."""
+    topics = ["/clock", "J", "command", f"{CONTROLLER}/state", f"{plant_cls.NODE_NAME}/state"]
+    if delay or noise:
+        topics.append("J_true")
+    if delay and noise:
+        topics.append("J_delayed")
+    if 0 < telemetry_every <= ACK_TELEMETRY_MAX_EVERY:
+        topics.append("odom")
+        if plant_cls.NAME == "quadcopter":
+            topics.append("euler")
+        elif plant_cls.NAME == "satellite":
+            topics.append("wheel_speeds")
+    return topics
+
+def chain_remaps(delay: bool, noise: bool) -> dict[str, list[tuple[str, str]]]:
+    """Remaps per node for a chain with/without the delay and noise injectors.
+
+    Topic defaults: plant ``J_true``; delay ``J_true -> J_delayed``; noise ``J_delayed -> J``;
+    controller ``J``. The plant key is ``"plant"``.
+    """
+    if delay and noise:
+        return {"plant": [], DELAY: [], NOISE: []}
+    if delay:
+        return {"plant": [], DELAY: [("J_delayed", "J")]}
+    if noise:
+        return {"plant": [], NOISE: [("J_delayed", "J_true")]}
+    return {"plant": [("J_true", "J")]}
+
+
+# ------------------------------------------------------------------------------------- plan
+@dataclass
+class NodeSpec:
+    """One node of the run."""
+
+    name: str                                  # node name (section of the params file)
+    module: str                                # python -m <module>
+    pre_args: list[str] = field(default_factory=list)   # arguments before --ros-args
+    remaps: list[tuple[str, str]] = field(default_factory=list)
+    params: list[str] = field(default_factory=list)     # '-p' items (from --set)
+    sim_time: bool = False
+    role: str = ""                             # plant / controller / delay / noise / recorder
+
+    @property
+    def executable(self) -> str:
+        """Console-script name of this node (what the launch files start)."""
+        return EXECUTABLES[self.name]
+
+    def ros_args(self, params_file: Path, namespace: str) -> list[str]:
+        """``--ros-args ...`` of this node."""
+        a = ["--ros-args", "--params-file", str(params_file)]
+        if namespace:
+            a += ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
+        for src, dst in self.remaps:
+            a += ["-r", f"{src}:={dst}"]
+        for p in self.params:
+            a += ["-p", p]
+        return a
+
+    def command(self, params_file: Path, namespace: str) -> list[str]:
+        """Command line of this node's process."""
+        return [sys.executable, "-m", self.module, *self.pre_args, *self.ros_args(params_file, namespace)]
+
+
+@dataclass
+class RunPlan:
+    """Everything escvs-run starts: merged params and node specs in start order."""
+
+    experiment: Any
+    lockstep: bool
+    params: dict[str, dict[str, Any]]
+    nodes: list[NodeSpec]
+    plant: NodeSpec
+    namespace: str
+
+    @property
+    def params_yaml(self) -> str:
+        """The merged params file (one ``ros__parameters`` section per node, namespaced)."""
+        import yaml
+
+        # a plain '<node>' key only matches a node in the root namespace
+        ns = self.namespace
+        doc = {(f"{ns}/{name}" if ns else name): {"ros__parameters": vals}
+               for name, vals in self.params.items()}
+        return yaml.safe_dump(doc, default_flow_style=None, sort_keys=False)
+
+
+def _parse_sets(items: Sequence[str]) -> dict[str, list[str]]:
+    from escvs_ros.errors import ConfigError
+
+    out: dict[str, list[str]] = {}
+    for it in items:
+        if "=" not in it or "." not in it.split("=", 1)[0]:
+            raise ConfigError(f"--set {it!r}: expected NODE.PARAM=VALUE "
+                              "(e.g. quadcopter_sim.telemetry_every=10)")
+        key, value = it.split("=", 1)
+        node, param = key.split(".", 1)
+        out.setdefault(node, []).append(f"{param}:={value}")
+    return out
+
+
+def _run_info(exp, lockstep: bool, namespace: str, sets: Sequence[str]) -> str:
+    """JSON description of the run for the recorder's sidecar (escvs_run.json in the bag):
+    ``Experiment.from_files(config_files, **overrides)`` rebuilds this experiment."""
+    nz = exp.noise
+    return json.dumps({
+        "tool": PROG, "system": exp.system, "mode": "lockstep" if lockstep else "realtime",
+        "config_files": [str(Path(p).resolve()) for p in exp.source],
+        "overrides": {"duration_s": float(exp.duration_s), "dt_s": float(exp.dt_s),
+                      "delay_s": float(exp.delay_s), "noise_std": float(nz["std"]),
+                      "noise_distribution": nz["distribution"], "seed": int(nz["seed"])},
+        "namespace": namespace, "sets": list(sets),
+    }, sort_keys=True)
+
+
+def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, namespace: str = "",
+              full_chain: bool = False, sets: Sequence[str] = (), probe: bool = True,
+              probe_state_topic: bool = True) -> RunPlan:
+    """Merged params and node specs of a run (also used by the tests and launch checks)."""
+    from escvs_ros.errors import ConfigError
+
+    pcls = exp.plant_cls
+    plant_name = pcls.NODE_NAME
+    use_delay = full_chain or exp.delay_s > 0.0
+    use_noise = full_chain or exp.noise["std"] > 0.0
+    remaps = chain_remaps(use_delay, use_noise)
+    set_map = _parse_sets(sets)
+    known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER}
+    for n in set_map:
+        if n not in known:
+            raise ConfigError(f"--set: unknown node {n!r} (nodes: {', '.join(sorted(known))})")
+
+    params: dict[str, dict[str, Any]] = {}
+    nodes: list[NodeSpec] = []
+    n_clock = 1 if probe else 0          # the probe subscribes /clock once it is ready
+    if record_dir is not None:
+        from escvs_ros.schemas.recorder import new_bag_path
+
+        params[RECORDER] = {"output_dir": str(record_dir), "use_sim_time": bool(lockstep),
+                            "bag_name": new_bag_path(record_dir).name,
+                            "run_info": _run_info(exp, lockstep, namespace, sets)}
+        nodes.append(NodeSpec(RECORDER, MODULES[RECORDER], sim_time=lockstep, role="recorder"))
+        n_clock += 1 if lockstep else 0
+    sim = {"use_sim_time": True} if lockstep else {}
+    if use_delay:
+        params[DELAY] = {**exp.delay_values, "delay_s": float(exp.delay_s), **sim}
+        nodes.append(NodeSpec(DELAY, MODULES[DELAY], remaps=remaps[DELAY], sim_time=lockstep, role="delay"))
+    if use_noise:
+        nz = exp.noise
+        params[NOISE] = {**exp.noise_values, "std": float(nz["std"]), "distribution": nz["distribution"],
+                         "seed": int(nz["seed"]), **sim}
+        nodes.append(NodeSpec(NOISE, MODULES[NOISE], remaps=remaps[NOISE], sim_time=lockstep, role="noise"))
+    ctrl = dict(exp.controller_values)
+    if lockstep:
+        ctrl.update(trigger="measurement", use_sim_time=True)
+        if probe and probe_state_topic:
+            # the probe reads the controller's states in batches too (one sample per batch)
+            ctrl["state_batch"] = PLANT_STATE_BATCH
+    params[CONTROLLER] = ctrl
+    nodes.append(NodeSpec(CONTROLLER, MODULES[CONTROLLER], sim_time=lockstep, role="controller"))
+    n_clock += sum(1 for n in nodes if n.sim_time and n.role != "recorder")
+
+    pv = dict(exp.plant_values)
+    pv.update(mode="lockstep" if lockstep else "realtime",
+              duration_s=float(exp.duration_s) if lockstep else 0.0)
+    if lockstep:
+        # J output readers: the head of the measurement chain, plus the recorder if any
+        n_j = 1 + sum(1 for n in nodes if n.role == "recorder")
+        pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
+                  start_state_subscribers=1 if probe and probe_state_topic else 0,
+                  state_batch=PLANT_STATE_BATCH if probe and probe_state_topic else 0)
+    if lockstep and record_dir is not None:
+        # lossless recording by construction: the recorder acknowledges the steps it holds, the
+        # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
+        tel = int(pv.get("telemetry_every", 1))
+        if any(x.startswith("telemetry_every:=") for x in set_map.get(plant_name, [])):
+            tel = 0                                  # set on the command line: not acknowledged
+        pv.update(record_window=RECORD_WINDOW, record_ack_topic=RECORD_ACK_TOPIC)
+        params[RECORDER].update(ack_topic=RECORD_ACK_TOPIC,
+                                ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
+    pv.pop("use_sim_time", None)
+    params[plant_name] = pv
+    plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME], remaps=remaps["plant"], role="plant")
+    nodes.append(plant)
+    for spec in nodes:
+        spec.params = set_map.get(spec.name, [])
+    return RunPlan(experiment=exp, lockstep=lockstep, params=params, nodes=nodes, plant=plant,
+                   namespace=("/" + namespace.strip("/")) if namespace.strip("/") else "")
