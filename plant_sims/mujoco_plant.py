@@ -159,7 +159,7 @@ class MujocoPlant(Plant):
     INPUT_AXES: ClassVar[tuple[str, ...]] = ()
     SCHEMA = SCHEMA
     #: The PlantNode subclass that publishes this plant's odometry (plant_sims.nodes.plant_node_class).
-    NODE_CLASS = "plant_sims.mujoco_node:MujocoPlantNode"
+    NODE_CLASS = "plant_sims.nodes.mujoco:MujocoPlantNode"
 
     def __init__(self, values: Mapping[str, Any]) -> None:
         import mujoco

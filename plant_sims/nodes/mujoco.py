@@ -1,4 +1,6 @@
-"""The ``mujoco_sim`` node: :class:`plant_sims.nodes.PlantNode` driving a
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The ``mujoco_sim`` node: :class:`plant_sims.nodes.node.PlantNode` driving a
 :class:`~plant_sims.mujoco_plant.MujocoPlant`.
 
 Everything but the odometry is the generic plant node (lockstep protocol owning ``/clock``,
@@ -24,8 +26,7 @@ from nav_msgs.msg import Odometry
 
 from escvs_ros.errors import ConfigError
 from escvs_ros.ros.qos import TELEMETRY_QOS
-
-from plant_sims.nodes import PlantNode
+from plant_sims.nodes.node import PlantNode
 
 
 class MujocoPlantNode(PlantNode):
@@ -123,4 +124,5 @@ class MujocoPlantNode(PlantNode):
 def describe(node: Any) -> str:  # pragma: no cover - debugging aid
     """One line: model, inputs, objective."""
     p = node.plant
-    return f"{p.model_path.name}: inputs {list(p.input_names)}, objective {[t.kind for t in p.objective_fn.terms]}"
+    kinds = [t.kind for t in p.objective_fn.terms]
+    return f"{p.model_path.name}: inputs {list(p.input_names)}, objective {kinds}"

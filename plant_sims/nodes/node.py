@@ -1,0 +1,261 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The generic plant node :class:`PlantNode`, its parameters and the process entry points.
+
+:class:`PlantNode` is parameterised by a plant class of :mod:`plant_sims`; it composes the
+outputs (:mod:`plant_sims.nodes.telemetry`), the lockstep handshake
+(:mod:`plant_sims.nodes.lockstep`) and the realtime mode (:mod:`plant_sims.nodes.realtime`).
+Its parameters are the plant's :attr:`~plant_sims.base.Plant.SCHEMA` (physical values and
+:data:`~plant_sims.base.COMMON_SPECS`) plus the node-only :data:`NODE_SPECS` below, declared
+with :func:`escvs_ros.ros.node_params.declare_schema`.
+
+Errors
+    A :class:`~escvs_ros.errors.PlantError` (e.g. the quadcopter reaching theta = +-90 deg) logs
+    one error line and the process exits with :data:`EXIT_PLANT_ERROR` (3). Configuration errors
+    exit 2 (``error: ...`` on stderr, see :mod:`escvs_ros.ros.spin`).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock_type import ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from escvs_ros.errors import ConfigError, PlantError
+from escvs_ros.ros.node_params import declare_schema
+from escvs_ros.ros.spin import run_node
+from escvs_ros.ros.wrench import AxisReader
+from escvs_ros.schemas.params import ParamSpec, Schema
+from escvs_ros.util.timeconv import ns_to_s, s_to_ns
+from plant_sims import PLANTS, Plant, Quadcopter, Satellite, Unicycle
+from plant_sims.nodes.cdr import CommandCdr
+from plant_sims.nodes.lockstep import CLOCK_PUB_QOS, LockstepMixin
+from plant_sims.nodes.realtime import RealtimeMixin
+from plant_sims.nodes.telemetry import TelemetryMixin
+
+#: Exit code of a plant node stopped by a PlantError (singularity, non-finite state).
+EXIT_PLANT_ERROR = 3
+
+#: Node-only parameters (not part of the plant model; the offline simulator ignores them).
+NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("frame_id", "string", "world", "parent frame of odom (and of euler)"),
+    ParamSpec("child_frame_id", "string", "base_link", "body frame: odom child_frame_id"),
+    ParamSpec("telemetry_every", "integer", 1,
+              "publish odom / euler / wheel_speeds every N steps (0 = never); J and ~/state are "
+              "published every step", min=0),
+    ParamSpec("state_batch", "integer", 0,
+              "also publish the states in batches of N steps on ~/state_batch "
+              "(std_msgs/Float64MultiArray, one row [sec, nanosec, J, state...] per step, each step "
+              "once); 0 = off. A lossless low-rate feed for recorders and probes", min=0, max=100000),
+    ParamSpec("start_clock_subscribers", "integer", 0,
+              "lockstep: hold step 0 until /clock has this many matched subscriptions", min=0),
+    ParamSpec("start_state_subscribers", "integer", 0,
+              "lockstep: hold step 0 until ~/state and ~/state_batch together have this many "
+              "matched subscriptions", min=0),
+    ParamSpec("start_j_subscribers", "integer", 0,
+              "lockstep: hold step 0 until the J output has this many matched subscriptions "
+              "(discovery is asymmetric: a reader seen on /clock may not yet be matched on J, and "
+              "J samples published before the match are lost to it)", min=0),
+    ParamSpec("record_window", "integer", 0,
+              "lockstep: never run more than this many steps ahead of the last step the recorder "
+              "reports (record_ack_topic) to hold completely; 0 = off. Must stay below the writer "
+              "histories of the recorded topics (1000 samples), so nothing can be lost "
+              "(docs/LOCKSTEP.md, recording)", min=0, max=900),
+    ParamSpec("record_ack_topic", "string", "recorder/acked",
+              "lockstep with record_window > 0: rosgraph_msgs/Clock, the sim time of the last step "
+              "the recorder holds completely"),
+    ParamSpec("start_settle_s", "double", 0.2,
+              "lockstep: extra wait at step 0 once everything matched, and the silence required "
+              "before the first step [s]", min=0.0, max=60.0),
+)
+
+
+def node_schema(plant_cls: type[Plant]) -> Schema:
+    """The parameters of a plant node: the plant's schema plus :data:`NODE_SPECS`."""
+    return Schema(node=plant_cls.NODE_NAME, specs=(*plant_cls.SCHEMA.specs, *NODE_SPECS))
+
+
+def dt_ns_of(dt_s: float) -> int:
+    """The step in integer ns (ConfigError unless dt is a whole number of ns)."""
+    ns = s_to_ns(dt_s)
+    if ns <= 0 or abs(ns - dt_s * 1e9) > 1e-3:
+        raise ConfigError(f"dt = {dt_s!r} s is not a whole number of nanoseconds", parameter="dt")
+    return ns
+
+
+class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
+    """Plant simulator node for one plant class (see :mod:`plant_sims.nodes`)."""
+
+    def __init__(self, plant_cls: type[Plant], node_name: str | None = None, **kwargs: Any) -> None:
+        super().__init__(node_name or plant_cls.NODE_NAME, **kwargs)
+        self.plant_cls = plant_cls
+        #: Exit code requested by the node (None: none; set when it stops by itself).
+        self.exit_code: int | None = None
+        self.finished = False
+        #: Text of the PlantError that stopped the node (None otherwise).
+        self.error_message: str | None = None
+        #: Shut the rclpy context down when done (run_node then returns); escvs-run's
+        #: single-process mode clears it and ends the run itself.
+        self.shutdown_on_finish = True
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _setup(self) -> None:
+        values = declare_schema(self, node_schema(self.plant_cls))
+        self.values = values
+        self.plant: Plant = self.plant_cls(values)
+        self.mode = values["mode"]
+        self.dt_ns = dt_ns_of(self.plant.dt_s)
+        self.dt_s = ns_to_s(self.dt_ns)          # the offline simulator's dt_ns / 1e9
+        dur = values["duration_s"]
+        self.n_steps = int(round(dur / self.dt_s)) if dur > 0 else 0
+        self.telemetry_every = values["telemetry_every"]
+        self._reader = AxisReader(self.plant.INPUT_AXES, values["command_type"])
+        self._tau_zero = [0.0] * len(self.plant.INPUT_AXES)
+        self._wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
+
+        # /clock first: endpoints are announced in creation order, so a node that has matched
+        # this node's J writer has also seen its /clock writer
+        if self.mode == "lockstep":
+            self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_PUB_QOS)
+        self._setup_outputs(values)
+
+        cmd_type = WrenchStamped if values["command_type"] == "wrench" else Vector3Stamped
+        self._payload = "wrench" if cmd_type is WrenchStamped else "vector"
+        self._cmd_cdr = CommandCdr(values["command_type"], self.plant.INPUT_AXES)
+        self._raw_cmd = self._raw and self._cmd_cdr.check()
+        self.k = 0
+        self.t_ns = 0
+        self.counters = {"steps": 0, "resends": 0, "old_commands": 0, "future_commands": 0,
+                         "drain_timeouts": 0, "extra_acks": 0}
+        if self.mode == "lockstep":
+            self._setup_lockstep(values, cmd_type)
+        else:
+            self._setup_realtime(values, cmd_type)
+        self.get_logger().info(
+            f"{self.plant_cls.NAME} plant, mode {self.mode}, dt {self.dt_s:g} s"
+            + (f", {self.n_steps} steps ({dur:g} s)" if self.n_steps else ", until stopped")
+            + f"; {values['command_topic']} ({values['command_type']}) -> {values['j_topic']}")
+
+    # ------------------------------------------------------------------ stopping
+    def _fail(self, exc: PlantError) -> None:
+        self.finished = True
+        self.error_message = str(exc)
+        self.get_logger().error(f"plant error: {exc}")
+        self._stop(EXIT_PLANT_ERROR)
+
+    def _stop(self, code: int) -> None:
+        """End the process's spin loop (run_node returns once the context is down)."""
+        self.exit_code = code
+        for t in (getattr(self, "_watchdog", None), getattr(self, "_timer", None)):
+            if t is not None:
+                t.cancel()
+        self._flush_batch()
+        # let reliable samples already written reach their readers before the context goes
+        for pub in (getattr(self, "_clock_pub", None), self._j_pub, self._state_pub,
+                    getattr(self, "_batch_pub", None)):
+            if pub is None:
+                continue
+            try:
+                pub.wait_for_all_acked(_duration(0.5))
+            except Exception:  # noqa: BLE001 - best effort
+                pass
+        if self.shutdown_on_finish:
+            self.context.try_shutdown()
+
+    def on_shutdown(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM while the context is valid: flush the batch."""
+        if self._batch_n:
+            self._flush_batch()
+            try:
+                self._batch_pub.wait_for_all_acked(_duration(0.5))
+            except Exception:  # noqa: BLE001
+                pass
+
+
+def _duration(seconds: float) -> Duration:
+    return Duration(nanoseconds=int(seconds * 1e9))
+
+
+# ---------------------------------------------------------------------- entry points
+def _plant_class(name: str) -> type[Plant]:
+    key = name.strip().lower()
+    for cls in PLANTS.values():
+        if key in (cls.NAME, cls.NODE_NAME):
+            return cls
+    raise ConfigError(f"unknown plant {name!r} (allowed: "
+                      f"{', '.join(c.NAME for c in PLANTS.values())})")
+
+
+def plant_node_class(plant_cls: type[Plant]) -> type[PlantNode]:
+    """The node class of a plant: :class:`PlantNode`, or the subclass named by the plant's
+    ``NODE_CLASS`` (``"module:Class"``, e.g. the MuJoCo plant's odometry publisher)."""
+    ref = getattr(plant_cls, "NODE_CLASS", None)
+    if not ref:
+        return PlantNode
+    import importlib
+
+    mod, _, name = ref.partition(":")
+    return getattr(importlib.import_module(mod), name)
+
+
+def run_plant(plant_cls: type[Plant], argv: Sequence[str] | None = None) -> int:
+    """Run one plant node until stopped (or done); returns the process exit code."""
+    holder: list[PlantNode] = []
+    node_cls = plant_node_class(plant_cls)
+
+    def factory() -> PlantNode:
+        node = node_cls(plant_cls)
+        holder.append(node)
+        return node
+
+    code = run_node(factory, argv=argv)
+    if code == 0 and holder and holder[0].exit_code:
+        return holder[0].exit_code
+    return code
+
+
+def satellite_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point ``satellite_sim``."""
+    return run_plant(Satellite, argv)
+
+
+def quadcopter_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point ``quadcopter_sim``."""
+    return run_plant(Quadcopter, argv)
+
+
+def unicycle_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point ``unicycle_sim``."""
+    return run_plant(Unicycle, argv)
+
+
+def mujoco_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point ``mujoco_sim`` (a MuJoCo model, :mod:`plant_sims.mujoco_plant`)."""
+    return run_plant(PLANTS["mujoco_sim"], argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m plant_sims.nodes {satellite|quadcopter|unicycle|mujoco} [--ros-args ...]``."""
+    args = list(sys.argv if argv is None else argv)
+    if len(args) < 2 or args[1].startswith("-"):
+        print("usage: python -m plant_sims.nodes {satellite|quadcopter|unicycle|mujoco} [--ros-args ...]",
+              file=sys.stderr)
+        return 2
+    try:
+        cls = _plant_class(args[1])
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return run_plant(cls, [args[0], *args[2:]])
+

@@ -1,0 +1,113 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plant node's realtime mode.
+
+Mode ``realtime``
+    A timer at 1/dt on the node clock (wall time unless ``use_sim_time``); each tick integrates
+    the elapsed node-clock time since the previous tick in fixed dt RK4 substeps (the remainder
+    is carried over; at most ``MAX_SUBSTEPS`` per tick, the rest is dropped with a warning) and
+    publishes J, the state and telemetry stamped with the node clock. The latest command is held;
+    if none arrived for ``input_timeout_s`` (or none yet), the input is zero (logged once per
+    timeout episode). ``duration_s > 0`` stops after that much simulated time.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from escvs_ros.errors import PlantError
+from escvs_ros.ros.qos import J_QOS
+from escvs_ros.util.timeconv import s_to_ns
+
+#: Realtime: most substeps integrated in one tick (the rest of a long stall is dropped).
+MAX_SUBSTEPS = 1000
+
+
+class RealtimeMixin:
+    """Realtime mode of :class:`plant_sims.nodes.node.PlantNode` (see the module docstring).
+    Mixed into an rclpy ``Node`` that also has
+    :class:`~plant_sims.nodes.telemetry.TelemetryMixin` and the node's ``_fail`` / ``_stop``."""
+
+    plant: Any
+    values: dict[str, Any]
+    k: int
+    t_ns: int
+    dt_ns: int
+    dt_s: float
+    n_steps: int
+    counters: dict[str, int]
+    finished: bool
+
+    def _setup_realtime(self, values: dict[str, Any], cmd_type: type) -> None:
+        self._timeout_ns = s_to_ns(values["input_timeout_s"])
+        self._tau = list(self._tau_zero)
+        self._last_cmd_ns: int | None = None     # steady-clock arrival of the latest command
+        self._zero_logged = False
+        self._acc_ns = 0
+        self._ticks = 0
+        self._clock = self.get_clock()
+        self._last_tick_ns = self._clock.now().nanoseconds
+        if self._raw_cmd:
+            self._cmd_sub = self.create_subscription(
+                cmd_type, values["command_topic"],
+                lambda raw: self._command_realtime(self._cmd_cdr.read(raw)[1]), J_QOS, raw=True)
+        else:
+            self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
+                                                     self._on_command_realtime, J_QOS)
+        self._timer = self.create_timer(self.dt_s, self._on_tick)
+        self._publish_outputs(self._last_tick_ns, clock=False)
+
+    def _on_command_realtime(self, msg) -> None:
+        self._command_realtime(self._reader.read(getattr(msg, self._payload)))
+
+    def _command_realtime(self, tau: list[float]) -> None:
+        self._tau = tau
+        self._last_cmd_ns = time.monotonic_ns()
+        if self._zero_logged:
+            self._zero_logged = False
+            self.get_logger().info("commands received again: applying them")
+
+    def _on_tick(self) -> None:
+        self._ticks += 1
+        if self._ticks % 50 == 0:
+            self._refresh_listeners()
+        now = self._clock.now().nanoseconds
+        self._acc_ns += max(0, now - self._last_tick_ns)
+        self._last_tick_ns = now
+        n, self._acc_ns = divmod(self._acc_ns, self.dt_ns)
+        if n > MAX_SUBSTEPS:
+            self.get_logger().warning(f"realtime: {n} steps behind; dropping {n - MAX_SUBSTEPS} "
+                                      "(the node was stalled)", throttle_duration_sec=5.0)
+            n = MAX_SUBSTEPS
+        wall = time.monotonic_ns()
+        if self._last_cmd_ns is None or wall - self._last_cmd_ns > self._timeout_ns:
+            tau = self._tau_zero
+            if not self._zero_logged:
+                self._zero_logged = True
+                what = ("no command received yet" if self._last_cmd_ns is None else
+                        f"no command for {self.values['input_timeout_s']:g} s")
+                self.get_logger().warning(f"{what}: applying zero input")
+        else:
+            tau = self._tau
+        try:
+            for _ in range(n):
+                self.plant.step(tau, self.dt_s)
+                self.k += 1
+                if self.n_steps and self.k >= self.n_steps:
+                    break
+        except PlantError as exc:
+            self._fail(exc)
+            return
+        self.counters["steps"] = self.k
+        self.t_ns = self.k * self.dt_ns
+        self._publish_outputs(now, clock=False)
+        if self.n_steps and self.k >= self.n_steps:
+            self.finished = True
+            self.get_logger().info(f"realtime: done after {self.k} steps")
+            self._stop(0)
+
+    @property
+    def applying_zero_input(self) -> bool:
+        """Realtime mode: True while the input is zero because of the timeout."""
+        return bool(getattr(self, "_zero_logged", False))
