@@ -50,8 +50,8 @@ CATEGORIES = (
     ("controller: ~/state values + batch", re.compile(r"^ControllerNode\.(_state_values|_flush_batch)")),
     ("controller: callback + command encode", re.compile(r"^(ControllerNode\.|StampedCommandCdr|read_float64|JointStateCdr)")),
     ("plant: RK4 step", re.compile(r"^Plant\.step")),
-    ("plant: objective + encode + publish logic", re.compile(r"^(PlantNode\._publish|JointStateCdr)")),
-    ("plant: command callback + handshake", re.compile(r"^(PlantNode\.|CommandCdr)")),
+    ("plant: objective + encode + publish logic", re.compile(r"^(PlantNode\._publish|TelemetryMixin\.|LockstepMixin\._publish|JointStateCdr)")),
+    ("plant: command callback + handshake", re.compile(r"^(PlantNode\.|LockstepMixin\.|RealtimeMixin\.|CommandCdr)")),
     ("escvs-run probe", re.compile(r"^Probe\.")),
     ("executor loop (C++: wait, take, dispatch)", re.compile(r"^(_spin|run_nodes|spin_until_future_complete|spin_once) ")),
 )
