@@ -22,7 +22,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=200.0)
     ap.add_argument("--seeds", type=int, default=100)
     a = ap.parse_args()
-    print(f"{'plant':<11} {'single run':>22} {'batch of %d seeds' % a.seeds:>30}")
+    print(f"{'plant':<11} {'single run':>22} {f'batch of {a.seeds} seeds':>30}")
     for name, path in CONFIGS.items():
         exp = Experiment.from_files(path, duration_s=a.duration, noise_std=0.01)
         simulate(exp.with_overrides(duration_s=0.01))                  # compile/load cache
@@ -30,7 +30,7 @@ def main() -> None:
         t0 = time.perf_counter()
         simulate(exp)
         t1 = time.perf_counter()
-        b = simulate_batch(exp, range(a.seeds), record_every=10)
+        simulate_batch(exp, range(a.seeds), record_every=10)
         t2 = time.perf_counter()
         n = exp.n_steps
         print(f"{name:<11} {n / (t1 - t0) / 1e6:6.2f} M steps/s ({t1 - t0:5.2f} s)   "

@@ -173,7 +173,7 @@ def main(argv=None) -> int:
     print(f"profile: {Path(a.config).name}, {a.mode} process, py-spy at {a.rate} Hz over the whole run "
           f"({steps} steps in {wall:.2f} s = {steps / 1000 / wall:.2f}x real time while sampled); "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    for name, pid, out, _, _ in procs:
+    for name, _pid, out, _, _ in procs:
         cats, total = categorize(out)
         us = cpu[name] / steps * 1e6
         print(f"\n{name}: CPU {cpu[name]:.2f} s = {us:.0f} us per step (all threads); {total} samples")

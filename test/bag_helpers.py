@@ -119,7 +119,7 @@ def joint_state_encoder(ts, names: Sequence[str], frame: str = "") -> Encoder:
 
 
 def odometry_encoder(ts) -> Encoder:
-    O = ts.types["nav_msgs/msg/Odometry"]
+    Odom = ts.types["nav_msgs/msg/Odometry"]
     P = ts.types["geometry_msgs/msg/Point"]
     Q = ts.types["geometry_msgs/msg/Quaternion"]
     Po = ts.types["geometry_msgs/msg/Pose"]
@@ -127,7 +127,7 @@ def odometry_encoder(ts) -> Encoder:
     Tw = ts.types["geometry_msgs/msg/Twist"]
     TwC = ts.types["geometry_msgs/msg/TwistWithCovariance"]
     V = ts.types["geometry_msgs/msg/Vector3"]
-    msg = O(header=_header(ts, "world"), child_frame_id="base_link",
+    msg = Odom(header=_header(ts, "world"), child_frame_id="base_link",
             pose=PwC(pose=Po(position=P(x=0.0, y=0.0, z=0.0), orientation=Q(x=0.0, y=0.0, z=0.0, w=1.0)),
                      covariance=np.zeros(36)),
             twist=TwC(twist=Tw(linear=V(x=0.0, y=0.0, z=0.0), angular=V(x=0.0, y=0.0, z=0.0)),

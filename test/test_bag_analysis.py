@@ -149,7 +149,7 @@ def test_joint_state_layout_changes_and_irregular_messages(tmp_path):
             w.write(c, t, raw)
     td = ba.read_topics(p)["/s"]
     assert td.n == 30
-    for i, (t, _, m) in enumerate(msgs):
+    for i, (_t, _, m) in enumerate(msgs):
         assert td.stamp_ns[i] == m.header.stamp.sec * 1_000_000_000 + 7
         for j, nm in enumerate(m.name):
             assert td.cols[f"position.{nm}"][i] == m.position[j]

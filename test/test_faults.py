@@ -480,7 +480,7 @@ def storm_requests(rng: random.Random, n: int):
         {"k": 2.0, "C": [1.0]},                                  # atomic: one bad entry spoils it
     ]
     out = []
-    for i in range(n):
+    for _ in range(n):
         if rng.random() < 0.5:
             out.append((rng.choice(valid)(), True))
         else:

@@ -54,7 +54,7 @@ def test_quadcopter_torque_free_undamped_conserves_momentum_and_energy():
     vals = section("config/quad.yaml", "quadcopter_sim")
     vals.update(k_r=[0.0, 0.0, 0.0], euler0=[0.1, 0.2, 0.3], omega0=[0.4, -0.3, 0.2])
     q = Quadcopter(vals)
-    I = q.p[0:3]
+    I_body = q.p[0:3]
 
     def momentum(x):
         psi, th, ph = x[0:3]
@@ -64,14 +64,14 @@ def test_quadcopter_torque_free_undamped_conserves_momentum_and_energy():
         R = np.array([[cth * cps, sph * sth * cps - cph * sps, cph * sth * cps + sph * sps],
                       [cth * sps, sph * sth * sps + cph * cps, cph * sth * sps - sph * cps],
                       [-sth, sph * cth, cph * cth]])
-        return R @ (I * x[3:6])
+        return R @ (I_body * x[3:6])
 
     H0 = momentum(q.x)
-    E0 = 0.5 * np.sum(I * q.x[3:6] ** 2)
+    E0 = 0.5 * np.sum(I_body * q.x[3:6] ** 2)
     for _ in range(10000):
         q.step(np.zeros(3))
     assert np.linalg.norm(momentum(q.x) - H0) / np.linalg.norm(H0) < 1e-8
-    assert abs(0.5 * np.sum(I * q.x[3:6] ** 2) - E0) / E0 < 1e-9
+    assert abs(0.5 * np.sum(I_body * q.x[3:6] ** 2) - E0) / E0 < 1e-9
 
 
 def test_quadcopter_drag_damps():

@@ -60,13 +60,13 @@ class Experiment:
 
     def __post_init__(self) -> None:
         # validate everything up front: a wrong parameter fails here, with its name
-        self.controller
+        _ = self.controller  # the property validates the controller parameters
         self.plant()
         DELAY_SCHEMA.resolve(self.delay_values)
         NOISE_SCHEMA.resolve(self.noise_values)
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s = {self.duration_s!r}: must be finite and > 0", parameter="duration_s")
-        self.input_map  # checks the axis mapping
+        _ = self.input_map  # checks the axis mapping
 
     @classmethod
     def from_files(cls, paths: str | Path | Sequence[str | Path], **overrides: Any) -> Experiment:

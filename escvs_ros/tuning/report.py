@@ -246,7 +246,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     per_set: dict[str, list[dict[str, Any]]] = {}
     for label, ctl in sets.items():
         rows = []
-        for sc, sf in zip(problem.scenarios, sfiles):
+        for _sc, sf in zip(problem.scenarios, sfiles):
             files = [str(bpath), str(sf)] if label == "tuned" else [*settings.configs, str(sf)]
             exp = Experiment.from_files(files)
             if label not in ("tuned", "config (paper)"):
