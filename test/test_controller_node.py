@@ -153,7 +153,7 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     n = 50
     for i in range(n):
         jpub.publish(Float64(data=1.0 + 0.01 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
     ros_probe.spin_for(0.3)
     assert len(cmd) == n and len(state) == n
     reader = AxisReader(AXES, "vector3")
@@ -185,7 +185,7 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
     n = 30
     for i in range(n):
         jpub.publish(Float64(data=0.5 + 0.02 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
     ros_probe.spin_for(0.3)
     assert len(cmd) == n and len(state) == n
     nonzero = 0
@@ -269,7 +269,7 @@ def test_runtime_parameters(spawn, ros_probe, params_file):
     state.clear()
     for i in range(40):
         jpub.publish(Float64(data=50.0))
-        assert ros_probe.spin_until(lambda: len(state) > i, 5.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(state) > i, 5.0), f"step {i}"
     ros_probe.spin_for(0.1)
     assert len(state) == 40
     st = _state(state.last)
@@ -330,7 +330,7 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     n = 30
     for i in range(n):
         jpub.publish(Float64(data=1.0 + 0.01 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i, 3.0), f"step {i}"
     stamps = [stamp_to_ns(m.header.stamp) for m in cmd.msgs]
     rows: dict[int, list[float]] = {}
 

@@ -44,7 +44,7 @@ def test_robust_options_at_run_time(spawn, ros_probe, params_file):
     state.clear()
     for i in range(5):
         jpub.publish(Float64(data=1.0))
-        assert ros_probe.spin_until(lambda: len(state) > i, 5.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(state) > i, 5.0), f"step {i}"
     st = _state(state.last)
     assert [st[f"u.{ax}"] for ax in QUAD_AXES] == [0.5, -0.25, 0.0]
     assert spawn.stop(p) == 0

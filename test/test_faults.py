@@ -335,7 +335,8 @@ def test_j_before_its_clock_is_handled_at_its_own_time(spawn, ros_probe, params_
         held_ok += 1
         set_stamp(cm.clock, t_k)            # ... then its clock
         clock.publish(cm)
-        assert ros_probe.spin_until(lambda: any(s == t_k for s in stamps()[n0:]), 5.0), f"no answer at {t_k}"
+        assert ros_probe.spin_until(lambda n0=n0, t_k=t_k: any(s == t_k for s in stamps()[n0:]), 5.0), \
+            f"no answer at {t_k}"
         got = [sd(m) for m in state.msgs[n0:] if stamp_to_ns(m.header.stamp) == t_k]
         assert len(got) == 1 and got[0]["J_used"] == j_k, got
     # every step answered exactly once, at its own time

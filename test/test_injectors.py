@@ -41,7 +41,7 @@ def lockstep(probe, pub, out, values, *, warm_value: float) -> list[float]:
             probe.spin_for(0.02)
         n0 = len(out)
         pub.publish(Float64(data=warm_value))
-        if probe.spin_until(lambda: len(out) > n0, 0.5):
+        if probe.spin_until(lambda n0=n0: len(out) > n0, 0.5):
             break
     else:
         pytest.fail("no output from the injector during warm-up")
@@ -51,7 +51,7 @@ def lockstep(probe, pub, out, values, *, warm_value: float) -> list[float]:
     for k, v in enumerate(values, start=1):
         probe.publish_clock(k * DT_NS)
         pub.publish(Float64(data=float(v)))
-        assert probe.spin_until(lambda: len(out) >= k, STEP_TIMEOUT_S), f"no output for step {k}"
+        assert probe.spin_until(lambda k=k: len(out) >= k, STEP_TIMEOUT_S), f"no output for step {k}"
     probe.spin_for(0.05)
     assert len(out) == len(values), f"{len(out)} outputs for {len(values)} inputs"
     result += [m.data for m in out.msgs]

@@ -139,9 +139,10 @@ def test_xfrc_world_frame_changes_world_angular_momentum_by_tau_t(tmp_path):
         if True:
             q = euler321_to_quat_wxyz(0.3, 0.2, 0.1)
             p = MujocoPlant(mj_values(MJ_QUAD, model=str(path), input="body", body="quadcopter",
-                                      xfrc_frame=frame, qpos0=[0.0, 0.0, 0.0, *q.tolist()], qvel0=[0.0, 0.0, 0.0, 0.5, -0.3, 0.8]))
+                                      xfrc_frame=frame, qpos0=[0.0, 0.0, 0.0, *q.tolist()],
+                                      qvel0=[0.0, 0.0, 0.0, 0.5, -0.3, 0.8]))
 
-        def h_world():
+        def h_world(p=p):
             R = p.data.xmat[1].reshape(3, 3)
             return R @ (np.array([0.0075, 0.0075, 0.013]) * p.x[10:13])
 
