@@ -58,6 +58,7 @@ DIFF_KEYS = ("system", "delay_s", "noise_std", "noise_distribution", "seed", "k"
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of escvs-analyze."""
     p = argparse.ArgumentParser(prog=PROG, description="Analyse rosbag2 bags of ESC-VS runs: metrics.json "
                                 "(escvs-sim definitions), the paper's plots, comparison of several bags.")
     p.add_argument("bags", nargs="+", metavar="BAG", help="bag directory, or a directory of bags")
@@ -124,6 +125,7 @@ def describe(m: dict[str, Any]) -> dict[str, Any]:
 
 
 def differing_keys(descs: Sequence[dict[str, Any]]) -> list[str]:
+    """The run-description keys (of DIFF_KEYS) whose values differ between ``descs``."""
     keys = []
     for k in DIFF_KEYS:
         vals = {json.dumps(d.get(k), sort_keys=True) for d in descs}
@@ -139,6 +141,7 @@ def _fmt_val(v: Any) -> str:
 
 
 def legend_labels(descs: Sequence[dict[str, Any]], fallback: Sequence[str]) -> list[str]:
+    """Legend labels showing what differs between the runs; ``fallback`` (bag names) if nothing does."""
     keys = differing_keys(descs)
     if not keys:
         return list(fallback)
@@ -154,6 +157,7 @@ SUMMARY_COLUMNS = ("bag", "system", "delay_s", "noise_std", "seed", "J0", "t_10p
 
 
 def summary_row(label: str, m: dict[str, Any]) -> dict[str, Any]:
+    """One row of the summary table (SUMMARY_COLUMNS) for the bag ``label`` with metrics ``m``."""
     d = describe(m)
     lost = m.get("missing_samples") or {}
     return {"bag": label, "system": m.get("system"), "delay_s": d.get("delay_s"), "noise_std": d.get("noise_std"),
@@ -178,6 +182,7 @@ def _cell(v: Any) -> str:
 
 
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMMARY_COLUMNS) -> str:
+    """``rows`` as a Markdown table of ``columns`` (missing values shown as '-')."""
     lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
     for r in rows:
         lines.append("| " + " | ".join(_cell(r.get(c)) for c in columns) + " |")
@@ -207,6 +212,7 @@ def write_csv_tables(run, out: Path) -> list[Path]:
 
 def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool,
                 progress) -> tuple[dict[str, Any], Any]:
+    """Analyse one bag into ``out`` (metrics.json, plots, CSV); returns its metrics and the run."""
     from escvs_ros.analysis.bag_analysis import analyze_bag, averaged_prediction
     from escvs_ros.analysis.results import write_metrics_json
 
@@ -242,6 +248,7 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of escvs-analyze; returns the exit code (0 ok, 2 usage error or an unreadable bag)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -64,6 +64,7 @@ def _floats(text: str) -> list[float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of escvs-sweep."""
     p = argparse.ArgumentParser(prog=PROG, description="Sweep delay / noise / seed over recorded lockstep "
                                 "runs (escvs-run --record) and compare them from the bags.")
     p.add_argument("config", metavar="CONFIG", help="params file (e.g. config/quad.yaml, or a name: quad)")
@@ -100,6 +101,7 @@ class Case:
 
 
 def make_cases(delays: Sequence[float], noises: Sequence[float], seeds: int) -> list[Case]:
+    """The cases of the sweep: every (delay, noise) pair, with seeds 0..seeds-1 when noisy, no duplicates."""
     cases = []
     for d, n in itertools.product(delays, noises):
         for s in (range(seeds) if n > 0 else [0]):
@@ -110,6 +112,7 @@ def make_cases(delays: Sequence[float], noises: Sequence[float], seeds: int) -> 
 
 
 def case_bag(case_dir: Path) -> Path | None:
+    """The latest bag recorded in ``case_dir/bags``, or None if there is none."""
     bags = sorted(p.parent for p in (case_dir / "bags").glob("*/metadata.yaml"))
     return bags[-1] if bags else None
 
@@ -243,6 +246,7 @@ def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dic
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of escvs-sweep; returns the exit code (0 ok, 1 a case failed, 2 usage)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

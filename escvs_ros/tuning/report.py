@@ -50,6 +50,7 @@ def best_params_doc(configs: Sequence[str], controller: Mapping[str, Any]) -> di
 
 
 def write_best_yaml(path: Path, configs: Sequence[str], controller: Mapping[str, Any], header: Sequence[str]) -> Path:
+    """Write the params file of ``configs`` with the tuned ``controller`` values to ``path``, ``header`` as comments."""
     doc = best_params_doc(configs, controller)
     text = "".join(f"# {h}\n" for h in header) + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     path.write_text(text)

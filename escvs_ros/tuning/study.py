@@ -170,6 +170,7 @@ def make_sampler(settings: TuneSettings, seed: int):
 
 
 def make_pruner(settings: TuneSettings):
+    """The Optuna pruner: none for a multi-objective study, else a 75th-percentile pruner."""
     import optuna
 
     if settings.objective.n_objectives > 1:
@@ -253,6 +254,7 @@ def split_trials(n: int, jobs: int) -> list[int]:
 
 
 def finished_trials(study) -> list:
+    """The trials of ``study`` that are complete, pruned or failed."""
     import optuna
 
     return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,
@@ -321,10 +323,12 @@ def run(settings: TuneSettings, n_trials: int, jobs: int, timeout_s: float | Non
 
 
 def dominates(a: Sequence[float], b: Sequence[float]) -> bool:
+    """True if ``a`` Pareto-dominates ``b`` (minimisation: no worse everywhere, better somewhere)."""
     return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
 
 
 def feasible_complete(study) -> list:
+    """The complete trials of ``study`` marked feasible."""
     import optuna
 
     return [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
