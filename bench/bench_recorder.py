@@ -57,14 +57,16 @@ q = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, history=Hist
 topics = {"J_true": Float64, "J_delayed": Float64, "J": Float64, "command": WrenchStamped,
           "escvs_controller/state": JointState, "quadcopter_sim/state": JointState, "odom": Odometry}
 pubs = {t: n.create_publisher(c, t, q) for t, c in topics.items()}
-clock = n.create_publisher(Clock, "/clock", QoSProfile(depth=max(1, depth // 10), reliability=ReliabilityPolicy.RELIABLE))
+clock = n.create_publisher(Clock, "/clock",
+                           QoSProfile(depth=max(1, depth // 10), reliability=ReliabilityPolicy.RELIABLE))
 allp = list(pubs.values()) + [clock]
 t_end = time.monotonic() + 30.0
 while time.monotonic() < t_end and any(p.get_subscription_count() < 1 for p in allp):
     time.sleep(0.05)
 time.sleep(1.0)
 f = Float64(); c = WrenchStamped(); s = JointState(); p = JointState(); o = Odometry(); ck = Clock()
-s.name = ["J_used", "J_filtered", "uhat", "h", "phase", "flags"] + [f"u.torque.{a}" for a in "xyz"] + [f"cmd.torque.{a}" for a in "xyz"]
+s.name = (["J_used", "J_filtered", "uhat", "h", "phase", "flags"] + [f"u.torque.{a}" for a in "xyz"]
+          + [f"cmd.torque.{a}" for a in "xyz"])
 p.name = ["psi", "theta", "phi", "p", "q", "r"]
 o.header.frame_id = "world"; o.child_frame_id = "base_link"; c.header.frame_id = "base_link"
 count = {t: 0 for t in list(topics) + ["/clock"]}
@@ -238,7 +240,8 @@ def bench_analysis(args, out: dict) -> None:
                 write_csv_tables(run, tmp / "csv")
                 row["csv_s"] = time.perf_counter() - t0
             rows.append(row)
-            print(f"analysis: {args.analysis_duration:g} s at 1 kHz, {storage}: {n_msgs} messages, {size / 1e6:.0f} MB; "
+            print(f"analysis: {args.analysis_duration:g} s at 1 kHz, {storage}: {n_msgs} messages, "
+                  f"{size / 1e6:.0f} MB; "
                   f"analyze_bag {min(times):.2f} s (runs {', '.join(f'{x:.2f}' for x in times)}), "
                   f"plots {t_plot:.2f} s" + (f", CSV of all topics {row['csv_s']:.1f} s" if "csv_s" in row else "")
                   + f"; metrics == escvs-sim: {same}, measured delay {m['measured_delay_s']} s", flush=True)

@@ -46,16 +46,20 @@ OUTER_NAME, OUTER = "rclpy /clock callback (TimeSource)", re.compile(r"^TimeSour
 CATEGORIES = (
     ("rclpy publish (serialize + DDS write)", re.compile(r"^Publisher\.publish ")),
     ("rclpy clock read (Clock.now)", re.compile(r"^(Clock\.now|ROSClock|Time\.)")),
-    ("message objects (rosidl Python)", re.compile(r"\((sensor_msgs|geometry_msgs|std_msgs|rosgraph_msgs|builtin_interfaces)/msg/")),
+    ("message objects (rosidl Python)",
+     re.compile(r"\((sensor_msgs|geometry_msgs|std_msgs|rosgraph_msgs|builtin_interfaces)/msg/")),
     ("controller: law kernel", re.compile(r"^(EscVsLaw\.step|law_step)")),
-    ("controller: guard + health bookkeeping", re.compile(r"^(GuardedLaw|InputGuard|HealthMonitor|ControllerNode\._log_events)")),
+    ("controller: guard + health bookkeeping",
+     re.compile(r"^(GuardedLaw|InputGuard|HealthMonitor|ControllerNode\._log_events)")),
     ("controller: ~/state values + batch", re.compile(r"^ControllerNode\.(_state_values|_flush_batch)")),
-    ("controller: callback + command encode", re.compile(r"^(ControllerNode\.|StampedCommandCdr|read_float64|JointStateCdr)")),
+    ("controller: callback + command encode",
+     re.compile(r"^(ControllerNode\.|StampedCommandCdr|read_float64|JointStateCdr)")),
     ("plant: RK4 step", re.compile(r"^Plant\.step")),
     ("plant: objective + encode + publish logic", re.compile(r"^(PlantNode\._publish|JointStateCdr)")),
     ("plant: command callback + handshake", re.compile(r"^(PlantNode\.|CommandCdr)")),
     ("escvs-run probe", re.compile(r"^Probe\.")),
-    ("executor loop (C++: wait, take, dispatch)", re.compile(r"^(_spin|run_nodes|spin_until_future_complete|spin_once) ")),
+    ("executor loop (C++: wait, take, dispatch)",
+     re.compile(r"^(_spin|run_nodes|spin_until_future_complete|spin_once) ")),
 )
 
 

@@ -67,7 +67,8 @@ def open_loop(out: Path) -> None:
     for label, s in rows:
         print(f"| {label} | {s['max_abs_diff']:.2e} | {s['max_abs_diff_dt4']:.2e} | {s['err_plant_sims']:.2e} "
               f"({s['order_plant_sims']:.2f}) | {s['err_mujoco']:.2e} ({s['order_mujoco']:.2f}) | "
-              f"{s['tolerance']:.2e} | {s['max_J_diff']:.2e} | {'yes' if s['max_abs_diff'] <= s['tolerance'] else '**no**'} |")
+              f"{s['tolerance']:.2e} | {s['max_J_diff']:.2e} | "
+              f"{'yes' if s['max_abs_diff'] <= s['tolerance'] else '**no**'} |")
 
 
 def closed_loop() -> None:

@@ -65,7 +65,8 @@ def cases(report: dict):
 def markdown(report: dict, duration: float) -> str:
     """The README tables."""
     lines = [f"Offline, dt = 1 ms, {duration:g} s, no delay or noise (`python scripts/reproduce_paper.py`).", "",
-             "| case | config | J converges | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_tail_max / J0 | J_final / J0 | peak wheel speed [rad/s] |",
+             "| case | config | J converges | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_tail_max / J0 "
+             "| J_final / J0 | peak wheel speed [rad/s] |",
              "|---|---|---|---|---|---|---|---|---|"]
     for name, v in cases(report):
         for label, row in (("paper", v["paper"]),) + ((("tuned", v["tuned"]),) if v.get("tuned") else ()):
@@ -73,8 +74,9 @@ def markdown(report: dict, duration: float) -> str:
             tm = row["J_tail_mean"] / j0 if row["finite"] else math.inf
             tx = row["J_tail_max"] / j0 if row["finite"] else math.inf
             jf = row["J_final"] / j0 if row["finite"] else math.inf
-            lines.append(f"| {name} | {label} | {fmt(row['converged'])} | {fmt(row['t_10pct_s'])} | {fmt(row['t_1pct_s'])} | "
-                         f"{fmt(tm)} | {fmt(tx)} | {fmt(jf)} | {fmt(row.get('wheel_speed_peak_rad_s')) if name == 'satellite' else '-'} |")
+            lines.append(f"| {name} | {label} | {fmt(row['converged'])} | {fmt(row['t_10pct_s'])} | "
+                         f"{fmt(row['t_1pct_s'])} | {fmt(tm)} | {fmt(tx)} | {fmt(jf)} | "
+                         f"{fmt(row.get('wheel_speed_peak_rad_s')) if name == 'satellite' else '-'} |")
     lines += ["", "'J converges': J stays below 10 % of J0 over the last 20 % of the run.", "",
               "Eigenvalues of the averaged (VOC) system linearised at the optimum (chart coordinates; the satellite's "
               "quaternion by its vector part):", "",
@@ -86,20 +88,24 @@ def markdown(report: dict, duration: float) -> str:
         lines.append(f"| {name} | {ev} | {lin['n_zero']} | {lin['n_unstable']} | {fmt(lin['asymptotically_stable'])} |")
     lines += ["", "Tuning-guideline grid (k x 0.03..10, omega x 1, 2, 4, A x 0.3, 1, 3, e in {table, 0, 0.5, 1, 2}); "
               "'converged' as above; 'best' = lowest J_tail_mean among the converged:", "",
-              "| case | runs | converged | best (k, omega, A scale, e) | its J_tail_mean / J0 | its J_tail_max / J0 |", "|---|---|---|---|---|---|"]
+              "| case | runs | converged | best (k, omega, A scale, e) | its J_tail_mean / J0 | its J_tail_max / J0 |",
+              "|---|---|---|---|---|---|"]
     for name, v in cases(report):
         b = v["best"]
         best = f"{b['k']:.4g}, {b['omega']:.4g}, {b['A_scale']:g}, {b['e']:g}" if b else "none"
-        lines.append(f"| {name} | {v['n_grid']} | {v['n_converged']} | {best} | {fmt(b['tail_mean_over_J0']) if b else '-'} | "
+        lines.append(f"| {name} | {v['n_grid']} | {v['n_converged']} | {best} | "
+                     f"{fmt(b['tail_mean_over_J0']) if b else '-'} | "
                      f"{fmt(b['J_tail_max'] / b['J0']) if b else '-'} |")
     lines += ["", "Other readings (same table values otherwise):", "",
-              "| case | reading | J converges | t_10pct [s] | J_tail_mean / J0 | J_final / J0 |", "|---|---|---|---|---|---|"]
+              "| case | reading | J converges | t_10pct [s] | J_tail_mean / J0 | J_final / J0 |",
+              "|---|---|---|---|---|---|"]
     for row in report.get("_readings", []):
         r = row["result"]
         j0 = r["J0"]
         tm = r["J_tail_mean"] / j0 if r["finite"] else math.inf
         jf = r["J_final"] / j0 if r["finite"] else math.inf
-        lines.append(f"| {row['case']} | {row['label']} | {fmt(r['converged'])} | {fmt(r['t_10pct_s'])} | {fmt(tm)} | {fmt(jf)} |")
+        lines.append(f"| {row['case']} | {row['label']} | {fmt(r['converged'])} | {fmt(r['t_10pct_s'])} | "
+                     f"{fmt(tm)} | {fmt(jf)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -158,7 +164,8 @@ def main(argv=None) -> int:
         report[name] = {"paper": paper, "tuned": tuned, "linearisation": lin, "grid": rows, "best": best,
                         "n_grid": len(rows), "n_converged": len(conv)}
         print(f"{name}: paper converged={paper['converged']} tail/J0={paper['tail_mean_over_J0']} "
-              f"grid {len(conv)}/{len(rows)} converged, best={best and {k: best[k] for k in ('k', 'omega', 'A_scale', 'e', 'tail_mean_over_J0')}} "
+              f"grid {len(conv)}/{len(rows)} converged, "
+              f"best={best and {k: best[k] for k in ('k', 'omega', 'A_scale', 'e', 'tail_mean_over_J0')}} "
               f"({time.time() - t0:.1f} s)", flush=True)
     report["_readings"] = []
     for case, label, ov in READINGS:

@@ -166,7 +166,8 @@ def main() -> int:
             eigs[cfg] = {"error": str(exc)}
         print(cfg, json.dumps(eigs[cfg]), flush=True)
     (out / "results.json").write_text(json.dumps({"rows": rows, "eigenvalues": eigs}, indent=1))
-    lines = ["| case | law | t_1pct [s] | stays < 1 % from [s] | J_tail mean / J0 | J_tail max / J0 | extra | command |",
+    lines = ["| case | law | t_1pct [s] | stays < 1 % from [s] | J_tail mean / J0 | J_tail max / J0 | extra "
+             "| command |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         extra = []

@@ -23,7 +23,8 @@ def fmt(v) -> str:
 
 def main() -> int:
     root = Path(sys.argv[1])
-    print("| system | study | delay [s] | noise std | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_final / J0 | diverged | samples missing in the bag |")
+    print("| system | study | delay [s] | noise std | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_final / J0 "
+          "| diverged | samples missing in the bag |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for d in sorted(root.glob("*/summary.json")):
         study = d.parent.name
@@ -31,8 +32,9 @@ def main() -> int:
             j0 = r.get("J0") or float("nan")
             tm = r["J_tail_mean"] / j0 if r.get("J_tail_mean") is not None else None
             jf = r["J_final"] / j0 if r.get("J_final") is not None else None
-            print(f"| {r.get('system')} | {study.split('_')[-1]} | {fmt(r.get('delay_s'))} | {fmt(r.get('noise_std'))} | "
-                  f"{fmt(r.get('t_10pct_s'))} | {fmt(r.get('t_1pct_s'))} | {fmt(tm) if tm is not None else 'non-finite'} | "
+            print(f"| {r.get('system')} | {study.split('_')[-1]} | {fmt(r.get('delay_s'))} | "
+                  f"{fmt(r.get('noise_std'))} | {fmt(r.get('t_10pct_s'))} | {fmt(r.get('t_1pct_s'))} | "
+                  f"{fmt(tm) if tm is not None else 'non-finite'} | "
                   f"{fmt(jf) if jf is not None else 'non-finite'} | "
                   f"{'yes' if r.get('diverged') else 'no'} | {fmt(r.get('missing'))} |")
     return 0

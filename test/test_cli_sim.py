@@ -1,6 +1,8 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""escvs-sim (escvs_ros.cli.sim), the result writers (escvs_ros.analysis.results) and the plots (escvs_ros.analysis.plotting).
+"""escvs-sim (escvs_ros.cli.sim), the result writers and the plots.
+
+The result writers are escvs_ros.analysis.results, the plots escvs_ros.analysis.plotting.
 
 Every CLI run here is a 5 s simulation of a config in config/ (5000 steps at dt = 1 ms).
 """

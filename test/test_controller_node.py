@@ -81,7 +81,8 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     # rate drops but the typical (median) period stays 1/rate_hz = 1 ms; a wrong rate would not
     per = sorted(b - a for a, b in zip(stamps, stamps[1:]))
     med_ms = per[len(per) // 2] / 1e6
-    assert n > 10 and 0.8 < med_ms < 1.2, f"{n} commands over {span_s:.3f} s ({rate:.0f} Hz), median period {med_ms:.3f} ms"
+    assert n > 10 and 0.8 < med_ms < 1.2, \
+        f"{n} commands over {span_s:.3f} s ({rate:.0f} Hz), median period {med_ms:.3f} ms"
 
     # ~/state layout; idle flag before the first J
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)

@@ -230,7 +230,8 @@ def test_nan_flood(spawn, ros_probe, params_file):
     since = lambda needle: [ln for ln in log_lines(err, needle) if log_time_s(ln) >= t0 / 1e9]  # noqa: E731
     assert len(since("J stale")) == 1 and len(since("J back after")) == 1, err
     assert 1 <= len(log_lines(err, "non-finite J")) <= 2, err      # throttled, not one per message
-    report("nan_flood", nan_sent=n_bad, nan_counted=total, nonfinite_steps=len(bad_steps), log_lines_nonfinite=len(log_lines(err, "non-finite J")))
+    report("nan_flood", nan_sent=n_bad, nan_counted=total, nonfinite_steps=len(bad_steps),
+           log_lines_nonfinite=len(log_lines(err, "non-finite J")))
     assert spawn.stop(ctrl) == 0
 
 

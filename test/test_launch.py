@@ -92,7 +92,8 @@ def test_lockstep_launch_shuts_down_when_the_plant_exits():
     # RegisterEventHandler(OnProcessExit(target_action=plant_node, on_exit=_on_plant_exit)) in
     # _launch_setup, under a lockstep-with-duration condition
     setup = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_launch_setup")
-    regs = [c for c in ast.walk(setup) if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "RegisterEventHandler"]
+    regs = [c for c in ast.walk(setup)
+            if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "RegisterEventHandler"]
     assert len(regs) == 1
     inner = regs[0].args[0]
     assert getattr(inner.func, "id", "") == "OnProcessExit"
@@ -119,7 +120,8 @@ def test_lockstep_launch_shuts_down_when_the_plant_exits():
 
 def test_mujoco_launch_file_and_config_names():
     tree = _tree(ESCVS)
-    names = next(n for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "CONFIG_NAMES")
+    names = next(n for n in tree.body
+                 if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "CONFIG_NAMES")
     table = ast.literal_eval(names.value)
     for v in table.values():
         assert (REPO / "config" / v).is_file(), v

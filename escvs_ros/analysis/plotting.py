@@ -262,7 +262,8 @@ def _layout(system: str, cols: Mapping[str, np.ndarray], j0: float | None,
             desired: Mapping[str, float]) -> tuple[list[_Panel], int]:
     """Panels (paper order, then log J) and the number of grid columns."""
     ju = _J_UNITS.get(system, "-")
-    refs = [(0.1 * j0, "0.1 $J_0$"), (0.01 * j0, "0.01 $J_0$")] if j0 is not None and math.isfinite(j0) and j0 > 0 else []
+    refs = ([(0.1 * j0, "0.1 $J_0$"), (0.01 * j0, "0.01 $J_0$")]
+            if j0 is not None and math.isfinite(j0) and j0 > 0 else [])
     j_lin = _Panel("objective $J$", ["J"], f"J [{ju}]")
     j_log = _Panel("objective $J$ (log axis)", ["J"], f"J [{ju}]", log=True, refs=refs)
     uhat = _Panel(r"control estimate $\hat{u}$", ["uhat"], r"$\hat{u}$ [-]")

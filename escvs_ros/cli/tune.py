@@ -31,8 +31,10 @@ EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 0, 1, 2, 3, 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of escvs-tune."""
-    p = argparse.ArgumentParser(prog=PROG, description="Robust ESC-VS gain tuning with Optuna on the offline simulator.")
-    p.add_argument("configs", nargs="+", metavar="CONFIG.yaml", help="params file(s) (e.g. config/quad.yaml); later win")
+    p = argparse.ArgumentParser(prog=PROG,
+                                description="Robust ESC-VS gain tuning with Optuna on the offline simulator.")
+    p.add_argument("configs", nargs="+", metavar="CONFIG.yaml",
+                   help="params file(s) (e.g. config/quad.yaml); later win")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (holds the SQLite study by default)")
     p.add_argument("--trials", type=int, default=50, metavar="N", help="new trials in this run (default 50)")
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes on the study (default 1)")

@@ -68,8 +68,8 @@ Flags
     The controller's ``~/state`` ``flags`` field carries the law's bits (1, 2, 4, 8, 16, see
     :mod:`escvs_ros.core.law`; bit 1 is set at every output whose latest received J is non-finite,
     also while the output is the safe output or the controller is disabled, so the
-    ``n_nonfinite_j`` counter counts every step of a non-finite flood) plus :data:`FLAG_STALE` (32: safe output because J is stale) and
-    :data:`FLAG_DISABLED` (64: disabled through ``~/enable``).
+    ``n_nonfinite_j`` counter counts every step of a non-finite flood) plus :data:`FLAG_STALE`
+    (32: safe output because J is stale) and :data:`FLAG_DISABLED` (64: disabled through ``~/enable``).
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ def write_trials_csv(path: Path, study, settings: TuneSettings) -> Path:
         w.writerow(["number", "state", *vnames, *pnames, *attrs, *cons, "datetime_start", "duration_s"])
         for t in trials:
             vals = list(t.values) if t.values is not None else [""] * nobj
-            dur = (t.datetime_complete - t.datetime_start).total_seconds() if t.datetime_complete and t.datetime_start else ""
+            dur = ((t.datetime_complete - t.datetime_start).total_seconds()
+                   if t.datetime_complete and t.datetime_start else "")
             c = t.user_attrs.get("constraints") or [""] * len(cons)
             w.writerow([t.number, t.state.name, *vals, *[t.params.get(p, "") for p in pnames],
                         *[t.user_attrs.get(a, "") for a in attrs], *c,
@@ -147,7 +148,8 @@ def _plots(out: Path, study, settings: TuneSettings) -> list[Path]:
         ax.scatter([t.values[0] for t in done], [t.values[1] for t in done], s=10, c="0.7", label="trials")
         if front:
             fs = sorted(front, key=lambda t: t.values[0])
-            ax.plot([t.values[0] for t in fs], [t.values[1] for t in fs], "o-", c="tab:red", label="Pareto front (feasible)")
+            ax.plot([t.values[0] for t in fs], [t.values[1] for t in fs], "o-", c="tab:red",
+                    label="Pareto front (feasible)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("t_1pct quantile over the batch [s]")
@@ -229,7 +231,8 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     controller = dict(best.user_attrs["controller"])
     header = [f"escvs-tune: trial {best.number} of study '{settings.study_name}' ({settings.storage}),",
               f"  objective '{settings.objective.objective}' = {', '.join(f'{v:.6g}' for v in best.values)} "
-              f"(quantile {settings.objective.quantile:g} over {len(problem.scenarios)} scenarios, {settings.duration_s:g} s runs),",
+              f"(quantile {settings.objective.quantile:g} over {len(problem.scenarios)} scenarios, "
+              f"{settings.duration_s:g} s runs),",
               f"  constraints: {', '.join(settings.objective.constraint_names()) or 'none'}; from "
               f"{', '.join(settings.configs)}; {len(trials)} trials.",
               f"  written by: {' '.join(shlex.quote(c) for c in command)}",
@@ -256,7 +259,9 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
             m = r.metrics()
             row = {k: m[k] for k in SIM_KEYS}
             row["completed"] = r.completed
-            row["tail_over_J0"] = (m["J_tail_mean"] / m["J0"]) if r.completed and m["J_tail_mean"] is not None and math.isfinite(m["J_tail_mean"]) else math.inf
+            row["tail_over_J0"] = ((m["J_tail_mean"] / m["J0"])
+                                   if r.completed and m["J_tail_mean"] is not None and math.isfinite(m["J_tail_mean"])
+                                   else math.inf)
             if exp.system == "satellite" and len(r.x):
                 idx = [r.state_names.index(n) for n in ("Wrw_x", "Wrw_y", "Wrw_z")]
                 row["wheel_speed_peak"] = float(np.max(np.abs(r.x[:, idx])))
@@ -274,14 +279,16 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
                    "metrics": per_set, "eigenvalues": lin, "trial_runs": best.user_attrs.get("runs")}
     (out / "best_metrics.json").write_text(json.dumps(metrics_doc, indent=1, default=lambda o: None))
     written.append(out / "best_metrics.json")
-    summary.update(feasible=feasible, best_trial=best.number, values=list(best.values), controller=controller, best_yaml=str(bpath),
+    summary.update(feasible=feasible, best_trial=best.number, values=list(best.values), controller=controller,
+                   best_yaml=str(bpath),
                    per_set={k: _agg(v) for k, v in per_set.items()})
     # report.md
     walls = [t.user_attrs.get("wall_s") for t in trials if t.user_attrs.get("wall_s")]
     L = [f"# escvs-tune report: {settings.study_name}", "",
          f"Command: `{' '.join(shlex.quote(c) for c in command)}`", "",
          f"- config: {', '.join(settings.configs)} ({problem.base.system}); storage `{settings.storage}`",
-         f"- trials: {len(trials)} in the study ({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); "
+         f"- trials: {len(trials)} in the study "
+         f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); "
          f"{n_new} in this run, wall time {wall_s:.1f} s"
          + (f" ({wall_s / n_new:.2f} s per trial)" if n_new else ""),
          f"- simulation time per trial (batch of {len(problem.scenarios)} runs of {settings.duration_s:g} s): "
@@ -290,7 +297,8 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
          f"time weight {settings.objective.time_weight:g}; constraints: "
          + (", ".join(f"{n} <= {v}" for n, v in (("wheel speed", settings.objective.max_wheel_speed),
                                                   ("|command|", settings.objective.max_command),
-                                                  ("J_tail_mean/J0 quantile", settings.objective.max_tail)) if v is not None) or "none"),
+                                                  ("J_tail_mean/J0 quantile", settings.objective.max_tail))
+                      if v is not None) or "none"),
          (f"- best trial: {best.number}, value(s) {', '.join(f'{v:.4g}' for v in best.values)}" if feasible else
           f"- **no feasible trial**; the least violating is trial {best.number} (value(s) "
           f"{', '.join(f'{v:.4g}' for v in best.values)}, constraints {best.user_attrs.get('constraints')}), "
@@ -314,23 +322,27 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     L += ["", "## Metrics per scenario", "",
           "Each row is `escvs-sim <params> scenarios/sNN.yaml` (tuned: `best.yaml`; config: the input config).", ""]
     sat = problem.base.system == "satellite"
-    head = "| set | # | t_10pct [s] | t_1pct [s] | J_tail_mean/J0 | J_tail_max/J0 | J_final/J0 | uhat_peak |" + (" wheel peak [rad/s] |" if sat else "")
+    head = ("| set | # | t_10pct [s] | t_1pct [s] | J_tail_mean/J0 | J_tail_max/J0 | J_final/J0 | uhat_peak |"
+            + (" wheel peak [rad/s] |" if sat else ""))
     L += [head, "|" + "---|" * (head.count("|") - 1)]
     for label, rows in per_set.items():
         for r in rows:
             j0 = r["J0"]
             L.append(f"| {label} | {r['scenario_file'][-7:-5]} | {_num(r['t_10pct_s'])} | {_num(r['t_1pct_s'])} | "
-                     f"{_num(r['tail_over_J0'])} | {_num(r['J_tail_max'] / j0 if r['J_tail_max'] is not None else None)} | "
+                     f"{_num(r['tail_over_J0'])} | "
+                     f"{_num(r['J_tail_max'] / j0 if r['J_tail_max'] is not None else None)} | "
                      f"{_num(r['J_final'] / j0 if r['J_final'] is not None else None)} | {_num(r['uhat_peak'])} |"
                      + (f" {_num(r.get('wheel_speed_peak'))} |" if sat else ""))
     L += ["", "Over the batch (worst case):", "",
-          "| set | worst J_tail_mean/J0 | worst t_1pct [s] | worst t_10pct [s] | runs with J < 1 % J0 reached |" + (" worst wheel peak [rad/s] |" if sat else ""),
+          "| set | worst J_tail_mean/J0 | worst t_1pct [s] | worst t_10pct [s] | runs with J < 1 % J0 reached |"
+          + (" worst wheel peak [rad/s] |" if sat else ""),
           "|---|---|---|---|---|" + ("---|" if sat else "")]
     for label, rows in per_set.items():
         a = _agg(rows)
         L.append(f"| {label} | {_num(a['tail_worst'])} | {_num(a['t1pct_worst'])} | {_num(a['t10pct_worst'])} | "
                  f"{a['n_reached_1pct']}/{len(rows)} |" + (f" {_num(a.get('wheel_worst'))} |" if sat else ""))
-    L += ["", "## Averaged (VOC) system at the optimum", "", "| set | eigenvalues | zero | unstable |", "|---|---|---|---|"]
+    L += ["", "## Averaged (VOC) system at the optimum", "", "| set | eigenvalues | zero | unstable |",
+          "|---|---|---|---|"]
     for label, s in lin.items():
         L.append(f"| {label} | {_eig_text(s)} | {s.get('n_zero', '-')} | {s.get('n_unstable', '-')} |")
     L += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in written if p.suffix == ".png"]

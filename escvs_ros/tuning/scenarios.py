@@ -129,12 +129,14 @@ def spec_from_mapping(doc: Mapping[str, Any], *, where: str = "scenarios") -> Sc
             kw[key] = _pair(doc[key], key, where)
     if "noise_distribution" in doc:
         if doc["noise_distribution"] not in ("uniform", "gaussian"):
-            raise ConfigError(f"{where}: 'noise_distribution' must be uniform or gaussian", parameter="noise_distribution")
+            raise ConfigError(f"{where}: 'noise_distribution' must be uniform or gaussian",
+                              parameter="noise_distribution")
         kw["noise_distribution"] = doc["noise_distribution"]
     if "perturb" in doc:
         pert = doc["perturb"] or {}
         if not isinstance(pert, Mapping):
-            raise ConfigError(f"{where}: 'perturb' must map plant parameters to relative half-widths", parameter="perturb")
+            raise ConfigError(f"{where}: 'perturb' must map plant parameters to relative half-widths",
+                              parameter="perturb")
         for k, w in pert.items():
             if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= float(w) < 1.0:
                 raise ConfigError(f"{where}: perturb '{k}' = {w!r}: must be a number in [0, 1)", parameter=str(k))
