@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from plant_sims import crosscheck as cc  # noqa: E402
+from escvs_ros.offline import crosscheck as cc  # noqa: E402
 
 SAT_I_MJCF = {"inertia": [1.005, 2.005, 3.005]}
 

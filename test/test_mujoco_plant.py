@@ -28,9 +28,9 @@ from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
 pytest.importorskip("mujoco")
 
 from escvs_ros.errors import ConfigError  # noqa: E402
+from escvs_ros.offline import crosscheck as cc  # noqa: E402
 from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from plant_sims import MujocoPlant, Quadcopter, Satellite  # noqa: E402
-from plant_sims import crosscheck as cc  # noqa: E402
 from plant_sims.mujoco_objectives import euler321, euler321_to_quat_wxyz  # noqa: E402
 
 MJ_QUAD = REPO / "config" / "mujoco_quad.yaml"
