@@ -81,7 +81,8 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     # rate drops but the typical (median) period stays 1/rate_hz = 1 ms; a wrong rate would not
     per = sorted(b - a for a, b in zip(stamps, stamps[1:]))
     med_ms = per[len(per) // 2] / 1e6
-    assert n > 10 and 0.8 < med_ms < 1.2, f"{n} commands over {span_s:.3f} s ({rate:.0f} Hz), median period {med_ms:.3f} ms"
+    assert n > 10 and 0.8 < med_ms < 1.2, \
+        f"{n} commands over {span_s:.3f} s ({rate:.0f} Hz), median period {med_ms:.3f} ms"
 
     # ~/state layout; idle flag before the first J
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
@@ -153,7 +154,7 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     n = 50
     for i in range(n):
         jpub.publish(Float64(data=1.0 + 0.01 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
     ros_probe.spin_for(0.3)
     assert len(cmd) == n and len(state) == n
     reader = AxisReader(AXES, "vector3")
@@ -185,7 +186,7 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
     n = 30
     for i in range(n):
         jpub.publish(Float64(data=0.5 + 0.02 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i and len(state) > i, 3.0), f"step {i}"
     ros_probe.spin_for(0.3)
     assert len(cmd) == n and len(state) == n
     nonzero = 0
@@ -269,7 +270,7 @@ def test_runtime_parameters(spawn, ros_probe, params_file):
     state.clear()
     for i in range(40):
         jpub.publish(Float64(data=50.0))
-        assert ros_probe.spin_until(lambda: len(state) > i, 5.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(state) > i, 5.0), f"step {i}"
     ros_probe.spin_for(0.1)
     assert len(state) == 40
     st = _state(state.last)
@@ -330,7 +331,7 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     n = 30
     for i in range(n):
         jpub.publish(Float64(data=1.0 + 0.01 * i))
-        assert ros_probe.spin_until(lambda: len(cmd) > i, 3.0), f"step {i}"
+        assert ros_probe.spin_until(lambda i=i: len(cmd) > i, 3.0), f"step {i}"
     stamps = [stamp_to_ns(m.header.stamp) for m in cmd.msgs]
     rows: dict[int, list[float]] = {}
 

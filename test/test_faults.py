@@ -230,7 +230,8 @@ def test_nan_flood(spawn, ros_probe, params_file):
     since = lambda needle: [ln for ln in log_lines(err, needle) if log_time_s(ln) >= t0 / 1e9]  # noqa: E731
     assert len(since("J stale")) == 1 and len(since("J back after")) == 1, err
     assert 1 <= len(log_lines(err, "non-finite J")) <= 2, err      # throttled, not one per message
-    report("nan_flood", nan_sent=n_bad, nan_counted=total, nonfinite_steps=len(bad_steps), log_lines_nonfinite=len(log_lines(err, "non-finite J")))
+    report("nan_flood", nan_sent=n_bad, nan_counted=total, nonfinite_steps=len(bad_steps),
+           log_lines_nonfinite=len(log_lines(err, "non-finite J")))
     assert spawn.stop(ctrl) == 0
 
 
@@ -335,7 +336,8 @@ def test_j_before_its_clock_is_handled_at_its_own_time(spawn, ros_probe, params_
         held_ok += 1
         set_stamp(cm.clock, t_k)            # ... then its clock
         clock.publish(cm)
-        assert ros_probe.spin_until(lambda: any(s == t_k for s in stamps()[n0:]), 5.0), f"no answer at {t_k}"
+        assert ros_probe.spin_until(lambda n0=n0, t_k=t_k: any(s == t_k for s in stamps()[n0:]), 5.0), \
+            f"no answer at {t_k}"
         got = [sd(m) for m in state.msgs[n0:] if stamp_to_ns(m.header.stamp) == t_k]
         assert len(got) == 1 and got[0]["J_used"] == j_k, got
     # every step answered exactly once, at its own time
@@ -480,7 +482,7 @@ def storm_requests(rng: random.Random, n: int):
         {"k": 2.0, "C": [1.0]},                                  # atomic: one bad entry spoils it
     ]
     out = []
-    for i in range(n):
+    for _ in range(n):
         if rng.random() < 0.5:
             out.append((rng.choice(valid)(), True))
         else:
