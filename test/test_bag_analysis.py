@@ -212,3 +212,26 @@ def test_analyze_cli_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     assert main([str(tmp_path / "empty"), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert main([str(tmp_path)]) == 2                      # --out missing
+
+
+def test_loop_latency_matches_each_output_to_the_plant_sample_whose_j_it_used():
+    """The age of the J each output used: matched by exact value to the latest plant sample not
+    after the output; repeated J values pick the latest; unmatched outputs (noise) are left out."""
+    from escvs_ros.analysis.runs import loop_latency
+
+    plant_ns = np.arange(0, 10_000_000, 1_000_000, dtype=np.int64)          # 1 kHz, 10 samples
+    plant_j = np.array([5.0, 4.0, 3.0, 3.0, 2.0, 1.5, 1.0, 0.5, 0.25, 0.125])
+    # outputs 300 us after each sample, using that sample's J; one output with a noisy J
+    ctrl_ns = plant_ns + 300_000
+    ctrl_j = plant_j.copy()
+    ctrl_j[5] += 1e-9
+    lat = loop_latency(plant_ns, plant_j, ctrl_ns, ctrl_j)
+    assert lat["matched"] == 9 and lat["outputs"] == 10
+    assert lat["p50_s"] == pytest.approx(300e-6) and lat["max_s"] == pytest.approx(300e-6)
+    # a timer-triggered controller that used J one sample late: age 1.3 ms
+    lat2 = loop_latency(plant_ns, plant_j, ctrl_ns[1:], plant_j[:-1])
+    # J = 3.0 appears at samples 2 and 3: the output after sample 3 (using 3.0) is 0.3 ms old
+    assert lat2["max_s"] == pytest.approx(1.3e-3) and lat2["matched"] == 9
+    assert sorted(round(x * 1e6) for x in [lat2["p50_s"]]) == [1300]
+    # lockstep: outputs stamped with their J's own step -> 0
+    assert loop_latency(plant_ns, plant_j, plant_ns, plant_j)["max_s"] == 0.0

@@ -71,6 +71,8 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
     assert m["measured_noise_std"] == pytest.approx(1e-4, rel=0.1)
     assert m["controller_rate_hz"] == pytest.approx(1000.0)
     assert m["recorder_lost"] == {}
+    # the controller's J carries noise here: no output uses a plant float, none is matched
+    assert m["loop_latency"]["matched"] == 0 and m["loop_latency"]["p50_s"] is None
     topics = set(meta_topics(meta))
     want = {f"{ros_ns}/{t}" for t in ("J_true", "J_delayed", "J", "command", "escvs_controller/state",
                                       "quadcopter_sim/state", "odom", "euler", "clock")}
@@ -145,6 +147,10 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
+    # real loop latency (plant J stamp -> the command that used it): positive, matched for most
+    # outputs (no injector: the controller uses the plant's own floats)
+    lat = m["loop_latency"]
+    assert lat["matched"] > 0.9 * lat["outputs"] and 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
 
 
 def meta_topics(meta):

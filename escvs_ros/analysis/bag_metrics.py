@@ -60,6 +60,7 @@ from escvs_ros.analysis.runs import (
     clean_j_topic,
     estimate_delay,
     identify_topics,
+    loop_latency,
     missing_samples,
     period_stats,
     read_run_end,
@@ -184,6 +185,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     counters: dict[str, int] = {}
     axes: list[str] = []
     ctrl_ns = np.zeros(0, np.int64)
+    ctrl_j_used = np.zeros(0)
     if roles.controller_state:
         cs = topics[roles.controller_state]
         ctrl_ns, idx = _by_stamp(cs)
@@ -200,6 +202,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
             counters = {k: int(np.count_nonzero(fl & b)) for k, b in FLAG_BITS.items()}
         if "position.J_used" in cs.cols:
             ju = cs.cols["position.J_used"][idx]
+            ctrl_j_used = ju
             counters["repeated_j_steps"] = int(np.count_nonzero(ju[1:] == ju[:-1])) if ju.size > 1 else 0
     if exp is not None:
         cfg_axes = list(exp.controller.axes)
@@ -323,6 +326,21 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     elif clean_topic and not ref:
         delay_info = {"delay_s": 0.0 if clean_topic == roles.J else None,
                       "from": "no measured J topic besides the clean one"}
+    # ---- loop latency: the age of the J each output used (plant J stamp -> command stamp)
+    latency: dict[str, Any] = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0,
+                               "outputs": int(ctrl_ns.size)}
+    if roles.plant_state and plant_cls is not None and plant_cls.STATE_NAMES and ctrl_j_used.size:
+        ps = topics[roles.plant_state]
+        pst, pidx = _by_stamp(ps)
+        names = ps.joint_names()
+        if all(n in names for n in plant_cls.STATE_NAMES):
+            px = np.column_stack([ps.cols[f"position.{n}"][pidx] for n in plant_cls.STATE_NAMES])
+            pp = exp.plant() if exp is not None else plant_cls({})
+            pj = np.array([pp.objective(np.ascontiguousarray(row)) for row in px])
+            latency = loop_latency(pst, pj, ctrl_ns, ctrl_j_used)
+    m["loop_latency"] = latency
+    m["loop_latency_p50_s"] = latency["p50_s"]
+    m["loop_latency_p99_s"] = latency["p99_s"]
     m["measured_delay_s"] = delay_info.get("delay_s")
     m["measured_noise_std"] = delay_info.get("noise_std")
     m["delay_estimate"] = delay_info

@@ -200,6 +200,42 @@ def estimate_delay(t_ns: np.ndarray, clean: np.ndarray, meas_t_ns: np.ndarray, m
             "max_lag_s": max_lag * dt_ns / 1e9}
 
 
+def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
+                 ctrl_j: np.ndarray) -> dict[str, Any]:
+    """Age of the J each controller output used [s]: the output's stamp minus the stamp of the
+    plant sample whose J it used.
+
+    The controller's ``~/state`` carries ``J_used`` and the output's stamp; the plant's
+    ``~/state`` carries the stamp of each J it published. An output is matched to the latest
+    plant sample, not after it, with exactly the same J (bit for bit: the controller uses the
+    published float). With a delay injector the matched sample is older by the injected delay;
+    with noise no J matches (``matched`` 0). In lockstep every output is stamped with the J's own
+    step, so the figures are 0 there by construction; in real time they are the loop's latency:
+    DDS transport, executor wake-up, and (timer trigger) the time J waited for the next tick.
+    """
+    empty = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0, "outputs": int(ctrl_ns.size)}
+    if plant_ns.size == 0 or ctrl_ns.size == 0:
+        return empty
+    po = np.argsort(plant_ns, kind="stable")
+    p_ns, p_j = plant_ns[po], plant_j[po]
+    co = np.argsort(ctrl_ns, kind="stable")
+    latest: dict[float, int] = {}
+    ages = []
+    i = 0
+    for c, j in zip(ctrl_ns[co].tolist(), ctrl_j[co].tolist()):
+        while i < p_ns.size and p_ns[i] <= c:
+            latest[float(p_j[i])] = int(p_ns[i])
+            i += 1
+        s = latest.get(j)
+        if s is not None:
+            ages.append(c - s)
+    if not ages:
+        return empty
+    a = np.asarray(ages, dtype=np.float64) / 1e9
+    return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
+            "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size)}
+
+
 def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any] | None:
     """The run description: ``<bag>/escvs_run.json``, else the metadata custom_data, else None."""
     path = Path(path)

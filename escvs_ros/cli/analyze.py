@@ -237,7 +237,9 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
     written.insert(0, write_metrics_json(out / "metrics.json", m))
     progress(f"{path}: {m.get('system')}, {m['samples']} samples, J0 = {_cell(m.get('J0'))}, "
              f"J_tail_mean = {_cell(m.get('J_tail_mean'))}, measured delay = {_cell(m.get('measured_delay_s'))} s, "
-             f"controller {_cell(m.get('controller_rate_hz'))} Hz; {time.perf_counter() - t0:.2f} s -> {out}")
+             f"controller {_cell(m.get('controller_rate_hz'))} Hz, loop latency p50/p99 "
+             f"{_cell(m.get('loop_latency_p50_s'))}/{_cell(m.get('loop_latency_p99_s'))} s; "
+             f"{time.perf_counter() - t0:.2f} s -> {out}")
     lost = m.get("missing_samples") or {}
     progress(f"{path}: completed: {_cell(m.get('completed'))}"
              + (f" ({m['error']})" if m.get("error") else "")
