@@ -329,13 +329,15 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     # ---- loop latency: the age of the J each output used (plant J stamp -> command stamp)
     latency: dict[str, Any] = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0,
                                "outputs": int(ctrl_ns.size)}
-    if roles.plant_state and plant_cls is not None and plant_cls.STATE_NAMES and ctrl_j_used.size:
+    # (J from the plant state needs the plant's parameters, i.e. the run description)
+    if roles.plant_state and plant_cls is not None and plant_cls.STATE_NAMES and ctrl_j_used.size \
+            and exp is not None:
         ps = topics[roles.plant_state]
         pst, pidx = _by_stamp(ps)
         names = ps.joint_names()
         if all(n in names for n in plant_cls.STATE_NAMES):
             px = np.column_stack([ps.cols[f"position.{n}"][pidx] for n in plant_cls.STATE_NAMES])
-            pp = exp.plant() if exp is not None else plant_cls({})
+            pp = exp.plant()
             pj = np.array([pp.objective(np.ascontiguousarray(row)) for row in px])
             latency = loop_latency(pst, pj, ctrl_ns, ctrl_j_used)
     m["loop_latency"] = latency
