@@ -316,13 +316,20 @@ def test_j_before_its_clock_is_handled_at_its_own_time(spawn, ros_probe, params_
     def stamps() -> list[int]:
         return [stamp_to_ns(m.header.stamp) for m in state.msgs]
 
+    def law_answer_at_base() -> bool:
+        # an output of the law for a J at t = base (not the watchdog's safe output, also stamped
+        # base when the clock's first jump made the start stale)
+        return any(stamp_to_ns(m.header.stamp) == base and sd(m)["stale"] == 0.0 and sd(m)["J_used"] == 2.0
+                   for m in state.msgs)
+
     for _ in range(100):                    # warm-up: clock and J readers matched at t = base
         set_stamp(cm.clock, base)
         clock.publish(cm)
         ros_probe.spin_for(0.01)
         jpub.publish(Float64(data=2.0))
-        if ros_probe.spin_until(lambda: len(state) > 0 and stamps()[-1] == base, 0.3):
+        if ros_probe.spin_until(law_answer_at_base, 0.3):
             break
+    assert law_answer_at_base(), spawn.stderr(ctrl)
     ros_probe.spin_for(0.5)
     n_base = stamps().count(base)
     held_ok = 0
