@@ -42,6 +42,9 @@ Mode ``lockstep`` (default): deterministic, as fast as the loop allows
     Recorder flow control (``record_window`` > 0): the plant never runs more than that many
     steps ahead of the last step the recorder acknowledges on ``record_ack_topic``; after
     ``RECORD_WAIT_S`` without an acknowledgement it continues without flow control (logged).
+    After the last step it waits, bounded the same way, until the recorder has acknowledged that
+    step before it ends: an ended plant takes its writers, and the samples a lagging recorder has
+    not read yet, with it (the last up to ``record_window`` steps were lost that way under load).
 """
 
 from __future__ import annotations
@@ -111,6 +114,8 @@ class LockstepMixin:
         self._rec_acked_k = -1
         self._credit_wait = False
         self._credit_since_ns = 0
+        #: all steps done; waiting for the recorder to acknowledge the last one before ending
+        self._final_wait = False
         self.counters["record_waits"] = 0
         if self._window:
             self._ack_sub = self.create_subscription(Clock, values["record_ack_topic"], self._on_record_ack,
@@ -184,6 +189,14 @@ class LockstepMixin:
         self._acks = 0
         self._resends_k = 0
         if self.n_steps and self.k >= self.n_steps:
+            if self._window and self._rec_acked_k < self.n_steps - 1:
+                # the recorder has not yet acknowledged the last step: wait for it before
+                # ending (an ended plant takes its writers, and their unread samples, with it)
+                self._final_wait = True
+                self._credit_wait = True
+                self._credit_since_ns = time.monotonic_ns()
+                self.counters["record_waits"] += 1
+                return
             self._finish()
             return
         if self._window and self.k - self._rec_acked_k > self._window:
@@ -199,6 +212,11 @@ class LockstepMixin:
         k = (c.sec * 1_000_000_000 + c.nanosec) // self.dt_ns
         if k > self._rec_acked_k:
             self._rec_acked_k = k
+        if self._final_wait:
+            if self._rec_acked_k >= self.n_steps - 1 and not self.finished:
+                self._credit_wait = False
+                self._finish()
+            return
         if self._credit_wait and self.k - self._rec_acked_k <= self._window and not self.finished:
             self._credit_wait = False
             self._publish_step()
@@ -211,7 +229,10 @@ class LockstepMixin:
                 "lose samples)")
             self._window = 0
             self._credit_wait = False
-            self._publish_step()
+            if self._final_wait:
+                self._finish()
+            else:
+                self._publish_step()
 
     # ---- watchdog: re-send, drain, start
     def _on_watchdog(self) -> None:
