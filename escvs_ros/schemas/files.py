@@ -26,6 +26,20 @@ def _section_targets(key: str) -> str:
     return key.lstrip("/")
 
 
+def read_yaml(path: str | Path, where: str) -> Any:
+    """The YAML document in ``path``; ``where`` names the file in the one-line errors.
+
+    Raises:
+        ConfigError: ``cannot read <where>: <reason>`` or ``<where> is not valid YAML: <error>``.
+    """
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where} is not valid YAML: {' '.join(str(exc).split())}") from None
+
+
 def load_params_files(paths: Iterable[str | Path]) -> dict[str, dict[str, Any]]:
     """Load one or more params files into ``{node_name: {param: value}}``.
 

@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.files import read_yaml
 from escvs_ros.schemas.injector import DELAY_NODE, NOISE_NODE
 
 #: Plant parameters perturbed by default (inertia, mass, damping of the three plants).
@@ -146,15 +147,8 @@ def spec_from_mapping(doc: Mapping[str, Any], *, where: str = "scenarios") -> Sc
 
 def load_spec(path: str | Path) -> ScenarioSpec:
     """Read a ``--scenarios`` file."""
-    p = Path(path)
-    where = f"scenario file '{p}'"
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{where} is not valid YAML: {' '.join(str(exc).split())}") from None
-    return spec_from_mapping(doc or {}, where=where)
+    where = f"scenario file '{Path(path)}'"
+    return spec_from_mapping(read_yaml(path, where) or {}, where=where)
 
 
 def _unit_samples(method: str, n: int, dims: int, rng: np.random.Generator) -> np.ndarray:

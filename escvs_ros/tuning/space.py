@@ -34,10 +34,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, NODE_NAME
+from escvs_ros.schemas.files import read_yaml
 
 #: Controller parameters that are never tuned (wiring, topics, safety, diagnostics, initial states).
 NOT_TUNABLE = frozenset({
@@ -323,14 +322,8 @@ def load_space(path: str | Path, base: Mapping[str, Any]) -> SearchSpace:
     Raises:
         ConfigError: naming the file and the bad parameter or key.
     """
-    p = Path(path)
-    where = f"space file '{p}'"
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read {where}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{where} is not valid YAML: {' '.join(str(exc).split())}") from None
+    where = f"space file '{Path(path)}'"
+    doc = read_yaml(path, where)
     if not isinstance(doc, Mapping) or set(doc) - {"params"} or not isinstance(doc.get("params"), Mapping):
         raise ConfigError(f"{where}: expected a mapping with one key 'params: {{name: {{low, high, log}}, ...}}'")
     if not doc["params"]:
