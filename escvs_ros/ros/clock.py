@@ -8,6 +8,7 @@ offline simulator see the same float for the same integer-nanosecond time.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 
 from builtin_interfaces.msg import Time as TimeMsg
@@ -71,6 +72,10 @@ def ns_reader(clock) -> Callable[[], int]:
     return now_ns
 
 
+#: A float's bit pattern (a re-sent sample is the same float, bit for bit; NaN included).
+_f64_bits = struct.Struct("<d").pack
+
+
 class SimTimeOrderGate:
     """Hands each lockstep sample to its handler at the node-clock time it belongs to.
 
@@ -102,22 +107,18 @@ class SimTimeOrderGate:
         #: samples held until the clock moved (lockstep order repaired)
         self.n_held = 0
 
-    @staticmethod
-    def _bits(value: float) -> bytes:
-        import struct
-        return struct.pack("<d", value)
-
     def offer(self, value: float, now_ns: int) -> bool:
         """True: handle ``value`` at ``now_ns`` now. False: held until the clock moves on."""
         if not self.enabled:
             return True
+        bits = _f64_bits(value)
         if self._held is not None:
             # still waiting for the clock: a repeat of the held sample adds nothing
-            if self._bits(value) == self._bits(self._held):
+            if bits == _f64_bits(self._held):
                 return False
             # a different one too: the clock is not coming; hand the held one over as it is
             self._release(now_ns)
-        if now_ns == self._last_ns and self._bits(value) != self._last_bits:
+        if now_ns == self._last_ns and bits != self._last_bits:
             self._held = value
             self.n_held += 1
             if self._jump is None:
@@ -128,7 +129,7 @@ class SimTimeOrderGate:
                                   on_clock_change=False),
                     post_callback=self._on_jump)
             return False
-        self._last_ns, self._last_bits = now_ns, self._bits(value)
+        self._last_ns, self._last_bits = now_ns, bits
         return True
 
     def _on_jump(self, _jump) -> None:
@@ -137,7 +138,7 @@ class SimTimeOrderGate:
 
     def _release(self, t_ns: int) -> None:
         value, self._held = self._held, None
-        self._last_ns, self._last_bits = t_ns, self._bits(value)
+        self._last_ns, self._last_bits = t_ns, _f64_bits(value)
         self._handler(value, t_ns)
 
     def close(self) -> None:
