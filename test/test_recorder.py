@@ -98,14 +98,18 @@ def _distinct_steps(bag: Path) -> dict[str, int]:
     return out
 
 
-def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path):
+@pytest.mark.parametrize("window", [None, 20])
+def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path, window):
     """A busy loop holds a core while a full-chain lockstep run is recorded: every recorded topic
-    has every step (distinct stamps == the steps the plant says it ran), nothing lost."""
+    has every step (distinct stamps == the steps the plant says it ran), nothing lost. With a
+    credit window of 20 steps the plant waits for the recorder again and again: each wait ends
+    through the plant's hold clock, and still every step of every topic is there."""
     import subprocess
 
+    extra = ("--set", f"quadcopter_sim.record_window={window}") if window else ()
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        bag = _escvs_run(spawn, ros_ns, tmp_path, "hog", "--duration", "3", "--full-chain")
+        bag = _escvs_run(spawn, ros_ns, tmp_path, "hog", "--duration", "3", "--full-chain", *extra)
     finally:
         hog.kill()
         hog.wait()
@@ -114,6 +118,9 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
     # the plant's own summary line: "lockstep: done, N steps = ..."
     steps = int(end["plant_summary"].split("lockstep: done, ", 1)[1].split(" steps", 1)[0])
     assert steps == end["steps_expected"] == 3000
+    if window:
+        waits = int(end["plant_summary"].split("waits for the recorder ", 1)[1].split(";", 1)[0])
+        assert waits > 0, end["plant_summary"]
     have = _distinct_steps(bag)
     want = [f"{ros_ns}/{t}" for t in ("clock", "J_true", "J_delayed", "J", "command",
                                       "escvs_controller/state", "quadcopter_sim/state", "odom", "euler")]
@@ -147,10 +154,12 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
-    # real loop latency (plant J stamp -> the command that used it): positive, matched for most
-    # outputs (no injector: the controller uses the plant's own floats)
+    # real loop latency (plant J stamp -> the command that used it): positive, and every output
+    # that used a J is matched (no injector: the controller uses the plant's own floats; outputs
+    # before the first J or on a stale J, which under load can be many, use none)
     lat = m["loop_latency"]
-    assert lat["matched"] > 0.9 * lat["outputs"] and 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
+    assert lat["with_j"] > 100 and lat["matched"] == lat["with_j"], lat
+    assert 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
 
 
 def meta_topics(meta):
@@ -298,3 +307,26 @@ def test_sim_time_assignment_survives_lost_clocks():
     got = {raw: t for t, _src, _tp, raw in out + out2}
     assert got == expect
     assert [t for t, *_ in out + out2] == sorted(t for t, *_ in out + out2)
+
+
+def test_sim_time_assignment_waits_for_a_lagging_clock():
+    """A /clock reader that lags behind the J topic must not make the recorder guess: while
+    /clock is live, J waits (past PENDING_MAX_POLLS) for the clock after it and gets its own step.
+    Without the wait (clock silent) the old fallback times it at the last known step."""
+    from escvs_ros.analysis.recorder_timing import PENDING_MAX_POLLS, assign_sim_times
+
+    dt = 1_000_000
+    ck, cv, cs = [100 * k for k in range(5)], [k * dt for k in range(5)], [k + 1 for k in range(5)]
+    pending = [(100 * k + 5, "J", f"J{k}", None, 1) for k in range(3, 9)]
+    late = 1 + 10 * PENDING_MAX_POLLS
+    out, keep = assign_sim_times(pending, ck, cv, cs, poll_no=late, clocks_live=True)
+    assert [o[3] for o in out] == ["J3"]                # J4 has no later clock yet: waits
+    assert [o[2] for o in keep] == [f"J{k}" for k in range(4, 9)]
+    # the lagging clocks arrive (the plant's hold clock ends the last step): every J at its step
+    ck2, cv2, cs2 = ck + [100 * k for k in range(5, 10)], cv + [k * dt for k in range(5, 9)] + [8 * dt], \
+        cs + [k + 1 for k in range(5, 10)]
+    out2, keep2 = assign_sim_times(keep, ck2, cv2, cs2, poll_no=late + 1, clocks_live=True)
+    assert keep2 == [] and {o[3]: o[0] for o in out2} == {f"J{k}": k * dt for k in range(4, 9)}
+    # the fallback once /clock is silent: no later clock, so the last known step (a guess)
+    out3, keep3 = assign_sim_times(keep, ck, cv, cs, poll_no=late, clocks_live=False)
+    assert keep3 == [] and {o[0] for o in out3} == {4 * dt}

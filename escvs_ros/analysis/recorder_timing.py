@@ -15,8 +15,14 @@ B. across a /clock gap (the plant's /clock writer keeps a single sample, so a re
    (waiting for it up to ``PENDING_MAX_POLLS`` polls: it may still be queued on another topic);
    else A.
 
-A message is timed only once a later /clock is known (or after ``PENDING_MAX_POLLS`` polls, or
-at the end), so that a gap after it can be detected.
+A message is timed only once a later /clock is known, so that a gap after it can be detected.
+While /clock is live (``clocks_live``: the recorder took a /clock sample within the last
+seconds) it waits for that later clock however long it takes: a /clock reader that lags behind
+the other topics must not make the recorder guess (guessing timed every J of 500 steps at the
+step before the lag, which held the recorder's acknowledgement back). A lockstep plant that
+waits for the recorder publishes its latest clock again (see ``plant_sims.nodes.lockstep``),
+which is the later clock of the waiting step. Only when /clock has gone silent (the plant
+ended or died) is a message timed after ``PENDING_MAX_POLLS`` polls without one, and at the end.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ def _k01(item):
 
 
 def assign_sim_times(pending: list, ck: Sequence[int], cv: Sequence[int], cs: Sequence[int], poll_no: int,
-                     *, final: bool = False) -> tuple[list, list]:
+                     *, final: bool = False, clocks_live: bool = False) -> tuple[list, list]:
     """Time the pending messages.
 
     Args:
@@ -49,6 +55,8 @@ def assign_sim_times(pending: list, ck: Sequence[int], cv: Sequence[int], cs: Se
             messages received so far.
         poll_no: the current poll number.
         final: time everything (end of the recording).
+        clocks_live: /clock is still arriving: a message without a later clock waits for one
+            (no time-out on ``PENDING_MAX_POLLS``).
 
     Returns:
         (``[(t, source ts, topic, raw)]`` sorted by (t, source ts), the items still pending).
@@ -59,7 +67,7 @@ def assign_sim_times(pending: list, ck: Sequence[int], cv: Sequence[int], cs: Se
     keep = []
     for idx, (src, tp, raw, _stamp, born) in enumerate(pend):
         i = bisect_right(ck, src) - 1
-        if i + 1 >= nck and not final and poll_no - born < PENDING_MAX_POLLS:
+        if i + 1 >= nck and not final and (clocks_live or poll_no - born < PENDING_MAX_POLLS):
             keep.append(pend[idx])                 # no later clock known yet
             continue
         t = cv[i] if i >= 0 else 0

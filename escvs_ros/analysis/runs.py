@@ -212,8 +212,15 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
     with noise no J matches (``matched`` 0). In lockstep every output is stamped with the J's own
     step, so the figures are 0 there by construction; in real time they are the loop's latency:
     DDS transport, executor wake-up, and (timer trigger) the time J waited for the next tick.
+    ``with_j`` counts the outputs that used a finite J at or after the plant's first sample
+    (outputs before the first J, or on a stale J, use none): without injectors every one of
+    them is matched.
     """
-    empty = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0, "outputs": int(ctrl_ns.size)}
+    fin = np.isfinite(ctrl_j)
+    if plant_ns.size:
+        fin &= ctrl_ns >= plant_ns.min()
+    empty = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0, "outputs": int(ctrl_ns.size),
+             "with_j": int(np.count_nonzero(fin))}
     if plant_ns.size == 0 or ctrl_ns.size == 0:
         return empty
     po = np.argsort(plant_ns, kind="stable")
@@ -233,7 +240,8 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
         return empty
     a = np.asarray(ages, dtype=np.float64) / 1e9
     return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
-            "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size)}
+            "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size),
+            "with_j": empty["with_j"]}
 
 
 def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any] | None:

@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import signal
 import struct
 import sys
@@ -100,6 +101,11 @@ from escvs_ros.schemas.recorder import (
 
 #: Subscribe /clock at the latest this long after it appeared, matched or not [s].
 CLOCK_GRACE_S = 3.0
+#: With flow control (ack_topics): wait this long for every acknowledged topic before /clock [s].
+ACK_TOPICS_GRACE_S = 30.0
+#: /clock counts as live while a sample arrived within this time [s] (sim time: see
+#: escvs_ros.analysis.recorder_timing; a live clock is waited for, never guessed).
+CLOCK_LIVE_S = 5.0
 #: Sim time: /clock messages kept to time messages that arrive late [count].
 CLOCK_HISTORY = 20_000
 #: QoS of the acknowledgements (ack_topic): reliable, keep_last 10, volatile.
@@ -277,6 +283,7 @@ class RecorderNode(Node):
         self._poll_no = 0
         self._time_key = "source_timestamp" if self.sim_time else "received_timestamp"
         self._clock_seen: float | None = None
+        self._clock_rx = -math.inf              # monotonic time of the last /clock taken [s]
         # lockstep flow control: acknowledge the last step held completely (ack_topic)
         self._ack_pub = None
         self._acked = -1
@@ -389,9 +396,24 @@ class RecorderNode(Node):
         if self._clock_seen is None:
             self._clock_seen = now
             return False
+        matched = all(tp.sub.get_publisher_count() > 0 for tp in self.topics.values())
+        if self._ack_set:
+            # flow control: the plant holds step 0 until /clock is subscribed, so every topic the
+            # acknowledgement covers is subscribed first (a topic discovered late lost its first
+            # steps before this rule: a noise injector's J seen 3 s after /clock lost 300)
+            waiting = sorted((self._ack_set - {self.clock_topic}) & self.missing)
+            if not waiting and matched:
+                return True
+            if now - self._clock_seen >= ACK_TOPICS_GRACE_S:
+                self.get_logger().error(
+                    f"{ACK_TOPICS_GRACE_S:g} s after /clock appeared, still not subscribed/matched: "
+                    f"{', '.join(waiting) or 'a publisher'}; subscribing /clock anyway (the bag may "
+                    "lack the first steps of those topics)")
+                return True
+            return False
         if now - self._clock_seen >= CLOCK_GRACE_S:
             return True
-        return all(tp.sub.get_publisher_count() > 0 for tp in self.topics.values())
+        return matched
 
     def _try_subscribe(self, topic: str, types: list[str]) -> None:
         pubs = self.get_publishers_info_by_topic(topic)
@@ -495,6 +517,7 @@ class RecorderNode(Node):
         ck, cv, cs = self._clock_keys, self._clock_vals, self._clock_seqs
         if clocks:
             clocks.sort(key=_key0)
+            self._clock_rx = time.monotonic()
             for c in clocks:
                 v = _clock_ns(c[2])
                 if v is None:
@@ -511,7 +534,9 @@ class RecorderNode(Node):
             self._pending.append((item[0], item[1], item[2],
                                   _stamp_ns(item[2]) if item[1].stamped else None, self._poll_no))
         if self._pending:
-            out, self._pending = assign_sim_times(self._pending, ck, cv, cs, self._poll_no, final=final)
+            live = time.monotonic() - self._clock_rx < CLOCK_LIVE_S
+            out, self._pending = assign_sim_times(self._pending, ck, cv, cs, self._poll_no, final=final,
+                                                  clocks_live=live)
             for t, _src, tp, raw in out:
                 write(tp.conn, t, raw)
                 if t > tp.last_t:

@@ -117,6 +117,7 @@ class LockstepMixin:
         #: all steps done; waiting for the recorder to acknowledge the last one before ending
         self._final_wait = False
         self.counters["record_waits"] = 0
+        self.counters["hold_clocks"] = 0
         if self._window:
             self._ack_sub = self.create_subscription(Clock, values["record_ack_topic"], self._on_record_ack,
                                                      RECORD_ACK_QOS)
@@ -193,16 +194,12 @@ class LockstepMixin:
                 # the recorder has not yet acknowledged the last step: wait for it before
                 # ending (an ended plant takes its writers, and their unread samples, with it)
                 self._final_wait = True
-                self._credit_wait = True
-                self._credit_since_ns = time.monotonic_ns()
-                self.counters["record_waits"] += 1
+                self._enter_credit_wait()
                 return
             self._finish()
             return
         if self._window and self.k - self._rec_acked_k > self._window:
-            self._credit_wait = True              # the recorder is behind: step k waits for it
-            self._credit_since_ns = time.monotonic_ns()
-            self.counters["record_waits"] += 1
+            self._enter_credit_wait()             # the recorder is behind: step k waits for it
             return
         self._publish_step()
 
@@ -221,7 +218,27 @@ class LockstepMixin:
             self._credit_wait = False
             self._publish_step()
 
+    def _enter_credit_wait(self) -> None:
+        self._credit_wait = True
+        self._credit_since_ns = time.monotonic_ns()
+        self.counters["record_waits"] += 1
+        self._publish_hold_clock()
+
+    def _publish_hold_clock(self) -> None:
+        """While waiting for the recorder: publish the latest clock (t_{k-1}) again.
+
+        The recorder times an unstamped message (J) by the latest /clock sent before it, and so
+        can time it only once a *later* /clock exists. While the plant waits, Clock(t_k) does not
+        exist yet; this duplicate is that later clock, so every message of step k-1 sent before
+        it is timed (and acknowledged) without guessing. Repeated every watchdog tick, it also
+        covers messages of step k-1 sent after the wait began (the controller's ``~/state``).
+        Harmless to the other nodes: the same time again, as a lockstep re-send."""
+        sec, nsec = divmod((self.k - 1) * self.dt_ns, 1_000_000_000)
+        self._publish_clock(sec, nsec)
+        self.counters["hold_clocks"] += 1
+
     def _credit_watch(self, now: int) -> None:
+        self._publish_hold_clock()
         if now - self._credit_since_ns >= s_to_ns(RECORD_WAIT_S):
             self.get_logger().error(
                 f"lockstep: step {self.k}: the recorder acknowledged nothing after step {self._rec_acked_k} "

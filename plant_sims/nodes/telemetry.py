@@ -163,20 +163,25 @@ class TelemetryMixin:
         self._listen_extra = extra is not None and extra.get_subscription_count() > 0
         self._listen_telemetry = self._listen_odom or self._listen_extra
 
+    def _publish_clock(self, sec: int, nsec: int) -> None:
+        """Publish ``Clock(sec, nsec)`` on /clock (lockstep)."""
+        if self._raw:
+            self._clock_pub.publish(CDR_LE + _TIME.pack(sec, nsec))
+        else:
+            c = self._clock_msg.clock
+            c.sec, c.nanosec = sec, nsec
+            self._clock_pub.publish(self._clock_msg)
+
     def _publish_outputs(self, stamp_ns: int, *, clock: bool) -> None:
         """Publish Clock (lockstep) first, then J, then the state and the telemetry."""
         sec, nsec = divmod(stamp_ns, 1_000_000_000)
         x = self.plant.x
         j = self.plant.objective(x)
+        if clock:
+            self._publish_clock(sec, nsec)
         if self._raw:            # hand-serialized CDR: no Python -> C message conversion
-            if clock:
-                self._clock_pub.publish(CDR_LE + _TIME.pack(sec, nsec))
             self._j_pub.publish(CDR_LE + _F64.pack(j))
         else:
-            if clock:
-                c = self._clock_msg.clock
-                c.sec, c.nanosec = sec, nsec
-                self._clock_pub.publish(self._clock_msg)
             self._j_msg.data = j
             self._j_pub.publish(self._j_msg)
         te = self.telemetry_every
