@@ -279,7 +279,8 @@ class ControllerNode(Node):
         # lockstep (sim time, one step per J): each J is handled at the clock time it belongs to
         self._order = SimTimeOrderGate(
             self._clock, self._receive_and_step,
-            enabled=cfg.trigger == "measurement" and bool(self.get_parameter("use_sim_time").value))
+            enabled=cfg.trigger == "measurement" and bool(self.get_parameter("use_sim_time").value),
+            on_late_duplicate=self._on_late_duplicate)
         self._make_step_timer()
         self._make_diag_timer()
 
@@ -574,6 +575,12 @@ class ControllerNode(Node):
         self._writer.zero(self._cmd_payload)
         self._cmd_pub.publish(self._cmd_msg)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.5))
+
+    def _on_late_duplicate(self, t_ns: int) -> None:
+        self.get_logger().error(
+            f"lockstep: at t = {t_ns / 1e9:.6f} s a repeat of the previous step's J was handled as this "
+            "step's J and a different J followed at the same time: a re-send arrived after the clock "
+            "moved on, so this run has left the lockstep sequence (not bit-identical to escvs-sim)")
 
     def on_shutdown(self) -> None:
         """Called by run_node before the context goes down: the final zero command."""

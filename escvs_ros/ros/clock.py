@@ -94,18 +94,35 @@ class SimTimeOrderGate:
 
     ``offer(value, now_ns)`` returns True when the caller should handle the sample now; False
     when the gate holds it (it then calls ``handler(value, t_ns)`` itself later).
+
+    What the gate cannot repair, it reports: a re-send of step ``k-1`` that reaches the node only
+    after its clock moved to ``t_k`` (the start gate's re-sends of step 0 under heavy load) is
+    handled as ``J_k`` -- a Float64 carries no stamp, and a J equal to the previous one can be
+    genuine (a delay injector holds its first value). It shows when a *different* sample then
+    arrives at the same ``t_k``: the real ``J_k``, held to ``t_{k+1}``. A genuine repeat followed
+    by an early ``J_{k+1}`` looks the same, so the gate waits for the step after: in a shifted
+    chain the next J again meets the released one at ``t_{k+1}``. That is counted
+    (``n_late_duplicates``) and passed to ``on_late_duplicate(t_ns)``: the run has left the
+    lockstep sequence.
     """
 
-    def __init__(self, clock, handler: Callable[[float, int], None], *, enabled: bool) -> None:
+    def __init__(self, clock, handler: Callable[[float, int], None], *, enabled: bool,
+                 on_late_duplicate: Callable[[int], None] | None = None) -> None:
         self._clock = clock
         self._handler = handler
         self.enabled = enabled
+        self._on_late = on_late_duplicate
         self._last_ns: int | None = None
         self._last_bits: bytes | None = None
         self._held: float | None = None
         self._jump = None
+        self._repeat_ns: int | None = None    # time at which a repeat of the previous sample was handled
+        self._suspect = False                 # ... and then a different sample came at that time
+        self._confirm_ns: int | None = None   # the held sample's release time: early again = shifted
         #: samples held until the clock moved (lockstep order repaired)
         self.n_held = 0
+        #: a repeat of the previous step's sample was handled, then a different one came at that time
+        self.n_late_duplicates = 0
 
     def offer(self, value: float, now_ns: int) -> bool:
         """True: handle ``value`` at ``now_ns`` now. False: held until the clock moves on."""
@@ -119,6 +136,14 @@ class SimTimeOrderGate:
             # a different one too: the clock is not coming; hand the held one over as it is
             self._release(now_ns)
         if now_ns == self._last_ns and bits != self._last_bits:
+            if self._confirm_ns == now_ns:
+                # the step after the suspicion is early again: the chain runs one step behind
+                self._confirm_ns = None
+                self.n_late_duplicates += 1
+                if self._on_late is not None:
+                    self._on_late(now_ns)
+            elif self._repeat_ns == now_ns:
+                self._suspect = True         # a late re-send, or a genuine repeat and an early J
             self._held = value
             self.n_held += 1
             if self._jump is None:
@@ -129,6 +154,10 @@ class SimTimeOrderGate:
                                   on_clock_change=False),
                     post_callback=self._on_jump)
             return False
+        if self._last_ns is not None and now_ns > self._last_ns:
+            self._confirm_ns = None
+            if bits == self._last_bits:
+                self._repeat_ns = now_ns
         self._last_ns, self._last_bits = now_ns, bits
         return True
 
@@ -137,6 +166,9 @@ class SimTimeOrderGate:
             self._release(self._clock.now().nanoseconds)
 
     def _release(self, t_ns: int) -> None:
+        if self._suspect:
+            self._suspect = False
+            self._confirm_ns = t_ns
         value, self._held = self._held, None
         self._last_ns, self._last_bits = t_ns, _f64_bits(value)
         self._handler(value, t_ns)

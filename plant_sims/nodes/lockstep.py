@@ -32,8 +32,9 @@ Mode ``lockstep`` (default): deterministic, as fast as the loop allows
     stamped 0 arrived, (b) /clock has at least ``start_clock_subscribers`` and ``~/state`` at
     least ``start_state_subscribers`` matched subscriptions and (c) ``start_settle_s`` more
     seconds have passed (late endpoints of already discovered nodes match meanwhile); then it
-    waits ``start_settle_s`` of silence (no command stamped 0) and starts stepping. Duplicates at
-    t = 0 are harmless: a sim-time node that has not received any /clock yet also reads 0.
+    waits ``start_silence_s`` of silence (no command stamped 0) and starts stepping. Duplicates at
+    t = 0 are harmless while they reach every node before Clock(dt): a sim-time node that has not
+    received any /clock yet also reads 0 (one that arrives later is reported by the order gate).
 
     With ``duration_s > 0`` the node stops after ``round(duration_s / dt)`` steps (the last
     state published is x at t = duration_s - dt, like the offline simulator's last sample),
@@ -96,6 +97,7 @@ class LockstepMixin:
         self._clock_msg = Clock()
         self._resend_ns = s_to_ns(values["lockstep_resend_s"])
         self._settle_ns = s_to_ns(values["start_settle_s"])
+        self._silence_ns = s_to_ns(values["start_silence_s"])
         self._drain_ns = s_to_ns(max(DRAIN_TIMEOUT_S, 2 * values["lockstep_resend_s"]))
         self._need_clock = values["start_clock_subscribers"]
         self._need_state = values["start_state_subscribers"]
@@ -291,7 +293,7 @@ class LockstepMixin:
             if now - self._last_pub_ns >= self._resend_ns:
                 self._publish_step()                  # harmless duplicates at t = 0
             return
-        if now - max(self._last_ack_ns, self._last_pub_ns) >= self._settle_ns:
+        if now - max(self._last_ack_ns, self._last_pub_ns) >= self._silence_ns:
             self._started = True
             self._wall_start_ns = now
             self._cpu_start_s = time.process_time()

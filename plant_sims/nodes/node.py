@@ -72,8 +72,14 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "lockstep with record_window > 0: rosgraph_msgs/Clock, the sim time of the last step "
               "the recorder holds completely"),
     ParamSpec("start_settle_s", "double", 0.2,
-              "lockstep: extra wait at step 0 once everything matched, and the silence required "
-              "before the first step [s]", min=0.0, max=60.0),
+              "lockstep: extra wait (re-sending step 0) at step 0 once everything matched [s]",
+              min=0.0, max=60.0),
+    ParamSpec("start_silence_s", "double", 0.5,
+              "lockstep: silence (no command stamped 0, no re-send) required before the first step, "
+              "so that every re-send of step 0 has left the chain before Clock(dt) exists [s]. "
+              "A re-send still in flight after it is handled downstream as step 1's J: the run is "
+              "then one step behind (the order gate of the controller and injectors logs it). "
+              "0.2 s was once too short at load 5 on 2 cores", min=0.0, max=60.0),
 )
 
 
