@@ -74,9 +74,10 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
     # the controller's J carries noise here: no output uses a plant float, none is matched
     assert m["loop_latency"]["matched"] == 0 and m["loop_latency"]["p50_s"] is None
     topics = set(meta_topics(meta))
-    want = {f"{ros_ns}/{t}" for t in ("J_true", "J_delayed", "J", "command", "escvs_controller/state",
-                                      "quadcopter_sim/state", "odom", "euler", "clock")}
-    assert want <= topics, want - topics
+    want = {f"{ros_ns}/{t}" for t in ("J_true", "J_delayed", "J", "command", "escvs_controller/state_batch",
+                                      "quadcopter_sim/state_batch", "clock")}
+    assert want == topics, (want - topics, topics - want)   # states as batches, no per-step ~/state
+    assert m["bag"]["roles"]["plant_state"] == f"{ros_ns}/quadcopter_sim/state_batch"
     # offered QoS recorded as the publishers offer it (this project's topics: reliable, volatile)
     qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
            for t in meta["topics_with_message_count"]}
@@ -87,7 +88,11 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
 def _distinct_steps(bag: Path) -> dict[str, int]:
     """Distinct steps per recorded topic: header stamps, /clock values, else bag times (J)."""
     out = {}
-    for name, td in ba.read_topics(bag).items():
+    reader = ba.BagReader(bag)
+    batches = [t for t, ti in reader.topics.items() if ti.msgtype == "std_msgs/msg/Float64MultiArray"]
+    tds = ba.read_topics(reader, [t for t in reader.topics if t not in batches])
+    tds.update(ba.read_state_batches(reader, batches))
+    for name, td in tds.items():
         if "clock" in td.cols:
             t = td.cols["clock"]
         elif td.stamp_ns is not None:
@@ -98,12 +103,13 @@ def _distinct_steps(bag: Path) -> dict[str, int]:
     return out
 
 
-@pytest.mark.parametrize("window", [None, 20])
+@pytest.mark.parametrize("window", [None, 100])
 def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path, window):
     """A busy loop holds a core while a full-chain lockstep run is recorded: every recorded topic
     has every step (distinct stamps == the steps the plant says it ran), nothing lost. With a
-    credit window of 20 steps the plant waits for the recorder again and again: each wait ends
-    through the plant's hold clock, and still every step of every topic is there."""
+    credit window of 100 steps (below the state batches' 200) the plant waits for the recorder
+    again and again: each wait ends through the plant's hold clock and batch flush, and still
+    every step of every topic is there."""
     import subprocess
 
     extra = ("--set", f"quadcopter_sim.record_window={window}") if window else ()
@@ -123,7 +129,7 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
         assert waits > 0, end["plant_summary"]
     have = _distinct_steps(bag)
     want = [f"{ros_ns}/{t}" for t in ("clock", "J_true", "J_delayed", "J", "command",
-                                      "escvs_controller/state", "quadcopter_sim/state", "odom", "euler")]
+                                      "escvs_controller/state_batch", "quadcopter_sim/state_batch")]
     assert set(want) <= set(have), set(want) - set(have)
     assert {t: have[t] for t in want} == {t: steps for t in want}
     meta = ba.read_metadata(bag)
@@ -155,10 +161,10 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
     # real loop latency (plant J stamp -> the command that used it): positive, and every output
-    # that used a J is matched (no injector: the controller uses the plant's own floats; outputs
-    # before the first J or on a stale J, which under load can be many, use none)
+    # that used a J is matched (no injector: the controller uses the plant's own floats), except
+    # in the first moments, when a J sent before the recorder subscribed can still be in use
     lat = m["loop_latency"]
-    assert lat["with_j"] > 100 and lat["matched"] == lat["with_j"], lat
+    assert lat["matched"] > 100 and lat["unmatched"] == 0, lat
     assert 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
 
 

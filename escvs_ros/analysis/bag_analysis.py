@@ -30,6 +30,7 @@ from escvs_ros.analysis.bags import (
     TopicData,
     TopicInfo,
     read_metadata,
+    read_state_batches,
     read_topics,
     release_buffers,
     topic_table,
@@ -59,7 +60,7 @@ __all__ = [
     "analyze_bag", "averaged_prediction", "AVERAGED_SAMPLES", "BagError", "BagReader", "BagRun",
     "clean_j", "clean_j_topic", "CONTROLLER_STATE_HEAD", "decode_segment", "estimate_delay",
     "experiment_from_run_info", "FLAG_BITS", "identify_topics", "missing_samples", "period_stats",
-    "read_metadata", "read_run_end", "read_run_info", "read_topics", "release_buffers",
+    "read_metadata", "read_run_end", "read_run_info", "read_state_batches", "read_topics", "release_buffers",
     "repair_bag", "RepairReport", "RunTopics", "Segment", "topic_completeness", "topic_table",
     "TopicData", "TopicInfo", "typestore", "WRENCH_AXES",
 ]

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from escvs_ros.analysis.bags import BagError, BagReader, TopicData, read_topics
+from escvs_ros.analysis.bags import BagError, BagReader, TopicData, read_state_batches, read_topics
 from escvs_ros.analysis.cdr import WRENCH_AXES
 from escvs_ros.analysis.runs import (
     RunTopics,
@@ -143,6 +143,13 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     wanted += [t for t in clock_topics if t not in wanted]
     topics = read_topics(reader, wanted)
     notes: list[str] = [exp_note] if exp_note else []
+    # a recorded lockstep run holds the states as ~/state_batch rows (one message per batch):
+    # expanded to one sample per step, they stand in for a ~/state topic the bag does not have
+    for role in ("controller_state", "plant_state"):
+        batch_topic = getattr(roles, role + "_batch")
+        if getattr(roles, role) is None and batch_topic:
+            topics.update(read_state_batches(reader, [batch_topic]))
+            setattr(roles, role, batch_topic)
 
     system = roles.system or (exp.system if exp is not None else None)
     plant_cls = _plants().get(system) if system else None
@@ -238,6 +245,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
         if plant_cls is not None:
             snames = [n for n in plant_cls.STATE_NAMES if n in snames] + \
                      [n for n in snames if n not in plant_cls.STATE_NAMES]
+        snames = [nm for nm in snames if nm != "J"]          # a batch's J column (J is the topic's)
         for nm in snames:
             cols[nm] = _hold(st, ps.cols[f"position.{nm}"][idx], j_ns)
         if st.size:

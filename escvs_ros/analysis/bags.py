@@ -284,6 +284,56 @@ def read_topics(bag: BagReader | str | Path, topics: Iterable[str] | None = None
     return out
 
 
+#: Message type of the ``~/state_batch`` topics (escvs_ros.ros.state_batch).
+STATE_BATCH_TYPE = "std_msgs/msg/Float64MultiArray"
+
+
+def read_state_batches(bag: BagReader | str | Path, topics: Iterable[str]) -> dict[str, TopicData]:
+    """Decode ``~/state_batch`` topics into one row per step, shaped like a ``~/state`` topic.
+
+    A batch (std_msgs/Float64MultiArray) holds rows ``[sec, nanosec, *columns]``, the column
+    names in ``layout.dim[1].label`` joined by ``,`` (:mod:`escvs_ros.ros.state_batch`). Each
+    row becomes a sample: ``header.stamp`` [int ns] = sec/nanosec, ``position.<column>`` = its
+    values, ``log_ns`` = the stamp, sorted by stamp (stable). A message of another layout is a
+    :class:`BagError` naming the topic.
+    """
+    from escvs_ros.analysis.cdr import typestore
+
+    reader = bag if isinstance(bag, BagReader) else BagReader(bag)
+    ts = typestore()
+    out: dict[str, TopicData] = {}
+    for name, parts in reader.segments(topics).items():
+        blocks: list[np.ndarray] = []
+        cols: list[str] | None = None
+        for seg in parts:
+            for i in range(seg.n):
+                msg = ts.deserialize_cdr(seg.raw(i), STATE_BATCH_TYPE)
+                dims = msg.layout.dim
+                names = dims[1].label.split(",") if len(dims) == 2 else []
+                if len(names) < 2 or names[:2] != ["sec", "nanosec"] or dims[1].size != len(names):
+                    raise BagError(f"{name}: message {i} is not a state batch (layout "
+                                   f"{[(d.label[:40], d.size) for d in dims]})")
+                if cols is None:
+                    cols = names
+                elif names != cols:
+                    raise BagError(f"{name}: the batch columns changed within the bag")
+                data = np.asarray(msg.data, dtype=np.float64)
+                if data.size != dims[0].size * len(names):
+                    raise BagError(f"{name}: message {i} has {data.size} values for {dims[0].size} rows "
+                                   f"of {len(names)}")
+                blocks.append(data.reshape(dims[0].size, len(names)))
+        rows = np.concatenate(blocks) if blocks else np.zeros((0, len(cols or ["sec", "nanosec"])))
+        stamp = rows[:, 0].astype(np.int64) * 1_000_000_000 + rows[:, 1].astype(np.int64)
+        order = np.argsort(stamp, kind="stable")
+        rows, stamp = rows[order], stamp[order]
+        c: dict[str, np.ndarray] = {"header.stamp": stamp}
+        for j, nm in enumerate((cols or [])[2:], start=2):
+            c[f"position.{nm}"] = rows[:, j].copy()
+        out[name] = TopicData(name, STATE_BATCH_TYPE, stamp.copy(), c)
+    release_buffers()
+    return out
+
+
 # ============================================================================= CSV tables
 def topic_table(td: TopicData, t0_ns: int) -> dict[str, np.ndarray]:
     """Flat table of one topic: ``t`` (bag time - t0 [s]), ``stamp_t`` (header stamp - t0 [s]), fields."""

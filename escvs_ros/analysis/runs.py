@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from escvs_ros.analysis.bags import BagError, BagReader, TopicData, TopicInfo, read_topics
+from escvs_ros.analysis.bags import STATE_BATCH_TYPE, BagError, BagReader, TopicData, TopicInfo, read_topics
 from escvs_ros.schemas.recorder import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
 
 
@@ -51,6 +51,9 @@ class RunTopics:
     plant_state: str | None = None
     system: str | None = None
     clock: str | None = None
+    #: ``~/state_batch`` topics (one message per batch of steps; escvs_ros.ros.state_batch)
+    controller_state_batch: str | None = None
+    plant_state_batch: str | None = None
 
 
 def identify_topics(topics: Mapping[str, TopicInfo], plant_names: Mapping[str, Sequence[str]] | None = None
@@ -79,6 +82,14 @@ def identify_topics(topics: Mapping[str, TopicInfo], plant_names: Mapping[str, S
                 for sysname, cls in _plants().items():
                     if parent == cls.NODE_NAME and rt.plant_state is None:
                         rt.plant_state, rt.system = name, sysname
+        elif ti.msgtype == STATE_BATCH_TYPE and last == "state_batch":
+            if parent == "escvs_controller" and rt.controller_state_batch is None:
+                rt.controller_state_batch = name
+            else:
+                for sysname, cls in _plants().items():
+                    if parent == cls.NODE_NAME and rt.plant_state_batch is None:
+                        rt.plant_state_batch = name
+                        rt.system = rt.system or sysname
     return rt
 
 
@@ -212,15 +223,12 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
     with noise no J matches (``matched`` 0). In lockstep every output is stamped with the J's own
     step, so the figures are 0 there by construction; in real time they are the loop's latency:
     DDS transport, executor wake-up, and (timer trigger) the time J waited for the next tick.
-    ``with_j`` counts the outputs that used a finite J at or after the plant's first sample
-    (outputs before the first J, or on a stale J, use none): without injectors every one of
-    them is matched.
+    ``unmatched`` counts the outputs that used a finite J but match no plant sample, among those
+    stamped at least the largest matched age after the plant's first recorded sample (earlier
+    outputs may use a J sent before the recorder subscribed): without injectors it is 0.
     """
-    fin = np.isfinite(ctrl_j)
-    if plant_ns.size:
-        fin &= ctrl_ns >= plant_ns.min()
     empty = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0, "outputs": int(ctrl_ns.size),
-             "with_j": int(np.count_nonzero(fin))}
+             "unmatched": None}
     if plant_ns.size == 0 or ctrl_ns.size == 0:
         return empty
     po = np.argsort(plant_ns, kind="stable")
@@ -228,6 +236,7 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
     co = np.argsort(ctrl_ns, kind="stable")
     latest: dict[float, int] = {}
     ages = []
+    unmatched_at = []
     i = 0
     for c, j in zip(ctrl_ns[co].tolist(), ctrl_j[co].tolist()):
         while i < p_ns.size and p_ns[i] <= c:
@@ -236,12 +245,15 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
         s = latest.get(j)
         if s is not None:
             ages.append(c - s)
+        elif math.isfinite(j):
+            unmatched_at.append(c)
     if not ages:
-        return empty
+        return {**empty, "unmatched": len(unmatched_at)}
     a = np.asarray(ages, dtype=np.float64) / 1e9
+    settled = int(p_ns[0]) + int(max(ages))
     return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
             "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size),
-            "with_j": empty["with_j"]}
+            "unmatched": sum(1 for c in unmatched_at if c >= settled)}
 
 
 def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any] | None:

@@ -191,14 +191,18 @@ def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMM
 
 def write_csv_tables(run, out: Path) -> list[Path]:
     """Every topic of the bag as a flat CSV (decodes the topics not read for the metrics)."""
-    from escvs_ros.analysis.bags import read_topics, topic_table
+    from escvs_ros.analysis.bags import STATE_BATCH_TYPE, read_state_batches, read_topics, topic_table
     from escvs_ros.analysis.results import write_timeseries_csv
 
     out.mkdir(parents=True, exist_ok=True)
-    missing = [t for t in run.metrics["bag"]["topics"] if t not in run.topics]
+    info = run.metrics["bag"]["topics"]
+    missing = [t for t in info if t not in run.topics]
+    batches = [t for t in missing if info[t]["type"] == STATE_BATCH_TYPE and t.endswith("/state_batch")]
     topics = dict(run.topics)
-    if missing:
-        topics.update(read_topics(run.path, missing))
+    if batches:
+        topics.update(read_state_batches(run.path, batches))      # one row per step
+    if set(missing) - set(batches):
+        topics.update(read_topics(run.path, [t for t in missing if t not in batches]))
     jt = topics.get(run.clean_topic) if run.clean_topic else None
     t0 = int(jt.log_ns[0]) if jt is not None and jt.n else min(
         (int(td.log_ns[0]) for td in topics.values() if td.n), default=0)

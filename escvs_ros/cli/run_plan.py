@@ -54,13 +54,27 @@ RECORD_ACK_TOPIC = "recorder/acked"
 ACK_TELEMETRY_MAX_EVERY = 50
 
 
-def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: int) -> list[str]:
-    """Topics of a lockstep run published (about) once per step: what the recorder acknowledges."""
-    topics = ["/clock", "J", "command", f"{CONTROLLER}/state", f"{plant_cls.NODE_NAME}/state"]
+def recorded_topics(plant_cls, delay: bool, noise: bool) -> list[str]:
+    """What a recorded lockstep run records by default: the loop's own messages, each step
+    (/clock, the J chain, the command), and the two nodes' states as ``~/state_batch`` rows
+    (every step exactly once, one message per batch; :mod:`escvs_ros.ros.state_batch`).
+
+    Not the per-step ``~/state`` topics nor the telemetry (odom, euler, wheel_speeds): they hold
+    the same values as the batches and would cost the plant, the controller and the recorder
+    one more DDS sample per step each (``--set recorder.topics=[...]`` records them too)."""
+    topics = ["/clock", "J", "command", f"{CONTROLLER}/state_batch", f"{plant_cls.NODE_NAME}/state_batch"]
     if delay or noise:
         topics.append("J_true")
     if delay and noise:
         topics.append("J_delayed")
+    return topics
+
+
+def recorded_step_topics(plant_cls, delay: bool, noise: bool, telemetry_every: int) -> list[str]:
+    """Topics the recorder acknowledges in a lockstep run: :func:`recorded_topics`, plus the
+    per-step ``~/state`` and telemetry topics in case the recorder is told to record them (an
+    acknowledged topic that is not recorded is ignored by the recorder)."""
+    topics = [*recorded_topics(plant_cls, delay, noise), f"{CONTROLLER}/state", f"{plant_cls.NODE_NAME}/state"]
     if 0 < telemetry_every <= ACK_TELEMETRY_MAX_EVERY:
         topics.append("odom")
         if plant_cls.NAME == "quadcopter":
@@ -207,10 +221,11 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                          "seed": int(nz["seed"]), **sim}
         nodes.append(NodeSpec(NOISE, MODULES[NOISE], remaps=remaps[NOISE], sim_time=lockstep, role="noise"))
     ctrl = dict(exp.controller_values)
+    batches = lockstep and ((probe and probe_state_topic) or record_dir is not None)
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
-        if probe and probe_state_topic:
-            # the probe reads the controller's states in batches too (one sample per batch)
+        if batches:
+            # the probe and the recorder read the controller's states in batches (one sample per batch)
             ctrl["state_batch"] = PLANT_STATE_BATCH
     params[CONTROLLER] = ctrl
     nodes.append(NodeSpec(CONTROLLER, MODULES[CONTROLLER], sim_time=lockstep, role="controller"))
@@ -224,7 +239,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         n_j = 1 + sum(1 for n in nodes if n.role == "recorder")
         pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
                   start_state_subscribers=1 if probe and probe_state_topic else 0,
-                  state_batch=PLANT_STATE_BATCH if probe and probe_state_topic else 0)
+                  state_batch=PLANT_STATE_BATCH if batches else 0)
     if lockstep and record_dir is not None:
         # lossless recording by construction: the recorder acknowledges the steps it holds, the
         # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
@@ -234,6 +249,8 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         pv.update(record_window=RECORD_WINDOW, record_ack_topic=RECORD_ACK_TOPIC)
         params[RECORDER].update(ack_topic=RECORD_ACK_TOPIC,
                                 ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
+        if not any(x.startswith("topics:=") for x in set_map.get(RECORDER, [])):
+            params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise)
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME], remaps=remaps["plant"], role="plant")

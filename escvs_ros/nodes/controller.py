@@ -124,7 +124,6 @@ Shutdown
 
 from __future__ import annotations
 
-import array
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -136,7 +135,7 @@ from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from escvs_ros.core.health import LEVEL_NAMES, HealthMonitor, evaluate
@@ -156,6 +155,7 @@ from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback,
 from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.spin import run_node
+from escvs_ros.ros.state_batch import StateBatch
 from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 
@@ -171,8 +171,10 @@ _TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", 
 LOG_THROTTLE_NS = 5_000_000_000
 
 _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
-#: ~/state_batch: a partly filled batch is published once its oldest row is this old [ns, steady].
-BATCH_MAX_AGE_NS = 100_000_000
+#: ~/state_batch: a partly filled batch is published once its oldest row is this old [s, steady].
+BATCH_MAX_AGE_S = 0.1
+#: ... or once no output came for this long [s, steady] (lockstep: the plant waits for the recorder).
+BATCH_IDLE_S = 0.01
 
 
 def state_names(axes: Sequence[str]) -> list[str]:
@@ -295,41 +297,8 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ state batch
     def _setup_batch(self, n: int) -> None:
-        self._batch_n = n
-        self._batch_rows: list[float] = []
-        self._batch_count = 0
-        self._batch_last_ns: int | None = None
-        self._batch_first_wall = 0
-        self._batch_timer = None
-        if not n:
-            return
-        names = ["sec", "nanosec", *self._state_msg.name]
-        self._batch_width = len(names)
-        self._batch_msg = Float64MultiArray()
-        self._batch_msg.layout.dim = [MultiArrayDimension(label="steps", size=0, stride=0),
-                                      MultiArrayDimension(label=",".join(names), size=len(names),
-                                                          stride=len(names))]
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                         depth=100, durability=DurabilityPolicy.VOLATILE)
-        self._batch_pub = self.create_publisher(Float64MultiArray, "~/state_batch", qos)
-        self._batch_timer = self.create_timer(0.05, self._on_batch_timer, clock=self._wall)
-
-    def _on_batch_timer(self) -> None:
-        if self._batch_count and time.monotonic_ns() - self._batch_first_wall >= BATCH_MAX_AGE_NS:
-            self._flush_batch()
-
-    def _flush_batch(self) -> None:
-        if not self._batch_n or not self._batch_count:
-            return
-        m = self._batch_msg
-        m.layout.dim[0].size = self._batch_count
-        m.layout.dim[0].stride = self._batch_count * self._batch_width
-        m.data = array.array("d", self._batch_rows)
-        self._batch_pub.publish(m)
-        self._batch_rows = []
-        self._batch_count = 0
+        self._batch = StateBatch(self, n, self._state_msg.name, max_age_s=BATCH_MAX_AGE_S,
+                                 idle_s=BATCH_IDLE_S, timer_clock=self._wall) if n else None
 
     # ------------------------------------------------------------------ timers
     def _make_step_timer(self) -> None:
@@ -459,7 +428,7 @@ class ControllerNode(Node):
             self._cmd_pub.publish(self._cmd_msg)
         self.health.on_output(t_ns, flags)
         listen = self._state_pub.get_subscription_count() > 0
-        batch = self._batch_n and t_ns != self._batch_last_ns
+        batch = self._batch is not None and self._batch.wants(t_ns)
         if not (listen or batch or self.on_state is not None):
             return
         values = self._state_values(flags, cmd)
@@ -472,16 +441,7 @@ class ControllerNode(Node):
                 st.position = values
                 self._state_pub.publish(st)
         if batch:
-            if not self._batch_count:
-                self._batch_first_wall = time.monotonic_ns()
-            self._batch_last_ns = t_ns
-            rows = self._batch_rows
-            rows.append(float(sec))
-            rows.append(float(nsec))
-            rows.extend(values)
-            self._batch_count += 1
-            if self._batch_count >= self._batch_n:
-                self._flush_batch()
+            self._batch.add(t_ns, sec, nsec, values)
         if self.on_state is not None:
             self.on_state(t_ns, values)
 
@@ -564,10 +524,12 @@ class ControllerNode(Node):
         if self._finished:
             return
         self._finished = True
-        for t in (self._timer, self._watchdog, self._diag_timer, self._batch_timer):
+        for t in (self._timer, self._watchdog, self._diag_timer):
             if t is not None:
                 t.cancel()
-        self._flush_batch()
+        if self._batch is not None:
+            self._batch.cancel()
+            self._batch.flush()
         self.core.zero()
         t_ns = self._clock.now().nanoseconds
         if self._stamped:

@@ -27,6 +27,7 @@ Modules, one concern each:
 
 from __future__ import annotations
 
+from escvs_ros.ros.state_batch import BATCH_QOS
 from plant_sims.nodes.cdr import CommandCdr, JointStateCdr
 from plant_sims.nodes.lockstep import CLOCK_PUB_QOS, DRAIN_TIMEOUT_S, RECORD_ACK_QOS, RECORD_WAIT_S
 from plant_sims.nodes.node import (
@@ -44,7 +45,7 @@ from plant_sims.nodes.node import (
     unicycle_main,
 )
 from plant_sims.nodes.realtime import MAX_SUBSTEPS
-from plant_sims.nodes.telemetry import BATCH_QOS, DEEP_PUB_QOS, euler321_to_quaternion
+from plant_sims.nodes.telemetry import DEEP_PUB_QOS, euler321_to_quaternion
 
 __all__ = [
     "BATCH_QOS", "CLOCK_PUB_QOS", "DEEP_PUB_QOS", "DRAIN_TIMEOUT_S", "EXIT_PLANT_ERROR", "MAX_SUBSTEPS",

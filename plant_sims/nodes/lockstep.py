@@ -145,7 +145,7 @@ class LockstepMixin:
 
     def _state_subscribers(self) -> int:
         n = self._state_pub.get_subscription_count()
-        return n + (self._batch_pub.get_subscription_count() if self._batch_n else 0)
+        return n + (self._batch.publisher.get_subscription_count() if self._batch is not None else 0)
 
     # ---- commands and stepping
     def _on_command_lockstep_raw(self, raw: bytes) -> None:
@@ -224,6 +224,7 @@ class LockstepMixin:
         self._credit_wait = True
         self._credit_since_ns = time.monotonic_ns()
         self.counters["record_waits"] += 1
+        self._flush_batch()          # the recorder may be waiting for these rows (window < batch)
         self._publish_hold_clock()
 
     def _publish_hold_clock(self) -> None:

@@ -168,8 +168,9 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
                 t.cancel()
         self._flush_batch()
         # let reliable samples already written reach their readers before the context goes
+        batch = getattr(self, "_batch", None)
         for pub in (getattr(self, "_clock_pub", None), self._j_pub, self._state_pub,
-                    getattr(self, "_batch_pub", None)):
+                    batch.publisher if batch is not None else None):
             if pub is None:
                 continue
             try:
@@ -181,10 +182,10 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
 
     def on_shutdown(self) -> None:
         """Called by run_node on SIGINT/SIGTERM while the context is valid: flush the batch."""
-        if self._batch_n:
-            self._flush_batch()
+        if self._batch is not None:
+            self._batch.flush()
             try:
-                self._batch_pub.wait_for_all_acked(_duration(0.5))
+                self._batch.publisher.wait_for_all_acked(_duration(0.5))
             except Exception:  # noqa: BLE001
                 pass
 

@@ -39,7 +39,6 @@ rclpy at start-up) Clock, J and the state are published without Python message o
 
 from __future__ import annotations
 
-import array
 import math
 from collections.abc import Callable
 from typing import Any
@@ -48,12 +47,13 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64
 
 from escvs_ros.ros.cdr import CDR_LE
 from escvs_ros.ros.cdr import F64 as _F64
 from escvs_ros.ros.cdr import TIME as _TIME
 from escvs_ros.ros.qos import TELEMETRY_QOS
+from escvs_ros.ros.state_batch import StateBatch
 from plant_sims import Quadcopter, Satellite
 from plant_sims.nodes.cdr import JointStateCdr
 
@@ -64,9 +64,6 @@ from plant_sims.nodes.cdr import JointStateCdr
 #: readers' own depth still bounds what they queue.)
 DEEP_PUB_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                           depth=1000, durability=DurabilityPolicy.VOLATILE)
-#: ~/state_batch: reliable, keep_last(100) (100 batches of state_batch steps), volatile.
-BATCH_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=100, durability=DurabilityPolicy.VOLATILE)
 
 
 def euler321_to_quaternion(psi: float, theta: float, phi: float) -> tuple[float, float, float, float]:
@@ -128,30 +125,11 @@ class TelemetryMixin:
             self._wheel_pub = self.create_publisher(JointState, "wheel_speeds", TELEMETRY_QOS)
 
     def _setup_batch(self, n: int) -> None:
-        self._batch_n = n
-        self._batch_rows: list[float] = []
-        self._batch_count = 0
-        self._batch_last_ns = -1
-        if not n:
-            return
-        names = ["sec", "nanosec", "J", *self.plant.STATE_NAMES]
-        self._batch_width = len(names)
-        self._batch_msg = Float64MultiArray()
-        self._batch_msg.layout.dim = [MultiArrayDimension(label="steps", size=0, stride=0),
-                                      MultiArrayDimension(label=",".join(names), size=len(names),
-                                                          stride=len(names))]
-        self._batch_pub = self.create_publisher(Float64MultiArray, "~/state_batch", BATCH_QOS)
+        self._batch = StateBatch(self, n, ["J", *self.plant.STATE_NAMES]) if n else None
 
     def _flush_batch(self) -> None:
-        if not self._batch_count:
-            return
-        m = self._batch_msg
-        m.layout.dim[0].size = self._batch_count
-        m.layout.dim[0].stride = self._batch_count * self._batch_width
-        m.data = array.array("d", self._batch_rows)
-        self._batch_pub.publish(m)
-        self._batch_rows = []
-        self._batch_count = 0
+        if self._batch is not None:
+            self._batch.flush()
 
     def _refresh_listeners(self) -> None:
         """Cache whether the optional outputs have subscribers (refreshed every watchdog tick,
@@ -186,19 +164,12 @@ class TelemetryMixin:
             self._j_pub.publish(self._j_msg)
         te = self.telemetry_every
         tel = self._listen_telemetry and te and self.k % te == 0
-        batch = self._batch_n and stamp_ns > self._batch_last_ns
+        batch = self._batch is not None and self._batch.wants(stamp_ns)
         if not (self._listen_state or tel or batch or self.on_state is not None):
             return
         xs = x.tolist()
         if batch:
-            self._batch_last_ns = stamp_ns
-            self._batch_rows.append(float(sec))
-            self._batch_rows.append(float(nsec))
-            self._batch_rows.append(j)
-            self._batch_rows.extend(xs)
-            self._batch_count += 1
-            if self._batch_count >= self._batch_n:
-                self._flush_batch()
+            self._batch.add(stamp_ns, sec, nsec, [j, *xs])
         if self._listen_state:
             if self._raw:
                 self._state_pub.publish(self._state_cdr.encode(sec, nsec, xs))
