@@ -5,8 +5,10 @@ the controller and the plant nodes).
 
 A batch is a ``std_msgs/Float64MultiArray``: ``layout.dim[0]`` = ``steps`` (size = rows in this
 message), ``layout.dim[1].label`` = the column names joined by ``,`` (``sec,nanosec,...``),
-``data`` = the rows, row-major. Every step is in exactly one batch (a row whose time equals the
-previous row's, a lockstep re-send, is not added again). A batch is published when it holds
+``data`` = the rows, row-major. Every step has a row. A row whose time equals the previous row's
+(a lockstep re-send) is not added while that row still waits in the batch, and is added again
+once the batch went out: a reader that was not there yet (step 0, before the start gate let the
+recorder in) still gets it; readers keep the first row per time. A batch is published when it holds
 ``n`` rows, when its oldest row is ``max_age_s`` old or no row came for ``idle_s`` (wall clock, if
 a timer clock is given) and on :meth:`StateBatch.flush` (end of run, shutdown).
 
@@ -69,8 +71,8 @@ class StateBatch:
             self.timer = node.create_timer(min(periods), self._on_timer, clock=timer_clock)
 
     def add(self, t_ns: int, sec: int, nsec: int, values: Sequence[float]) -> None:
-        """Add the row of time ``t_ns`` (skipped if it repeats the previous row's time)."""
-        if t_ns == self.last_ns:
+        """Add the row of time ``t_ns`` (skipped if it repeats the time of a row not yet sent)."""
+        if t_ns == self.last_ns and self.count:
             return
         now = time.monotonic_ns()
         if not self.count:
@@ -87,7 +89,7 @@ class StateBatch:
 
     def wants(self, t_ns: int) -> bool:
         """True when a row of time ``t_ns`` would be added (callers skip building it otherwise)."""
-        return t_ns != self.last_ns
+        return t_ns != self.last_ns or not self.count
 
     def flush(self) -> None:
         """Publish the rows held (if any)."""
