@@ -72,7 +72,8 @@ S_PHASE = 10        # dither phase of the last output [rad], wrapped to [0, 2 pi
 MAX_LPF_STAGES = 4
 S_Z = 11            # low-pass filter stages z_1..z_n of the proportional path (MAX_LPF_STAGES slots)
 S_ZTMP = S_Z + MAX_LPF_STAGES   # scratch for the hold-compensated output (MAX_LPF_STAGES slots)
-STATE_SIZE = S_ZTMP + MAX_LPF_STAGES
+S_W = S_ZTMP + MAX_LPF_STAGES   # delay predictor: w ~ integral of (uhat + kp z_n) over the last delay_comp_s
+STATE_SIZE = S_W + 1
 
 # Layout of the options vector (EscVsParams.options); all zero = the paper's law.
 O_KP = 0            # proportional gain kp [s] (0: no proportional path)
@@ -81,7 +82,12 @@ O_WL = 2            # low-pass cutoff wl [rad/s]
 O_LEAK = 3          # leak (forgetting) of uhat [1/s]
 O_PHASE = 4         # demodulation phase [rad]
 O_ACTIVE = 5        # 1.0 if any option (incl. a nonzero bias) is on, else 0.0
-N_OPTIONS = 6
+O_DCOMP = 6         # delay compensation: estimate of the measurement delay D_hat [s] (0: off)
+O_DHESS = 7         # delay compensation: Hessian estimate H_hat of the predictor [1/s^2]
+N_OPTIONS = 8
+
+#: Largest delay estimate of the delay predictor [s].
+MAX_DELAY_COMP_S = 10.0
 
 #: Smallest nonzero high-pass filter gain [1/s] (time constant 1000 s).
 E_MIN = 1e-3
@@ -237,19 +243,51 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
 def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: float, t0_rel: float,
                        dt: float, k: float, omega: float, e: float, opts: np.ndarray,
                        zbase: int) -> tuple[float, float]:
-    """Advance uhat, h and (kp > 0) the low-pass chain stored at ``state[zbase:]`` over one step."""
-    phase = opts[O_PHASE]
+    """Advance uhat, h and (kp > 0) the low-pass chain stored at ``state[zbase:]`` over one step.
+
+    With the delay predictor on (``opts[O_DCOMP] > 0``) the carrier is delayed by D_hat
+    (phase ``demod_phase - omega D_hat``) and the predictor's term ``p = H_hat w`` (w at the
+    middle of the step, from w and its rate at the start) is added to the demodulated signal
+    that drives uhat and z_1, integrated exactly for p constant over the step.
+    """
+    dcomp = opts[O_DCOMP]
+    phase = opts[O_PHASE] - omega * dcomp
     leak = opts[O_LEAK]
     if leak == 0.0 and phase == 0.0:
         uh1, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
     else:
         uh1 = advance_leaky(uh, h, j0, j1, t0_rel, dt, k, omega, e, phase, leak)
         _u, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
+    p = 0.0
+    if dcomp > 0.0 and opts[O_DHESS] != 0.0:
+        # H_hat w at the middle of the step (w advanced half a step at its rate at the start,
+        # w' = 2 (ue - w / D_hat)): the held term is then second order in dt, as the rest
+        ue0 = uh + (opts[O_KP] * state[zbase + int(opts[O_NSTAGES]) - 1] if opts[O_KP] != 0.0 else 0.0)
+        w0 = state[S_W]
+        p = opts[O_DHESS] * (w0 + dt * (ue0 - w0 / dcomp))
+    if p != 0.0:
+        uh1 += p * (dt if leak == 0.0 else -math.expm1(-leak * dt) / leak)
     if opts[O_KP] != 0.0:
         wl = opts[O_WL]
         z1 = advance_leaky(state[zbase], h, j0, j1, t0_rel, dt, k * wl, omega, e, phase, wl)
+        if p != 0.0:
+            z1 += p * -math.expm1(-wl * dt)
         advance_lpf_chain(state, zbase, int(opts[O_NSTAGES]), z1, wl, dt)
     return uh1, h1
+
+
+@njit(cache=True, nogil=True)
+def advance_predictor(w: float, ue0: float, ue1: float, d_hat: float, dt: float) -> float:
+    """Exact step of the predictor's window integral ``w' = (2 / D_hat) (D_hat ue - w)``.
+
+    ``w`` approximates ``int_{t - D_hat}^{t} ue(tau) dtau`` (ue = uhat + kp z_n, the estimate the
+    law feeds through C) by the first-order Pade form ``D_hat / (1 + s D_hat / 2)`` of
+    ``(1 - exp(-s D_hat)) / s``; ue is taken linear from ``ue0`` to ``ue1`` over the step (the
+    same first-order hold as the low-pass chain, :func:`advance_lpf_chain`).
+    """
+    x = 2.0 * dt / d_hat
+    decay = math.exp(-x)
+    return decay * w + (1.0 - decay) * d_hat * ue0 + d_hat * (ue1 - ue0) * _foh_weight(x)
 
 
 @njit(cache=True, nogil=True)
@@ -265,7 +303,10 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
         u = C (uhat + kp z_n) + A omega cos(omega t) + bias
 
     averaged over the coming hold interval of ``hold`` seconds when ``hold > 0`` (uhat and
-    z_n taken at the interval midpoint with J held, the dither averaged exactly). ``opts``
+    z_n taken at the interval midpoint with J held, the dither averaged exactly). With the
+    delay predictor on (``opts[O_DCOMP]`` = D_hat > 0) the demodulated signal G that drives
+    uhat and z_1 is replaced by ``G_pred = G(carrier delayed by D_hat) + H_hat w``, w the
+    window integral of ``uhat + kp z_n`` (:func:`advance_predictor`). ``opts``
     (layout ``O_*``, see :class:`EscVsParams`) holds the robust options; all zero and
     ``bias = 0`` is the paper's law and takes exactly the paper's code path.
 
@@ -281,6 +322,8 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
     flags = 0
     n = c.shape[0]
     active = opts[O_ACTIVE] != 0.0
+    dt_pred = 0.0      # > 0: the delay predictor's window integral is advanced over this step
+    ue0 = 0.0
     if not math.isfinite(j):
         flags |= FLAG_NONFINITE_J
         state[S_N_NONFINITE] += 1.0
@@ -298,6 +341,11 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
     else:
         dt = t - state[S_TPREV]
         if dt > 0.0:
+            if active and opts[O_DCOMP] > 0.0:
+                ue0 = state[S_UHAT]
+                if opts[O_KP] != 0.0:
+                    ue0 += opts[O_KP] * state[S_Z + int(opts[O_NSTAGES]) - 1]
+                dt_pred = dt
             if active:
                 uhat1, h1 = _advance_estimates(state, state[S_UHAT], state[S_H], state[S_JPREV], j,
                                                state[S_TPREV] - state[S_T0], dt, k, omega, e, opts, S_Z)
@@ -324,6 +372,9 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
     if flags & FLAG_UHAT_CLAMPED:
         state[S_N_CLAMP] += 1.0
     uh = state[S_UHAT]
+    if dt_pred > 0.0:
+        ue1 = uh + (opts[O_KP] * state[S_Z + int(opts[O_NSTAGES]) - 1] if opts[O_KP] != 0.0 else 0.0)
+        state[S_W] = advance_predictor(state[S_W], ue0, ue1, opts[O_DCOMP], dt_pred)
     t_rel = t - state[S_T0]
     phase = omega * t_rel
     state[S_PHASE] = phase % (2.0 * math.pi)
@@ -413,6 +464,18 @@ class EscVsParams:
     proportional path adds ``kp * uhat'`` (kp in seconds), the ``s`` term the paper's
     averaged loop lacks (see :mod:`escvs_ros.offline.averaging`).
 
+    Delay predictor (Oliveira-Krstic-type, for a known measurement delay D; README "Delay
+    predictor")::
+
+        G      = k (J - e h) omega cos(omega (t - D_hat) + demod_phase)     (carrier delayed by D_hat)
+        G_pred = G + H_hat w,    w ~ int_{t - D_hat}^{t} (uhat + kp z_n) dtau
+        uhat'  = G_pred - leak uhat,   z_1' = wl (G_pred - z_1)
+
+    In a damped plant the configuration moves at a rate proportional to ``uhat + kp z_n``
+    (quasi-static), so ``H_hat w`` predicts how much the gradient estimate changes over the
+    delay; ``H_hat`` (< 0 for a minimum) is ``-(k/2) A' hess(J) (-df/dqd)^-1 C``
+    (:func:`escvs_ros.offline.averaging.predictor_hessian`).
+
     Attributes:
         kp: Proportional gain [s] (>= 0; 0 disables the path).
         lpf_stages: Stages n of the proportional path's low-pass (1..MAX_LPF_STAGES).
@@ -420,6 +483,10 @@ class EscVsParams:
         leak: Forgetting rate of uhat [1/s] (>= 0).
         demod_phase: Phase of the demodulation carrier relative to the dither [rad], in [-pi, pi].
         bias: Constant generalized input per axis (added to u), length n; default zeros.
+        delay_comp_s: Delay predictor: estimate D_hat of the measurement delay [s]
+            (0 <= D_hat <= MAX_DELAY_COMP_S; 0 disables the predictor).
+        delay_comp_hessian: Delay predictor: Hessian estimate H_hat [1/s^2] (finite; used
+            when delay_comp_s > 0; 0 leaves only the delayed carrier).
         options: The options packed for the kernel (layout ``O_*``), read-only.
     """
 
@@ -440,6 +507,8 @@ class EscVsParams:
     leak: float = 0.0
     demod_phase: float = 0.0
     bias: np.ndarray | None = None
+    delay_comp_s: float = 0.0
+    delay_comp_hessian: float = 0.0
     n: int = field(init=False)
     options: np.ndarray = field(init=False, repr=False)
 
@@ -505,7 +574,15 @@ class EscVsParams:
             raise ConfigError(f"demod_phase = {ph!r}: must be in [-pi, pi] rad", parameter="demod_phase")
         bias = np.zeros(n) if self.bias is None or np.asarray(self.bias).size == 0 else _vector("bias", self.bias, n)
         bias.setflags(write=False)
-        active = kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0))
+        dc = float(self.delay_comp_s)
+        if not (math.isfinite(dc) and 0.0 <= dc <= MAX_DELAY_COMP_S):
+            raise ConfigError(f"delay_comp_s = {dc!r}: must be in [0, {MAX_DELAY_COMP_S:g}] s (0: no predictor)",
+                              parameter="delay_comp_s")
+        dh = float(self.delay_comp_hessian)
+        if not math.isfinite(dh):
+            raise ConfigError(f"delay_comp_hessian = {dh!r}: must be finite (1/s^2)",
+                              parameter="delay_comp_hessian")
+        active = kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0)) or dc > 0.0
         opts = np.zeros(N_OPTIONS)
         if active:
             opts[O_KP] = kp
@@ -514,9 +591,13 @@ class EscVsParams:
             opts[O_LEAK] = leak
             opts[O_PHASE] = ph
             opts[O_ACTIVE] = 1.0
+            if dc > 0.0:
+                opts[O_DCOMP] = dc
+                opts[O_DHESS] = dh
         opts.setflags(write=False)
         for name, val in (("kp", kp), ("lpf_stages", int(ns)), ("lpf_cutoff", wl), ("leak", leak),
-                          ("demod_phase", ph), ("bias", bias), ("options", opts)):
+                          ("demod_phase", ph), ("bias", bias), ("delay_comp_s", dc),
+                          ("delay_comp_hessian", dh), ("options", opts)):
             object.__setattr__(self, name, val)
 
     @property
@@ -566,6 +647,16 @@ class EscVsLaw:
             # the low-pass chain only runs while kp > 0: restart it from zero when the path is
             # switched on (no stale filter state from an earlier episode) or re-shaped
             self._state[S_Z:S_Z + MAX_LPF_STAGES] = 0.0
+        if params.delay_comp_s != old.delay_comp_s:
+            # the predictor's window integral: seeded at its steady state D_hat * (uhat + kp z_n)
+            # when switched on (no stale window), rescaled to the new window when D_hat changes
+            if old.delay_comp_s == 0.0:
+                ue = self._state[S_UHAT]
+                if params.kp != 0.0:
+                    ue += params.kp * self._state[S_Z + params.lpf_stages - 1]
+                self._state[S_W] = params.delay_comp_s * ue
+            else:
+                self._state[S_W] *= params.delay_comp_s / old.delay_comp_s
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""

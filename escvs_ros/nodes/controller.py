@@ -105,12 +105,14 @@ Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.c
 
 Run-time parameters
     ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
-    kp, lpf_cutoff, leak, demod_phase, bias, j_timeout_s, timeout_action, diagnostics_period_s, diag_*``
+    kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, j_timeout_s,
+    timeout_action, diagnostics_period_s, diag_*``
     may be changed while running:
     a request is validated as a whole with the full controller config and applied between
     two steps (single-threaded executor); ``rate_hz`` re-creates the timer and updates the
     hold horizon; ``h0``/``uhat0`` apply at the next reset; switching ``kp`` on restarts the
-    proportional path's low-pass from zero. Structural parameters (``axes``, ``lpf_stages``,
+    proportional path's low-pass from zero; switching the delay predictor on seeds its
+    window integral at its steady state. Structural parameters (``axes``, ``lpf_stages``,
     topics, ``trigger``, ``command_type``, ``omega``, ``input_scale``, ``frame_id``,
     ``start_enabled``) are refused with a reason.
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.core.health import HealthThresholds
-from escvs_ros.core.law import MAX_LPF_STAGES, EscVsParams
+from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_LPF_STAGES, EscVsParams
 from escvs_ros.core.safety import TIMEOUT_ACTIONS
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length
@@ -133,6 +133,15 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("bias", "double_array", [],
                   "constant generalized input per axis added to u (unit of u per axis, e.g. an "
                   "angular acceleration that holds a spin); empty = zeros", allow_empty=True, dynamic=True),
+        ParamSpec("delay_comp_s", "double", 0.0,
+                  "delay predictor: estimate D_hat of the measurement delay of J [s]; the carrier is "
+                  "delayed by D_hat and the gradient estimate predicted over D_hat: "
+                  "G_pred = G + delay_comp_hessian * int_{t-D_hat}^{t} (uhat + kp*z); 0 = off",
+                  min=0.0, max=MAX_DELAY_COMP_S, dynamic=True),
+        ParamSpec("delay_comp_hessian", "double", 0.0,
+                  "delay predictor: Hessian estimate H_hat [1/s^2] (negative for a minimum: "
+                  "-(k/2) A' hess(J) (-df/dqd)^-1 C, see README 'Delay predictor'); used when "
+                  "delay_comp_s > 0", min=-1.0e9, max=1.0e9, dynamic=True),
         # ---- safety (escvs_ros/core/safety.py)
         ParamSpec("j_timeout_s", "double", 0.5,
                   "input timeout [s, node clock]: after this long without a good (finite, in-order) "
@@ -286,7 +295,8 @@ class ControllerConfig:
                           uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
                           hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0,
                           kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
-                          leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]))
+                          leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]),
+                          delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"])
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
