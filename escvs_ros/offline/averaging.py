@@ -330,3 +330,36 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
                          residual=float(np.linalg.norm(f0)),
                          n_zero=int(np.sum(np.abs(ev.real) < tol * scale)),
                          n_unstable=int(np.sum(ev.real > tol * scale)), tol=tol * scale)
+
+
+def predictor_hessian(exp: Experiment) -> float:
+    """The delay predictor's Hessian estimate ``H_hat`` [1/s^2] from the averaged linearisation.
+
+    At the optimum, with the paper's averaged law ``uhat' = G = -(k/2) grad_q J . A``, the
+    gradient estimate changes at ``G' = a_g . g'`` (a_g = dG/dchart) and, quasi-statically
+    (the velocities settled, ``qd' = 0``), the configuration moves at
+    ``g' = K qd = K (-F)^-1 C ue`` for the estimate ``ue = uhat + kp z`` the law feeds through
+    C (F = dqd'/dqd, K = dchart'/dqd). So ``G(t) - G(t - D) = H_hat int_{t-D}^{t} ue`` with::
+
+        H_hat = a_g K (-F)^-1 C_eff
+
+    the value ``delay_comp_hessian`` should take (a model-based number; the law itself uses
+    only the number). Needs an invertible F (a damped plant).
+
+    Raises:
+        ValueError: F is singular (no quasi-static velocity: an undamped plant).
+    """
+    lin = linearise_at_optimum(exp.with_overrides(controller={"kp": 0.0, "leak": 0.0, "demod_phase": 0.0,
+                                                              "delay_comp_s": 0.0}))
+    plant = exp.plant()
+    nc = plant.to_chart(plant.optimum_config()).size
+    nq = plant.x0.size - plant.n_config
+    jm = lin.jacobian
+    a_g = jm[nc + nq, :nc]
+    kq = jm[:nc, nc:nc + nq]
+    f = jm[nc:nc + nq, nc:nc + nq]
+    c = jm[nc:nc + nq, nc + nq]
+    if np.linalg.cond(f) > 1e12:
+        raise ValueError(f"{plant.NAME}: dqd'/dqd is singular at the optimum (no damping): "
+                         "no quasi-static rate, the predictor's H_hat is undefined")
+    return float(a_g @ kq @ np.linalg.solve(-f, c))
