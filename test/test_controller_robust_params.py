@@ -26,7 +26,10 @@ def test_robust_options_at_run_time(spawn, ros_probe, params_file):
     got = ros_probe.get_parameters(NODE, ["kp", "lpf_stages", "lpf_cutoff", "leak", "demod_phase"])
     assert got == {"kp": 0.0, "lpf_stages": 3, "lpf_cutoff": 0.5, "leak": 0.0, "demod_phase": 0.0}
     # dynamic options: accepted
-    for change in ({"kp": 10.0}, {"lpf_cutoff": 0.7}, {"leak": 0.1}, {"demod_phase": 3.0}):
+    assert ros_probe.get_parameters(NODE, ["delay_comp_s", "delay_comp_hessian"]) == {
+        "delay_comp_s": 0.0, "delay_comp_hessian": 0.0}
+    for change in ({"kp": 10.0}, {"lpf_cutoff": 0.7}, {"leak": 0.1}, {"demod_phase": 3.0},
+                   {"delay_comp_s": 0.05, "delay_comp_hessian": -0.02}):
         res = ros_probe.set_parameters(NODE, change)
         assert res[0].successful, (change, res[0].reason)
     # structural (filter size) and out of range / wrong length: refused with the reason
@@ -34,6 +37,8 @@ def test_robust_options_at_run_time(spawn, ros_probe, params_file):
     assert not res[0].successful and "lpf_stages" in res[0].reason and "run time" in res[0].reason
     res = ros_probe.set_parameters(NODE, {"demod_phase": 4.0})
     assert not res[0].successful
+    res = ros_probe.set_parameters(NODE, {"delay_comp_s": -0.1})
+    assert not res[0].successful and "delay_comp_s" in res[0].reason
     res = ros_probe.set_parameters(NODE, {"bias": [0.1, 0.2]})
     assert not res[0].successful and "bias" in res[0].reason
     # an accepted bias reaches the running law: with C = A = 0 the output is the bias itself

@@ -30,3 +30,17 @@ def test_lockstep_with_robust_options_equals_offline(spawn, ros_probe, tmp_path)
     paper = simulate(Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5))
     assert not (paper.command == off.command).all()
     assert math.isfinite(float(off.J[-1]))
+
+
+def test_lockstep_with_the_delay_predictor_equals_offline(spawn, ros_probe, tmp_path):
+    """The delay predictor is accepted by the controller node (params file) and used: the lockstep
+    run with a measurement delay equals the offline run with the predictor, which differs from
+    the same run without it."""
+    pred = {**ROBUST, "delay_comp_s": 0.01, "delay_comp_hessian": -0.5}
+    exp = Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, controller=pred)
+    assert exp.controller.law.delay_comp_s == 0.01
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=False)
+    off = simulate(exp)
+    assert_same_as_offline(online, off)
+    without = simulate(Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, controller=ROBUST))
+    assert not (without.command == off.command).all()
