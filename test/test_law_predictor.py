@@ -176,3 +176,26 @@ def test_known_delay_quadcopter_run_with_the_predictor_converges():
     res = simulate(exp, record_every=10)
     m = res.metrics()
     assert res.completed and m["J_tail_mean"] <= 0.01 * m["J0"], m
+
+
+def test_averaged_system_carries_the_predictor():
+    """Linearised averaged system (no measurement delay in it): with H_hat = 0 and omega D_hat = 2 pi
+    the predictor only adds the window integral's own pole -2/D_hat; with H_hat != 0 it couples."""
+    from escvs_ros.offline.averaging import linearise_at_optimum, simulate_averaged
+    from escvs_ros.offline.sim import Experiment
+
+    quad = CONFIG / "quad_robust.yaml"
+    d_hat = 0.05
+    omega = 2 * math.pi / d_hat
+    ref = linearise_at_optimum(Experiment.from_files([quad], controller={"omega": omega}))
+    lin = linearise_at_optimum(Experiment.from_files([quad], controller={"omega": omega, "delay_comp_s": d_hat}))
+    assert lin.coordinates == ref.coordinates + ["w"]
+    got = np.sort_complex(lin.eigenvalues)
+    expect = np.sort_complex(np.concatenate([ref.eigenvalues, [-2.0 / d_hat]]))
+    np.testing.assert_allclose(got, expect, atol=1e-6)
+    coupled = linearise_at_optimum(Experiment.from_files(
+        [quad], controller={"omega": omega, "delay_comp_s": d_hat, "delay_comp_hessian": -0.0166}))
+    assert not np.allclose(np.sort_complex(coupled.eigenvalues), expect, atol=1e-6)
+    cols = simulate_averaged(Experiment.from_files(
+        [quad], duration_s=5.0, controller={"omega": omega, "delay_comp_s": d_hat, "delay_comp_hessian": -0.0166}))
+    assert np.all(np.isfinite(cols["J"])) and cols["J"][-1] < cols["J"][0]

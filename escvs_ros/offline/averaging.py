@@ -16,6 +16,9 @@ differences: exact for f quadratic in qd, assumption A2). ``grad_q J . A`` is th
 when the velocities equal A: ``dJ/ds`` along ``g' = kinematics(g, A)``. The high-pass filter
 does not change the first-order average (its state is slow), so it is not part of it.
 
+The averaged system has no measurement delay: with the delay predictor on it averages the law as
+it is (carrier delayed by D_hat against an undelayed J, plus the predictor's term ``H_hat w``).
+
 Robust options (:class:`escvs_ros.core.law.EscVsParams`) in the averaged system, at first order::
 
     qd'   += C kp z_n + bias
@@ -100,12 +103,16 @@ def averaged_rhs(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff:
 def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff: np.ndarray, k: float,
                       opt: np.ndarray, beff: np.ndarray, nst: int, out: np.ndarray, tmp: np.ndarray,
                       base: np.ndarray) -> None:
-    """Averaged field with the robust options at z = [g, qd, uhat, z_1..z_nst].
+    """Averaged field with the robust options at z = [g, qd, uhat, z_1..z_nst (, w)].
 
-    ``opt`` = (kp, wl, leak, cos(demod_phase)); ``beff`` the effective bias; ``nst`` the number
-    of filter stages carried (0 when kp = 0). With every option off this is :func:`averaged_rhs`.
+    ``opt`` = (kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat); ``beff`` the
+    effective bias; ``nst`` the number of filter stages carried (0 when kp = 0); the delay
+    predictor's window integral w is the last entry when D_hat > 0. With every option off this
+    is :func:`averaged_rhs`.
     """
-    n1 = z.shape[0] - nst
+    dcomp = opt[4]
+    nw = 1 if dcomp > 0.0 else 0
+    n1 = z.shape[0] - nst - nw
     nx = n1 - 1
     ng = pk.config_size(pid)
     averaged_rhs(pid, z[:n1], p, ceff, aeff, k, base, tmp)
@@ -119,6 +126,9 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, 
     for i in range(nx - ng):
         out[ng + i] += ceff[i] * kp * zn + beff[i]
     grad = cphi * base[nx]
+    if nw:
+        grad += opt[5] * z[n1 + nst]
+        out[n1 + nst] = 2.0 * ((z[nx] + kp * zn) - z[n1 + nst] / dcomp)
     out[nx] = grad - leak * z[nx]
     prev = grad
     for i in range(nst):
@@ -129,7 +139,7 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, 
 @njit(cache=True, nogil=True)
 def _integrate(pid, z, p, ceff, aeff, k, opt, beff, nst, dt, n_steps, record_every, rec):
     nz = z.shape[0]
-    nx = nz - 1 - nst
+    nx = nz - 1 - nst - (1 if opt[4] > 0.0 else 0)
     k1 = np.zeros(nz)
     k2 = np.zeros(nz)
     k3 = np.zeros(nz)
@@ -202,6 +212,12 @@ def _effective_bias(exp: Experiment) -> np.ndarray:
     return G @ sb
 
 
+def _option_vector(lp: Any) -> np.ndarray:
+    """(kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat) for :func:`averaged_rhs_opts`."""
+    return np.array([lp.kp, lp.lpf_cutoff, lp.leak, math.cos(lp.demod_phase - lp.omega * lp.delay_comp_s),
+                     lp.delay_comp_s, lp.delay_comp_hessian if lp.delay_comp_s > 0 else 0.0])
+
+
 def initial_averaged_state(exp: Experiment) -> np.ndarray:
     """z(0) = [x(0), uhat(0)] (same initial condition as the full system)."""
     plant = exp.plant()
@@ -223,8 +239,8 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     n_steps = int(math.ceil(dur / dt_s - 1e-9))
     lp = exp.controller.law
     nst = lp.lpf_stages if lp.kp != 0.0 else 0
-    opt = np.array([lp.kp, lp.lpf_cutoff, lp.leak, math.cos(lp.demod_phase)])
-    z = np.concatenate([initial_averaged_state(exp), np.zeros(nst)])
+    opt = _option_vector(lp)
+    z = np.concatenate([initial_averaged_state(exp), np.zeros(nst), [0.0] if lp.delay_comp_s > 0 else []])
     rec = np.full((n_steps + 1, z.size), np.nan)
     nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, lp.k, opt, _effective_bias(exp), nst, dt_s,
                     n_steps, 1, rec)
@@ -279,7 +295,8 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     k = lp.k
     beff = _effective_bias(exp)
     nz = lp.lpf_stages if lp.kp != 0.0 else 0
-    cphi = math.cos(lp.demod_phase)
+    cphi = math.cos(lp.demod_phase - lp.omega * lp.delay_comp_s)
+    nw = 1 if lp.delay_comp_s > 0 else 0
     pid = plant.PLANT_ID
     ng = plant.n_config
     nx = plant.x0.size
@@ -291,7 +308,8 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     def field(w: np.ndarray) -> np.ndarray:
         g = plant.from_chart(w[:nc])
         uh = w[nc + nq]
-        zs = w[nc + nq + 1:]
+        zs = w[nc + nq + 1:nc + nq + 1 + nz]
+        win = w[nc + nq + 1 + nz:]
         z = np.concatenate([g, w[nc:nc + nq], [uh]])
         out = np.zeros(z.size)
         tmp = np.zeros((4, z.size))
@@ -304,15 +322,20 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
         if nz:
             acc += ceff * lp.kp * zs[-1]
         acc += beff
-        udot = cphi * grad - lp.leak * uh
+        gp = cphi * grad
+        wdot = np.zeros(nw)
+        if nw:
+            gp += lp.delay_comp_hessian * win[0]
+            wdot[0] = 2.0 * ((uh + (lp.kp * zs[-1] if nz else 0.0)) - win[0] / lp.delay_comp_s)
+        udot = gp - lp.leak * uh
         zdot = np.zeros(nz)
-        prev = cphi * grad
+        prev = gp
         for i in range(nz):
             zdot[i] = lp.lpf_cutoff * (prev - zs[i])
             prev = zs[i]
-        return np.concatenate([cdot, acc, [udot], zdot])
+        return np.concatenate([cdot, acc, [udot], zdot, wdot])
 
-    w0 = np.concatenate([zc0, np.zeros(nq), [0.0], np.zeros(nz)])
+    w0 = np.concatenate([zc0, np.zeros(nq), [0.0], np.zeros(nz), np.zeros(nw)])
     f0 = field(w0)
     n = w0.size
     Jm = np.zeros((n, n))
@@ -324,7 +347,8 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     names = [f"chart{i}" for i in range(nc)] if nc != ng else list(plant.STATE_NAMES[:ng])
     if plant.NAME == "satellite":
         names = ["Q1", "Q2", "Q3"]
-    coords = names + list(plant.STATE_NAMES[ng:]) + ["uhat"] + [f"z{i + 1}" for i in range(nz)]
+    coords = (names + list(plant.STATE_NAMES[ng:]) + ["uhat"] + [f"z{i + 1}" for i in range(nz)]
+              + ["w"] * nw)
     scale = max(1.0, float(np.max(np.abs(ev))))
     return Linearisation(system=plant.NAME, coordinates=coords, jacobian=Jm, eigenvalues=ev,
                          residual=float(np.linalg.norm(f0)),
