@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from escvs_ros.offline.averaging import linearise_at_optimum
+from escvs_ros.offline.averaging import linearise_at_optimum, predictor_hessian
 from escvs_ros.offline.sim import Experiment, simulate
 
 REPO = Path(__file__).resolve().parent.parent
@@ -93,8 +93,8 @@ def main() -> int:
         r.update(case=case, law=law, command=_cmd(cfg, duration, cmd_extra))
         rows.append(r)
         print(json.dumps(r), flush=True)
-        if fig:
-            series.setdefault(fig, []).append((f"{law}: {case}", res.t, res.J / res.J[0]))
+        for name in ((fig,) if isinstance(fig, str) else fig or ()):
+            series.setdefault(name, []).append((f"{law}: {case}", res.t, res.J / res.J[0]))
         return r
 
     # quadcopter: nominal and +-30 % inertia (controller unchanged)
@@ -128,9 +128,12 @@ def main() -> int:
             for est, label in ((1.0, "omega=2pi/tau"), (0.8, "omega=2pi/(0.8 tau)"),
                                (1.2, "omega=2pi/(1.2 tau)"), (2.0, "omega*tau=pi"), (0.5, "omega*tau=4pi")):
                 w = 2 * math.pi / (est * tau)
+                figs = ("quad_delay",) if est == 1.0 else ()
+                if est == 1.0 and law == "robust":
+                    figs += (f"quad_delay_predictor_{tau}",)
                 add(f"quad delay {tau} s, {label}", law, cfg, 60.0,
                     f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau,
-                    controller={"omega": w}, fig="quad_delay" if est == 1.0 else None)
+                    controller={"omega": w}, fig=figs)
         # the carrier shifted by the delay instead (either sign), default omega
         for law, cfg in (("paper", "quad"), ("robust", "quad_robust")):
             for sgn in (1, -1):
@@ -138,6 +141,35 @@ def main() -> int:
                 add(f"quad delay {tau} s, demod_phase {ph:+.2f} (carrier shift)", law, cfg, 60.0,
                     f" --delay {tau}  # + escvs_controller.demod_phase {ph:.4f}", delay=tau,
                     controller={"demod_phase": ph})
+    # quadcopter: known delay, the delay predictor (delay_comp_s = D_hat, delay_comp_hessian =
+    # H_hat of the averaged model) at the config's omega and combined with the dither-period
+    # rule omega = 2 pi / D_hat, for an exact and a +-20 % wrong estimate D_hat = est * tau
+    h_hat = predictor_hessian(Experiment.from_files([CFG / "quad_robust.yaml"]))
+    for tau in (0.05, 0.1):
+        fig = f"quad_delay_predictor_{tau}"
+        add(f"quad delay {tau} s", "robust", "quad_robust", 60.0, f" --delay {tau}", delay=tau, fig=fig)
+        for est in (1.0, 0.8, 1.2):
+            d_hat = est * tau
+            w = 2 * math.pi / d_hat
+            pred = {"delay_comp_s": d_hat, "delay_comp_hessian": h_hat}
+            what = f"delay_comp_s {d_hat:.4g}, delay_comp_hessian {h_hat:.4g}"
+            lab = "D_hat=tau" if est == 1.0 else f"D_hat={est:g} tau"
+            add(f"quad delay {tau} s, predictor {lab}", "robust", "quad_robust", 60.0,
+                f" --delay {tau}  # + escvs_controller.{what}", delay=tau, controller=pred,
+                fig=fig if est == 1.0 else None)
+            add(f"quad delay {tau} s, predictor + omega=2pi/D_hat, {lab}", "robust", "quad_robust", 60.0,
+                f" --delay {tau}  # + escvs_controller.omega {w:.4f}, {what}", delay=tau,
+                controller={**pred, "omega": w}, fig=fig)
+            if est != 1.0:
+                add(f"quad delay {tau} s, omega=2pi/D_hat, {lab} (rule alone)", "robust", "quad_robust", 60.0,
+                    f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau, controller={"omega": w},
+                    fig=fig)
+        # why the rule works: the dither phase over the delay, omega tau, scanned across 2 pi
+        for th in (1.5, 1.75, 1.9, 2.1, 2.25):
+            w = th * math.pi / tau
+            add(f"quad delay {tau} s, omega*tau={th:g} pi (sin {math.sin(th * math.pi):+.2f})", "robust",
+                "quad_robust", 60.0, f" --delay {tau}  # + escvs_controller.omega {w:.4f}", delay=tau,
+                controller={"omega": w})
     # quadcopter: noise (uniform, std as a fraction of J0 = 0.14283785)
     j0 = 0.14283785
     for frac in (0.0005, 0.001, 0.005, 0.01, 0.05, 0.25):
@@ -207,7 +239,10 @@ def main() -> int:
             ax.set_ylabel("J / J0")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7)
-            ax.set_title(f"{name}: paper law (dashed) vs robust (solid)")
+            if all(label.startswith("robust") for label, _t, _j in curves):
+                ax.set_title(f"{name}: robust law, delay predictor vs dither-period rule")
+            else:
+                ax.set_title(f"{name}: paper law (dashed) vs robust (solid)")
             fig.tight_layout()
             fig.savefig(fdir / f"robust_{name}.png", dpi=110)
             plt.close(fig)
