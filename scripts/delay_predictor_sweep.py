@@ -10,8 +10,9 @@ Usage::
 Quadcopter robust config, measurement delay tau in {0.05, 0.1} s, delay estimate
 D_hat = est * tau (est in {1, 0.8, 1.2}), predictor delay_comp_s = D_hat with
 delay_comp_hessian = f * H_hat (H_hat from :func:`escvs_ros.offline.averaging.predictor_hessian`),
-at the config's omega and with the dither-period rule omega = 2 pi / D_hat. Prints (and
-writes) one markdown row per run: t_1pct and the tail mean / J0 over the last 20 % of 60 s.
+at the config's omega and with the dither-period rule omega = 2 pi / D_hat; then, without the
+predictor, a dither-phase rule from the first-order ripple picture (README "Delay predictor").
+Prints (and writes) markdown tables: t_1pct and the tail mean / J0 over the last 20 % of 60 s.
 """
 
 from __future__ import annotations
@@ -60,10 +61,40 @@ def main() -> int:
                 line = f"| {tau} s, D_hat = {est:g} tau | {omega} | " + " | ".join(cells) + " |"
                 lines.append(line)
                 print(line, flush=True)
+    lines2 = _ripple_phase_rule()
     if args.out:
         Path(args.out).write_text(f"H_hat = {h_hat:.6g} 1/s^2 (model value); cells: t_1pct, J_tail mean / J0 "
-                                  "(60 s, tail = last 20 %)\n\n" + "\n".join(lines) + "\n")
+                                  "(60 s, tail = last 20 %)\n\n" + "\n".join(lines) + "\n\n"
+                                  "A rule from the first-order ripple picture (README 'Delay predictor'): "
+                                  "omega D_hat - atan(d/omega) = theta (d = 13.33 1/s), optionally with the "
+                                  "carrier aligned (demod_phase = -theta), no predictor. Cells for D_hat = "
+                                  "tau / 0.8 tau / 1.2 tau.\n\n" + "\n".join(lines2) + "\n")
     return 0
+
+
+def _ripple_phase_rule() -> list[str]:
+    lines = ["| theta | carrier | delay | D_hat = tau | D_hat = 0.8 tau | D_hat = 1.2 tau |",
+             "|---|---|---|---|---|---|"]
+    print("\n".join(lines), flush=True)
+    for th in (1.5, 1.6, 1.75):
+        for align in (False, True):
+            for tau in (0.05, 0.1):
+                cells = []
+                for est in (1.0, 0.8, 1.2):
+                    d_hat = est * tau
+                    w = th * math.pi / d_hat
+                    for _ in range(50):          # omega d_hat - atan(d / omega) = theta pi
+                        w = (th * math.pi + math.atan(13.33 / w)) / d_hat
+                    ctrl = {"omega": w}
+                    if align:
+                        ctrl["demod_phase"] = math.remainder(-th * math.pi, 2 * math.pi)
+                    exp = Experiment.from_files([CFG], duration_s=60.0, delay_s=tau, controller=ctrl)
+                    cells.append(_cell(simulate(exp, record_every=10).metrics()))
+                line = (f"| {th:g} pi | {'aligned' if align else 'not shifted'} | {tau} s | "
+                        + " | ".join(cells) + " |")
+                lines.append(line)
+                print(line, flush=True)
+    return lines
 
 
 if __name__ == "__main__":
