@@ -155,8 +155,10 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
             proc = subprocess.Popen(spec.command(params_file, plan.namespace), env=env, stdout=fo, stderr=fe,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
             children.append(_Child(spec, proc, out, err, (fo, fe)))
-            if spec.role == "recorder":
-                # started first; give it a moment to create its subscriptions
+            if spec.role == "recorder" and not plan.lockstep:
+                # real time: started first, and given a moment to create its subscriptions (in
+                # lockstep the plant holds step 0 until the recorder subscribed /clock, which it
+                # does only after every topic it acknowledges: nothing to wait for here)
                 end = time.monotonic() + 10.0
                 while time.monotonic() < end and proc.poll() is None and \
                         RECORDER not in node.get_node_names():
