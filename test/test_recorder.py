@@ -336,3 +336,27 @@ def test_sim_time_assignment_waits_for_a_lagging_clock():
     # the fallback once /clock is silent: no later clock, so the last known step (a guess)
     out3, keep3 = assign_sim_times(keep, ck, cv, cs, poll_no=late, clocks_live=False)
     assert keep3 == [] and {o[0] for o in out3} == {4 * dt}
+
+
+def test_recorded_plant_error_run_holds_every_step_up_to_the_error(spawn, ros_ns, tmp_path):
+    """A plant error ends a recorded lockstep run early: the plant waits for the recorder's
+    acknowledgement of its last published step before it exits 3, so the bag holds every step
+    up to the error, the same steps as escvs-sim, and the analysis says plant error."""
+    import yaml
+
+    cfg = yaml.safe_load(QUAD.read_text())
+    cfg["quadcopter_sim"]["ros__parameters"].update(euler0=[0.0, 1.5, 0.0], omega0=[0.0, 1.0, 0.0],
+                                                   k_r=[0.0, 0.0, 0.0])
+    path = tmp_path / "singular.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    off = simulate(Experiment.from_files([path], duration_s=2.0))
+    assert not off.completed and len(off.t) > 100
+    rec = tmp_path / "bags"
+    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(path), "--duration", "2", "--record", str(rec),
+               "--namespace", ros_ns, "--quiet"], name="perr")
+    assert p.wait(timeout=300) == 3, spawn.stderr(p)[-3000:]
+    m = ba.analyze_bag(_one_bag(rec)).metrics
+    assert m["plant_error"] and m["completed"] is False
+    assert m["steps_expected"] == len(off.t)
+    assert all(v == 0 for v in m["missing_samples"].values()), m["missing_samples"]
+    assert m["samples"] == len(off.t) and m["J_final"] == float(off.J[-1])

@@ -363,6 +363,14 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     lost = {}
     gaps = {}
     run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
+    if plant_error and lockstep and run_dt and clock_topics:
+        # a plant error ends the run early: a topic is complete up to the last step published
+        cv = [td.cols.get("clock") for name, td in topics.items() if name in clock_topics]
+        last = max((int(c.max()) for c in cv if c is not None and c.size), default=None)
+        if last is not None:
+            steps_expected = last // run_dt + 1
+            notes.append(f"plant error: samples counted up to the last step published "
+                         f"({steps_expected} steps)")
     for name, td in topics.items():
         st = _by_stamp(td)[0] if td.stamp_ns is not None else _dedupe(td.log_ns)[0]
         if name in clock_topics:

@@ -116,8 +116,11 @@ class LockstepMixin:
         self._rec_acked_k = -1
         self._credit_wait = False
         self._credit_since_ns = 0
-        #: all steps done; waiting for the recorder to acknowledge the last one before ending
+        #: all steps done (or a plant error); waiting for the recorder to acknowledge the last
+        #: published step (``_hold_k``) before ending with ``_end_code``
         self._final_wait = False
+        self._hold_k = -1
+        self._end_code = 0
         self.counters["record_waits"] = 0
         self.counters["hold_clocks"] = 0
         if self._window:
@@ -157,6 +160,8 @@ class LockstepMixin:
         self._command_lockstep(st.sec * 1_000_000_000 + st.nanosec, None, msg)
 
     def _command_lockstep(self, ns: int, tau: list[float] | None, msg=None) -> None:
+        if self._final_wait:
+            return                                   # ended (or failed): nothing more to step
         if ns != self.t_ns:
             if ns < self.t_ns:
                 self.counters["old_commands"] += 1
@@ -196,12 +201,12 @@ class LockstepMixin:
                 # the recorder has not yet acknowledged the last step: wait for it before
                 # ending (an ended plant takes its writers, and their unread samples, with it)
                 self._final_wait = True
-                self._enter_credit_wait()
+                self._enter_credit_wait(self.k - 1)
                 return
             self._finish()
             return
         if self._window and self.k - self._rec_acked_k > self._window:
-            self._enter_credit_wait()             # the recorder is behind: step k waits for it
+            self._enter_credit_wait(self.k - 1)   # the recorder is behind: step k waits for it
             return
         self._publish_step()
 
@@ -212,15 +217,37 @@ class LockstepMixin:
         if k > self._rec_acked_k:
             self._rec_acked_k = k
         if self._final_wait:
-            if self._rec_acked_k >= self.n_steps - 1 and not self.finished:
+            if self._rec_acked_k >= self._hold_k and not self.finished:
                 self._credit_wait = False
-                self._finish()
+                self._end()
             return
         if self._credit_wait and self.k - self._rec_acked_k <= self._window and not self.finished:
             self._credit_wait = False
             self._publish_step()
 
-    def _enter_credit_wait(self) -> None:
+    def _end(self) -> None:
+        if self._end_code:
+            self.finished = True
+            self._stop(self._end_code)
+        else:
+            self._finish()
+
+    def _fail_lockstep(self, code: int) -> bool:
+        """A plant error with recorder flow control: end with ``code`` only once the recorder
+        acknowledged the last published step (bounded like every wait), so the bag holds the run
+        up to the error. False when there is nothing to wait for."""
+        if not (self._window and self._started) or self._final_wait:
+            return False
+        self._end_code = code
+        self._final_wait = True
+        self._enter_credit_wait(self.k)
+        if self._rec_acked_k >= self._hold_k:
+            self._credit_wait = False
+            self._end()
+        return True
+
+    def _enter_credit_wait(self, last_k: int) -> None:
+        self._hold_k = last_k
         self._credit_wait = True
         self._credit_since_ns = time.monotonic_ns()
         self.counters["record_waits"] += 1
@@ -228,7 +255,7 @@ class LockstepMixin:
         self._publish_hold_clock()
 
     def _publish_hold_clock(self) -> None:
-        """While waiting for the recorder: publish the latest clock (t_{k-1}) again.
+        """While waiting for the recorder: publish the latest clock (of step ``_hold_k``) again.
 
         The recorder times an unstamped message (J) by the latest /clock sent before it, and so
         can time it only once a *later* /clock exists. While the plant waits, Clock(t_k) does not
@@ -236,7 +263,7 @@ class LockstepMixin:
         it is timed (and acknowledged) without guessing. Repeated every watchdog tick, it also
         covers messages of step k-1 sent after the wait began (the controller's ``~/state``).
         Harmless to the other nodes: the same time again, as a lockstep re-send."""
-        sec, nsec = divmod((self.k - 1) * self.dt_ns, 1_000_000_000)
+        sec, nsec = divmod(self._hold_k * self.dt_ns, 1_000_000_000)
         self._publish_clock(sec, nsec)
         self.counters["hold_clocks"] += 1
 
@@ -250,7 +277,7 @@ class LockstepMixin:
             self._window = 0
             self._credit_wait = False
             if self._final_wait:
-                self._finish()
+                self._end()
             else:
                 self._publish_step()
 

@@ -155,9 +155,11 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
 
     # ------------------------------------------------------------------ stopping
     def _fail(self, exc: PlantError) -> None:
-        self.finished = True
         self.error_message = str(exc)
         self.get_logger().error(f"plant error: {exc}")
+        if self.mode == "lockstep" and self._fail_lockstep(EXIT_PLANT_ERROR):
+            return                      # ends once the recorder holds the last published step
+        self.finished = True
         self._stop(EXIT_PLANT_ERROR)
 
     def _stop(self, code: int) -> None:
