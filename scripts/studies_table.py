@@ -4,6 +4,10 @@
 """Markdown tables of the delay / noise studies (escvs-sweep outputs under one directory).
 
 Usage: python scripts/studies_table.py out/studies > table.md
+
+The last column holds each recorded run against the offline simulator: the run is rebuilt from
+the bag's own description (``escvs_run.json``: config files and overrides), simulated with
+``escvs_ros.offline.sim.simulate``, and its metrics compared for equality (not a tolerance).
 """
 
 from __future__ import annotations
@@ -21,11 +25,30 @@ def fmt(v) -> str:
     return str(v)
 
 
+#: metrics a recorded lockstep run shares with escvs-sim, bit for bit
+SAME_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
+
+
+def same_as_offline(case_dir: Path, r: dict) -> str:
+    """``yes`` when the recorded run's metrics equal escvs-sim's for its own description."""
+    from escvs_ros.offline.sim import Experiment, simulate
+
+    info = sorted(case_dir.glob("bags/*/escvs_run.json"))
+    rec_file = case_dir / "analysis" / "metrics.json"
+    if not info or not rec_file.exists():
+        return "-"
+    desc = json.loads(info[0].read_text())
+    rec = json.loads(rec_file.read_text())
+    off = json.loads(json.dumps(simulate(Experiment.from_files(desc["config_files"], **desc["overrides"])).metrics()))
+    bad = [k for k in SAME_KEYS if off.get(k) != rec.get(k)]
+    return "yes" if not bad else "NO (" + ", ".join(bad) + ")"
+
+
 def main() -> int:
     root = Path(sys.argv[1])
     print("| system | study | delay [s] | noise std | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_final / J0 "
-          "| diverged | samples missing in the bag |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| diverged | samples missing in the bag | = escvs-sim |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for d in sorted(root.glob("*/summary.json")):
         study = d.parent.name
         for r in json.loads(d.read_text())["cases"]:
@@ -36,7 +59,8 @@ def main() -> int:
                   f"{fmt(r.get('noise_std'))} | {fmt(r.get('t_10pct_s'))} | {fmt(r.get('t_1pct_s'))} | "
                   f"{fmt(tm) if tm is not None else 'non-finite'} | "
                   f"{fmt(jf) if jf is not None else 'non-finite'} | "
-                  f"{'yes' if r.get('diverged') else 'no'} | {fmt(r.get('missing'))} |")
+                  f"{'yes' if r.get('diverged') else 'no'} | {fmt(r.get('missing'))} | "
+                  f"{same_as_offline(d.parent / 'cases' / r['bag'], r)} |")
     return 0
 
 
