@@ -13,6 +13,7 @@ the bag's own description (``escvs_run.json``: config files and overrides), simu
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -29,6 +30,17 @@ def fmt(v) -> str:
 SAME_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
 
 
+def _nonfinite(v) -> bool:
+    return v is None or (isinstance(v, float) and not math.isfinite(v))
+
+
+def _same(a, b) -> bool:
+    """Equal; a non-finite metric (inf/NaN, written to JSON as null) equals a non-finite one."""
+    if _nonfinite(a) and _nonfinite(b):
+        return True
+    return a == b
+
+
 def same_as_offline(case_dir: Path, r: dict) -> str:
     """``yes`` when the recorded run's metrics equal escvs-sim's for its own description."""
     from escvs_ros.offline.sim import Experiment, simulate
@@ -40,7 +52,12 @@ def same_as_offline(case_dir: Path, r: dict) -> str:
     desc = json.loads(info[0].read_text())
     rec = json.loads(rec_file.read_text())
     off = json.loads(json.dumps(simulate(Experiment.from_files(desc["config_files"], **desc["overrides"])).metrics()))
-    bad = [k for k in SAME_KEYS if off.get(k) != rec.get(k)]
+    keys = SAME_KEYS
+    if rec.get("plant_error"):
+        # the bag's tail is taken over the run up to the error, escvs-sim's over the nominal
+        # duration: compare what both define the same way
+        keys = tuple(k for k in SAME_KEYS if k not in ("J_tail_mean", "J_tail_max"))
+    bad = [k for k in keys if not _same(off.get(k), rec.get(k))]
     return "yes" if not bad else "NO (" + ", ".join(bad) + ")"
 
 
