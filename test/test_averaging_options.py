@@ -67,3 +67,54 @@ def test_simulated_averaged_system_carries_the_options():
     robust = simulate_averaged(Experiment.from_files([QUAD_ROBUST]), t)
     j0 = paper["J"][0]
     assert robust["J"][-1] < 1e-2 * j0 and np.max(paper["J"][40:]) > 1e-2 * j0
+
+
+SAT_ROBUST = REPO / "config" / "satellite_robust.yaml"
+
+
+def _loop_roots(g, d, kp, wl, n, leak):
+    """Roots of s (s + d)(s + leak)(1 + s/wl)^n + g [(1 + s/wl)^n + kp (s + leak)] (module docstring)."""
+    from numpy.polynomial import polynomial as P
+
+    f = np.array([1.0])
+    for _ in range(n):
+        f = P.polymul(f, [1.0, 1.0 / wl])
+    lhs = P.polymul(P.polymul([0.0, 1.0], [d, 1.0]), P.polymul([leak, 1.0], f))
+    return P.polyroots(P.polyadd(lhs, g * P.polyadd(f, kp * np.array([leak, 1.0]))))
+
+
+def test_satellite_slow_pair_is_the_scalar_loop_with_d_equal_damping_over_inertia():
+    """The satellite's slow pair is the one-direction loop with d = D_i/I_i = 0.2 1/s (the same on
+    every axis) and g = k (a.c)/4 over the body entries of the effective gains; it is damped
+    only if kp > 1/d (filter lag permitting) or with a leak."""
+    from escvs_ros.offline.averaging import effective_gains
+
+    for ctrl, stable in (({}, False), ({"kp": 5.0}, False), ({"kp": 10.0, "lpf_cutoff": 1.0}, True),
+                         ({"leak": 0.05}, True), ({"k": 10.0}, False)):
+        exp = Experiment.from_files([SAT_ROBUST], controller=ctrl)
+        lp = exp.controller.law
+        ceff, aeff = effective_gains(exp)
+        g = lp.k * float(aeff[:3] @ ceff[:3]) / 4.0
+        expected = max(_loop_roots(g, 0.2, lp.kp, lp.lpf_cutoff, lp.lpf_stages, lp.leak), key=lambda c: c.real)
+        lin = linearise_at_optimum(exp)
+        top = _top(lin)
+        assert abs(top.real - expected.real) < 1e-4 and abs(abs(top.imag) - abs(expected.imag)) < 1e-4, ctrl
+        assert (top.real < 0) == stable, ctrl
+        # Q: two attitude directions the scalar gradient along the dither axis does not see; 3 wheels
+        assert lin.n_zero == 5
+
+
+def test_satellite_linearisation_at_stored_wheel_speeds():
+    """Every wheel speed is an equilibrium (body at rest); the stored momentum adds the gyroscopic
+    pair (precession) but moves the slow pair little: it is parallel to the one torque direction."""
+    exp = Experiment.from_files([SAT_ROBUST])
+    rest = linearise_at_optimum(exp)
+    qd0 = np.array([0.0, 0.0, 0.0, -106.0, -214.0, -217.0])   # the wheels at 300 s of the 0.47 % run
+    spun = linearise_at_optimum(exp, qd0=qd0)
+    assert spun.residual < 1e-12
+    assert max(abs(c.imag) for c in spun.eigenvalues) > 0.9 > max(abs(c.imag) for c in rest.eigenvalues)
+    assert abs(_top(spun).real - _top(rest).real) < 0.25 * abs(_top(rest).real)
+    import pytest
+
+    with pytest.raises(ValueError, match="6 generalized velocities"):
+        linearise_at_optimum(exp, qd0=np.zeros(3))

@@ -267,9 +267,14 @@ class Linearisation:
                 "asymptotically_stable": self.n_zero == 0 and self.n_unstable == 0}
 
 
-def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-7) -> Linearisation:
-    """Jacobian of the averaged system at (g*, qd = 0, uhat = 0) in the plant's chart coordinates.
+def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-7,
+                         qd0: np.ndarray | None = None) -> Linearisation:
+    """Jacobian of the averaged system at (g*, qd = qd0, uhat = 0) in the plant's chart coordinates.
 
+    ``qd0`` (default zeros) are the generalized velocities of the operating point, e.g. the
+    satellite's stored wheel speeds ``[0, 0, 0, W_RW]`` (body at rest): every wheel speed is an
+    equilibrium, and the wheels' momentum couples the body axes gyroscopically, so the
+    stability of the loop depends on it. The residual reports whether ``qd0`` is an equilibrium.
     Zero eigenvalues mean neutral directions: the optimum is then at best stable, not
     asymptotically stable, and J need not converge to its minimum.
     """
@@ -312,7 +317,10 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
             prev = zs[i]
         return np.concatenate([cdot, acc, [udot], zdot])
 
-    w0 = np.concatenate([zc0, np.zeros(nq), [0.0], np.zeros(nz)])
+    v0 = np.zeros(nq) if qd0 is None else np.asarray(qd0, dtype=np.float64)
+    if v0.shape != (nq,):
+        raise ValueError(f"qd0 has shape {v0.shape}: the {plant.NAME} has {nq} generalized velocities")
+    w0 = np.concatenate([zc0, v0, [0.0], np.zeros(nz)])
     f0 = field(w0)
     n = w0.size
     Jm = np.zeros((n, n))
