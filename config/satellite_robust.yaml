@@ -1,11 +1,21 @@
 # Satellite attitude ESC-VS with three reaction wheels, ROBUST law: the paper's Table 1 plant
-# values (exactly as in config/satellite.yaml); law changes, and why:
-#   e = 0       the high-pass filter is what makes the paper's run tumble (wheels 2.1e4 rad/s):
-#               with e = 0 alone the tail is 5 % of J0 at 100 s, wheels below 250 rad/s;
-#   k = 5.0     (2.4 in the table) speeds up the slow attitude mode that e = 0 leaves;
-#   kp = 1.0    proportional path, 3-stage low-pass at 0.5 rad/s: damps that mode.
-# Measured (README "Robust law"): J_tail_mean 0.47 % of J0 over 80-100 s, wheels <= 372 rad/s.
-# This is a narrow optimum: k = 4 or 6, or kp = 2, give 1.3-22 % (README table).
+# values (exactly as in config/satellite.yaml); law changes, and why (README "Why the satellite's
+# averaged loop was marginal"):
+#   e = 0        the high-pass filter is what makes the paper's run tumble (wheels 2.1e4 rad/s);
+#   kp = 7 s     proportional path, 3-stage low-pass at 0.55 rad/s. The slow pair of the averaged
+#                loop is s^2 (s + d) + g (1 + kp s) with d = D_i/I_i = 0.2 1/s on every axis and
+#                g = k (a.c)/4: it is damped only for kp > 1/d = 5 s (kp = 1, the previous value,
+#                left it weakly unstable, +0.0056 +- 0.054i, and J oscillated at 1-3 % of J0 after
+#                100 s);
+#   leak = 0.045 1/s  damps the same pair further (Routh: (d + leak)(d leak + g kp) > g (1 + kp leak));
+#                it does not move the optimum: the plant integrates the body rate itself;
+#   k = 4, A x0.8, omega = 53 rad/s  (Table 1: 2.4, A, 36) chosen where the run lands low: with one
+#                scalar estimate the averaged system has a 2-D set of equilibria around the optimum
+#                (attitude errors the gradient along the one dither axis does not see), so where J
+#                settles depends on the transient, not on stability alone.
+# Averaged pair: -0.0219 +- 0.047i. Measured (escvs-sim, 300 s): J below 1 % of J0 from 62.8 s and
+# never above it again, J = 5.4e-3 J0 at 100 s, 1.5e-3 at 300 s, wheels <= 243 rad/s; the same
+# (below 1 % from 37-84 s to 300 s) with k or omega +-10 % or the inertia x0.7 .. x1.3.
 # Reading of the six-entry C and A (see README "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
@@ -14,9 +24,9 @@
 escvs_controller:
   ros__parameters:
     C: [3.375, 3.4167, 2.3056, -675.0, -1366.6667, -1383.3333]
-    A: [4.167e-5, 6.25e-5, 5.55e-5, -8.3e-3, -2.5e-3, -3.3e-3]
-    k: 5.0                                   # Table 1: 2.4
-    omega: 36.0                              # [rad/s]
+    A: [3.3336e-5, 5.0e-5, 4.44e-5, -6.64e-3, -2.0e-3, -2.64e-3]   # Table 1 x 0.8
+    k: 4.0                                   # Table 1: 2.4
+    omega: 53.0                              # [rad/s] (Table 1: 36)
     e: 0.0                                   # [1/s] filter off (Table 1: 15)
     h0: 0.0
     uhat0: 0.0
@@ -27,9 +37,10 @@ escvs_controller:
     rate_hz: 1000.0
     frame_id: base_link
     # robust options (off in config/satellite.yaml)
-    kp: 1.0                                  # proportional path gain [s]
+    kp: 7.0                                  # proportional path gain [s] (> 1/d = 5 s)
     lpf_stages: 3
-    lpf_cutoff: 0.5                          # [rad/s]
+    lpf_cutoff: 0.55                         # [rad/s]
+    leak: 0.045                              # [1/s]
 
 satellite_sim:
   ros__parameters:

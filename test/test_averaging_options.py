@@ -69,7 +69,10 @@ def test_simulated_averaged_system_carries_the_options():
     assert robust["J"][-1] < 1e-2 * j0 and np.max(paper["J"][40:]) > 1e-2 * j0
 
 
+SAT = REPO / "config" / "satellite.yaml"
 SAT_ROBUST = REPO / "config" / "satellite_robust.yaml"
+#: the previous satellite_robust options on the paper's config: e = 0, k = 5, kp = 1 s, 3 stages at 0.5
+SAT_KP1 = {"e": 0.0, "k": 5.0, "kp": 1.0, "lpf_stages": 3, "lpf_cutoff": 0.5}
 
 
 def _loop_roots(g, d, kp, wl, n, leak):
@@ -89,9 +92,11 @@ def test_satellite_slow_pair_is_the_scalar_loop_with_d_equal_damping_over_inerti
     only if kp > 1/d (filter lag permitting) or with a leak."""
     from escvs_ros.offline.averaging import effective_gains
 
-    for ctrl, stable in (({}, False), ({"kp": 5.0}, False), ({"kp": 10.0, "lpf_cutoff": 1.0}, True),
-                         ({"leak": 0.05}, True), ({"k": 10.0}, False)):
-        exp = Experiment.from_files([SAT_ROBUST], controller=ctrl)
+    cases = [(SAT, SAT_KP1, False), (SAT, dict(SAT_KP1, kp=5.0), False),
+             (SAT, dict(SAT_KP1, kp=10.0, lpf_cutoff=1.0), True), (SAT, dict(SAT_KP1, leak=0.05), True),
+             (SAT, dict(SAT_KP1, k=10.0), False), (SAT_ROBUST, {}, True)]
+    for cfg, ctrl, stable in cases:
+        exp = Experiment.from_files([cfg], controller=ctrl)
         lp = exp.controller.law
         ceff, aeff = effective_gains(exp)
         g = lp.k * float(aeff[:3] @ ceff[:3]) / 4.0
@@ -102,14 +107,16 @@ def test_satellite_slow_pair_is_the_scalar_loop_with_d_equal_damping_over_inerti
         assert (top.real < 0) == stable, ctrl
         # Q: two attitude directions the scalar gradient along the dither axis does not see; 3 wheels
         assert lin.n_zero == 5
+    # the shipped config: clearly damped (time constant < 60 s)
+    assert _top(linearise_at_optimum(Experiment.from_files([SAT_ROBUST]))).real < -1.0 / 60.0
 
 
 def test_satellite_linearisation_at_stored_wheel_speeds():
     """Every wheel speed is an equilibrium (body at rest); the stored momentum adds the gyroscopic
     pair (precession) but moves the slow pair little: it is parallel to the one torque direction."""
-    exp = Experiment.from_files([SAT_ROBUST])
+    exp = Experiment.from_files([SAT], controller=SAT_KP1)
     rest = linearise_at_optimum(exp)
-    qd0 = np.array([0.0, 0.0, 0.0, -106.0, -214.0, -217.0])   # the wheels at 300 s of the 0.47 % run
+    qd0 = np.array([0.0, 0.0, 0.0, -106.0, -214.0, -217.0])   # the wheels at 300 s of that run
     spun = linearise_at_optimum(exp, qd0=qd0)
     assert spun.residual < 1e-12
     assert max(abs(c.imag) for c in spun.eigenvalues) > 0.9 > max(abs(c.imag) for c in rest.eigenvalues)
@@ -118,3 +125,21 @@ def test_satellite_linearisation_at_stored_wheel_speeds():
 
     with pytest.raises(ValueError, match="6 generalized velocities"):
         linearise_at_optimum(exp, qd0=np.zeros(3))
+
+
+def test_satellite_robust_stays_below_one_percent_once_there():
+    """Held against simulation: with the pair damped, J stays below 1 % of J0 from its first
+    crossing (before 100 s) to 300 s, wheels <= 500 rad/s; the previous options (kp = 1 s, pair
+    weakly unstable) cross at 80 s and come back above (1-3 % of J0 up to 300 s)."""
+    def run(exp):
+        r = simulate(exp, record_every=10)
+        assert r.completed, r.error
+        j = r.J / r.J[0]
+        first = int(np.argmax(j < 1e-2))
+        assert j[first] < 1e-2
+        return r.t[first], float(np.max(j[first + 1:])), float(np.max(np.abs(r.x[:, 7:10])))
+
+    t1, after, wheels = run(Experiment.from_files([SAT_ROBUST], duration_s=300.0))
+    assert t1 < 100.0 and after < 1e-2 and wheels <= 500.0
+    t1_old, after_old, _ = run(Experiment.from_files([SAT], controller=SAT_KP1, duration_s=300.0))
+    assert t1_old < 100.0 and after_old > 2e-2
