@@ -147,6 +147,37 @@ def main() -> int:
     # satellite, unicycle
     for law, cfg in (("paper", "satellite"), ("robust", "satellite_robust")):
         add("satellite", law, cfg, 100.0, fig="satellite")
+    # satellite beyond 100 s: the slow pair damped (config) against the previous options
+    # (kp = 1 s, weakly unstable) and each damping option alone
+    sat_kp1 = {"e": 0.0, "k": 5.0, "kp": 1.0, "lpf_stages": 3, "lpf_cutoff": 0.5}
+    for label, cfg, extra, ctrl in (
+            ("satellite 300 s", "satellite_robust", "", {}),
+            ("satellite 300 s, previous options e=0 k=5 kp=1", "satellite",
+             "e 0.0, k 5.0, kp 1.0, lpf_stages 3, lpf_cutoff 0.5", sat_kp1),
+            ("satellite 300 s, previous options + leak 0.05", "satellite",
+             "e 0.0, k 5.0, kp 1.0, lpf_stages 3, lpf_cutoff 0.5, leak 0.05", dict(sat_kp1, leak=0.05)),
+            ("satellite 300 s, kp=7 without leak", "satellite_robust", "leak 0.0", {"leak": 0.0}),
+            ("satellite 300 s, kp=1 with leak", "satellite_robust", "kp 1.0", {"kp": 1.0})):
+        ev = eig(cfg, ctrl)
+        word = "stable" if ev["n_unstable"] == 0 else "unstable"
+        r = add(f"{label} (averaged: {word})", "robust", cfg, 300.0,
+                f"  # + escvs_controller.{extra}" if extra else "", controller=ctrl,
+                fig="satellite_300" if label in ("satellite 300 s", "satellite 300 s, previous options e=0 k=5 kp=1")
+                else None)
+        r["averaged"] = ev
+    # satellite: plant error, delay and noise (J0 = 0.97472)
+    for s in (0.7, 1.3):
+        add(f"satellite 300 s, inertia x{s}", "robust", "satellite_robust", 300.0,
+            f"  # + satellite_sim.inertia x{s}", plant={"inertia": [s, 2 * s, 3 * s]})
+    sat_j0 = 0.97472
+    lowripple = {"k": 0.2, "e": 1.0, "A": [20 * a for a in (3.3336e-5, 5.0e-5, 4.44e-5, -6.64e-3, -2.0e-3, -2.64e-3)]}
+    for tau, frac in ((0.002, 0.0), (0.02, 0.0), (0.0, 0.001), (0.02, 0.001)):
+        extra = (f" --delay {tau}" if tau else "") + (f" --noise-std {frac * sat_j0:.6g} --seed 1" if frac else "")
+        label = f"satellite 200 s, delay {tau * 1e3:g} ms, noise {100 * frac:g} % J0"
+        for law, ctrl, note in (("robust", {}, ""),
+                                ("robust", lowripple, "  # + escvs_controller.k 0.2, e 1.0, A x20")):
+            add(label + (", k 0.2, e 1, A x20" if ctrl else ""), law, "satellite_robust", 200.0, extra + note,
+                controller=ctrl, delay=tau or None, noise=frac * sat_j0 if frac else None)
     for law, cfg in (("paper", "unicycle"), ("robust", "unicycle_robust")):
         add("unicycle", law, cfg, 200.0, fig="unicycle")
     # unicycle spin mode: turn rate Omega (bias = d_omega * Omega) and demodulation phase
