@@ -77,13 +77,13 @@ SAT_KP1 = {"e": 0.0, "k": 5.0, "kp": 1.0, "lpf_stages": 3, "lpf_cutoff": 0.5}
 
 def _loop_roots(g, d, kp, wl, n, leak):
     """Roots of s (s + d)(s + leak)(1 + s/wl)^n + g [(1 + s/wl)^n + kp (s + leak)] (module docstring)."""
-    from numpy.polynomial import polynomial as P
+    from numpy.polynomial import polynomial as npp
 
     f = np.array([1.0])
     for _ in range(n):
-        f = P.polymul(f, [1.0, 1.0 / wl])
-    lhs = P.polymul(P.polymul([0.0, 1.0], [d, 1.0]), P.polymul([leak, 1.0], f))
-    return P.polyroots(P.polyadd(lhs, g * P.polyadd(f, kp * np.array([leak, 1.0]))))
+        f = npp.polymul(f, [1.0, 1.0 / wl])
+    lhs = npp.polymul(npp.polymul([0.0, 1.0], [d, 1.0]), npp.polymul([leak, 1.0], f))
+    return npp.polyroots(npp.polyadd(lhs, g * npp.polyadd(f, kp * np.array([leak, 1.0]))))
 
 
 def test_satellite_slow_pair_is_the_scalar_loop_with_d_equal_damping_over_inertia():
