@@ -12,10 +12,13 @@
 #   k = 4, A x0.8, omega = 53 rad/s  (Table 1: 2.4, A, 36) chosen where the run lands low: with one
 #                scalar estimate the averaged system has a 2-D set of equilibria around the optimum
 #                (attitude errors the gradient along the one dither axis does not see), so where J
-#                settles depends on the transient, not on stability alone.
+#                settles depends on the transient, not on stability alone. Found by a random search
+#                of 300 sets (k 3-8, omega 50-100, A x0.7-1.5, kp 3-12, cutoff 0.5-2, leak 0.01-0.05,
+#                e = 0; 6 met the target), then rounded.
 # Averaged pair: -0.0219 +- 0.047i. Measured (escvs-sim, 300 s): J below 1 % of J0 from 62.8 s and
-# never above it again, J = 5.4e-3 J0 at 100 s, 1.5e-3 at 300 s, wheels <= 243 rad/s; the same
-# (below 1 % from 37-84 s to 300 s) with k or omega +-10 % or the inertia x0.7 .. x1.3.
+# never above it again, J = 5.4e-3 J0 at 100 s, 1.5e-3 at 300 s, wheels <= 248 rad/s; the same
+# (below 1 % from 41-81 s to 300 s) with k or omega +-10 % or the inertia x0.7 .. x1.3. It does
+# NOT survive delay or noise: 2 ms of delay or noise of 0.1 % of J0 and it tumbles (README).
 # Reading of the six-entry C and A (see README "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
