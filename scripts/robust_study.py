@@ -178,6 +178,11 @@ def main() -> int:
                                 ("robust", lowripple, "  # + escvs_controller.k 0.2, e 1.0, A x20")):
             add(label + (", k 0.2, e 1, A x20" if ctrl else ""), law, "satellite_robust", 200.0, extra + note,
                 controller=ctrl, delay=tau or None, noise=frac * sat_j0 if frac else None)
+    # which part of that helps: the small ripple (k 0.2, A x20) without the filter, the filter alone
+    for label, ctrl, note in (("k 0.2, A x20, e 0", dict(lowripple, e=0.0), "k 0.2, e 0.0, A x20"),
+                              ("e 1 (k 4)", {"e": 1.0}, "e 1.0")):
+        add(f"satellite 200 s, delay 10 ms, {label}", "robust", "satellite_robust", 200.0,
+            f" --delay 0.01  # + escvs_controller.{note}", controller=ctrl, delay=0.01)
     for law, cfg in (("paper", "unicycle"), ("robust", "unicycle_robust")):
         add("unicycle", law, cfg, 200.0, fig="unicycle")
     # unicycle spin mode: turn rate Omega (bias = d_omega * Omega) and demodulation phase

@@ -1,5 +1,5 @@
 # Search space for the satellite robust law (escvs-tune config/satellite_robust.yaml --space),
-# narrowed by the averaged-system analysis (README "Why the satellite's averaged loop is marginal"):
+# narrowed by the averaged-system analysis (README "Why the satellite's averaged loop was marginal"):
 # - the slow pair is the scalar loop s^2 (s + d) + g (1 + kp s) with d = D/I = 0.2 1/s on every
 #   axis; it is damped only if kp > 1/d = 5 s (filter lag permitting) or with a leak of at least
 #   ~0.01 1/s, so the leak is always on here and kp spans both sides of 5 s;
