@@ -570,3 +570,19 @@ def test_parameter_change_storm(spawn, ros_probe, params_file):
 
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def test_sigusr1_writes_every_thread_stack_of_a_node(spawn, ros_probe, params_file):
+    """A node that will not stop can be asked where it is: SIGUSR1 (escvs-run sends it before
+    SIGKILL) writes the Python stack of every thread to the node's stderr and the node runs on."""
+    p = start_controller(spawn, params_file, "usr1.yaml")
+    assert ros_probe.spin_until(lambda: NODE in ros_probe.node.get_node_names(), timeout=30.0)
+    p.send_signal(signal.SIGUSR1)
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and "most recent call first" not in spawn.stderr(p):
+        time.sleep(0.1)
+    err = spawn.stderr(p)
+    assert "most recent call first" in err and "escvs_ros/ros/spin.py" in err, err[-2000:]
+    assert p.poll() is None                       # still running
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=30) == 0

@@ -97,11 +97,14 @@ class _Child:
 
 
 def _stop_children(children: Sequence[_Child]) -> None:
-    """SIGINT all (by PID), wait STOP_GRACE_S; then SIGTERM, then SIGKILL the stragglers."""
+    """SIGINT all (by PID), wait STOP_GRACE_S; then SIGTERM, then SIGUSR1 (stack dump), then SIGKILL."""
     live = [c for c in children if c.proc.poll() is None]
-    for sig, wait in ((signal.SIGINT, STOP_GRACE_S), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+    for sig, wait in ((signal.SIGINT, STOP_GRACE_S), (signal.SIGTERM, 3.0), (signal.SIGUSR1, 0.5),
+                      (signal.SIGKILL, 3.0)):
         if not live:
             break
+        # SIGUSR1: a node still alive after SIGINT and SIGTERM writes its threads' stacks to
+        # its stderr log (escvs_ros.ros.spin) before it is killed: where it hung is on record
         for c in live:
             c.stopped_by_us = True
             try:

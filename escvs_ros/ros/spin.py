@@ -27,6 +27,7 @@ Behaviour (rclpy 7.1.6 from PyPI):
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -125,6 +126,10 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
     if executor not in EXECUTORS:
         raise ValueError(f"executor {executor!r}: allowed {EXECUTORS}")
     args = list(sys.argv if argv is None else argv)
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGUSR1"):
+        # a node that does not stop can be asked where it hangs: SIGUSR1 writes every thread's
+        # Python stack to stderr (escvs-run sends it before it has to SIGKILL a node)
+        faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     stop = _StopFlag()
     stop.install()
     context = rclpy.get_default_context()
