@@ -152,7 +152,7 @@ from escvs_ros.core.safety import (
     GuardedLaw,
 )
 from escvs_ros.ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
-from escvs_ros.ros.clock import SimTimeOrderGate, ns_reader, set_stamp
+from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter, ns_reader, set_stamp
 from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
@@ -284,7 +284,7 @@ class ControllerNode(Node):
         self._order = SimTimeOrderGate(
             self._clock, self._receive_and_step,
             enabled=cfg.trigger == "measurement" and bool(self.get_parameter("use_sim_time").value),
-            on_late_duplicate=self._on_late_duplicate)
+            on_late_duplicate=late_duplicate_reporter(self.get_logger()))
         self._make_step_timer()
         self._make_diag_timer()
 
@@ -540,11 +540,6 @@ class ControllerNode(Node):
         self._cmd_pub.publish(self._cmd_msg)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.5))
 
-    def _on_late_duplicate(self, t_ns: int) -> None:
-        self.get_logger().error(
-            f"lockstep: at t = {t_ns / 1e9:.6f} s a repeat of the previous step's J was handled as this "
-            "step's J and a different J followed at the same time: a re-send arrived after the clock "
-            "moved on, so this run has left the lockstep sequence (not bit-identical to escvs-sim)")
 
     def on_shutdown(self) -> None:
         """Called by run_node before the context goes down: the final zero command."""

@@ -76,6 +76,16 @@ def ns_reader(clock) -> Callable[[], int]:
 _f64_bits = struct.Struct("<d").pack
 
 
+def late_duplicate_reporter(logger) -> Callable[[int], None]:
+    """``on_late_duplicate`` for :class:`SimTimeOrderGate`: one error line on ``logger`` per event."""
+    def report(t_ns: int) -> None:
+        logger.error(
+            f"lockstep: at t = {t_ns / 1e9:.6f} s a repeat of the previous step's J was handled as this "
+            "step's J and a different J followed at the same time: a re-send arrived after the clock "
+            "moved on, so this run has left the lockstep sequence (not bit-identical to escvs-sim)")
+    return report
+
+
 class SimTimeOrderGate:
     """Hands each lockstep sample to its handler at the node-clock time it belongs to.
 

@@ -74,10 +74,11 @@ class StateBatch:
         """Add the row of time ``t_ns`` (skipped if it repeats the time of a row not yet sent)."""
         if t_ns == self.last_ns and self.count:
             return
-        now = time.monotonic_ns()
-        if not self.count:
-            self._first_wall_ns = now
-        self._last_wall_ns = now
+        if self.timer is not None:          # only the age timer reads the wall times
+            now = time.monotonic_ns()
+            if not self.count:
+                self._first_wall_ns = now
+            self._last_wall_ns = now
         self.last_ns = t_ns
         rows = self._rows
         rows.append(float(sec))
