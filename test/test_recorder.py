@@ -340,6 +340,59 @@ def test_sim_time_assignment_waits_for_a_lagging_clock():
     assert keep3 == [] and {o[0] for o in out3} == {4 * dt}
 
 
+def test_acknowledgement_follows_stamps_and_batch_rows_not_bag_times(spawn, ros_probe, tmp_path):
+    """The recorder acknowledges a stamped topic up to its latest header stamp and a state batch
+    up to its last row, not up to their bag times. A batch sent by an age timer after
+    Clock(t_2) holds rows up to t_1 only, and a late duplicate command stamped t_1 sent after
+    Clock(t_2) is timed t_2: acknowledging t_2 for them let a plant that failed at step 2 end
+    before the recorder held its command and controller row (one CI run lost both)."""
+    from geometry_msgs.msg import WrenchStamped
+    from rosgraph_msgs.msg import Clock
+
+    from escvs_ros.nodes.recorder import ACK_QOS
+    from escvs_ros.ros.clock import set_stamp
+    from escvs_ros.ros.state_batch import StateBatch
+
+    topics = "[/clock, command, escvs_controller/state_batch]"
+    p = spawn.node(RECORDER, "-p", f"output_dir:={tmp_path}", "-p", "bag_name:=bag", "-p", "use_sim_time:=true",
+                   "-p", f"topics:={topics}", "-p", f"ack_topics:={topics}", "-p", "ack_topic:=record_ack")
+    cmd = ros_probe.publisher(WrenchStamped, "command", _deep_qos())
+    batch = StateBatch(ros_probe.node, 100, ["x"], topic="escvs_controller/state_batch")
+    clock = ros_probe.clock_publisher
+    acks = ros_probe.subscribe(Clock, "record_ack", ACK_QOS)
+    assert ros_probe.wait_matched(cmd, batch.publisher, clock, acks, timeout=60.0), spawn.stderr(p)[-2000:]
+    dt = 1_000_000
+    m = WrenchStamped()
+
+    def command(k: int) -> None:
+        set_stamp(m.header.stamp, k * dt)
+        cmd.publish(m)
+
+    def tick(k: int) -> None:
+        ros_probe.publish_clock(k * dt)
+        ros_probe.spin_for(0.01)
+
+    def acked() -> int:
+        return max((c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in acks.msgs), default=-1)
+
+    for k in (0, 1):
+        tick(k)
+        command(k)
+        batch.add(k * dt, 0, k * dt, [float(k)])
+        ros_probe.spin_for(0.01)
+    tick(2)
+    command(1)                          # a late duplicate of step 1's command, after Clock(t_2)
+    batch.flush()                       # the age timer: rows t_0, t_1, sent after Clock(t_2)
+    for _ in range(40):                 # the plant's hold clock
+        tick(2)
+    assert acked() == dt, (acked(), spawn.stderr(p)[-2000:])
+    command(2)
+    batch.add(2 * dt, 0, 2 * dt, [2.0])
+    batch.flush()
+    assert ros_probe.spin_until(lambda: acked() == 2 * dt, 30.0, poll=lambda: tick(2)), acked()
+    assert spawn.stop(p) == 0, spawn.stderr(p)[-2000:]
+
+
 def test_recorded_plant_error_run_holds_every_step_up_to_the_error(spawn, ros_ns, tmp_path):
     """A plant error ends a recorded lockstep run early: the plant waits for the recorder's
     acknowledgement of its last published step before it exits 3, so the bag holds every step

@@ -123,6 +123,31 @@ def test_jobs_2_runs_worker_processes_on_one_study(tmp_path):
     trials = _trials(out / "study.db")
     assert [n for n, _ in trials] == list(range(5))
     assert all(s in ("COMPLETE", "PRUNED") for _, s in trials)
+    with sqlite3.connect(out / "study.db") as db:
+        enq = db.execute("SELECT COUNT(*) FROM trial_user_attributes WHERE key = 'enqueued'").fetchone()[0]
+    assert enq == 1                                    # the config's own values ran once, in one worker
+
+
+def test_later_workers_wait_until_the_enqueued_trial_is_taken():
+    """On SQLite two workers can both take one WAITING trial (the second then fails with
+    "Cannot tell a COMPLETE trial"): workers after the first wait until no trial is WAITING."""
+    import threading
+
+    import optuna
+
+    from escvs_ros.tuning.study import wait_for_waiting_trials
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study()
+    study.enqueue_trial({"x": 1.0})
+    assert wait_for_waiting_trials(study, 0.2, poll_s=0.01) is False     # nobody takes it: timeout
+    t = threading.Timer(0.3, lambda: study.optimize(lambda tr: tr.suggest_float("x", 0, 2), n_trials=1))
+    t.start()
+    try:
+        assert wait_for_waiting_trials(study, 30.0, poll_s=0.01) is True
+    finally:
+        t.join()
+    assert study.trials[0].params == {"x": 1.0} and len(study.trials) == 1
 
 
 @pytest.fixture(scope="module")

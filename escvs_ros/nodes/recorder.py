@@ -111,6 +111,8 @@ CLOCK_HISTORY = 20_000
 #: QoS of the acknowledgements (ack_topic): reliable, keep_last 10, volatile.
 ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
+#: Message type of the ``~/state_batch`` topics (escvs_ros.ros.state_batch).
+BATCH_TYPE = "std_msgs/msg/Float64MultiArray"
 #: At shutdown, take queued messages for at most this long [s] ...
 DRAIN_MAX_S = 3.0
 #: ... stopping once nothing arrived for this long [s].
@@ -220,7 +222,7 @@ class _Topic:
     """One recorded (or internal) subscription."""
 
     __slots__ = ("name", "msgtype", "conn", "sub", "count", "record", "last_seq", "lost", "track_seq",
-                 "stamped", "last_t")
+                 "stamped", "batch", "last_t")
 
     def __init__(self, name: str, msgtype: str, conn: Any, sub: Any, record: bool, track_seq: bool) -> None:
         self.name, self.msgtype, self.conn, self.sub = name, msgtype, conn, sub
@@ -230,7 +232,14 @@ class _Topic:
         self.lost = 0              # gaps in the publication sequence numbers (one publisher only)
         self.track_seq = track_seq
         self.stamped = False       # first field is a std_msgs/Header
-        self.last_t = -1           # sim time mode: latest bag time written [ns]
+        self.batch = False         # a ~/state_batch (rows stamped sec, nanosec)
+        #: sim time mode: the latest step this topic is written up to [ns]: the header stamp of a
+        #: stamped message, the last row's time of a state batch, else the bag time. Not the bag
+        #: time of a stamped or batch message: a batch sent by an age timer after Clock(t_k+1)
+        #: holds rows up to t_k only, and a late duplicate command stamped t_k sent after
+        #: Clock(t_k+1) is timed t_k+1; acknowledging t_k+1 for them would let the plant end (or
+        #: run on) before the recorder holds step k+1 of that topic.
+        self.last_t = -1
 
 
 def _clock_ns(raw: bytes) -> int | None:
@@ -439,6 +448,7 @@ class RecorderNode(Node):
         sub = self._readers.create_subscription(cls, topic, _never_called, qos, raw=True)
         tp = _Topic(topic, msgtype, conn, sub, record, track_seq=len(pubs) == 1)
         tp.stamped = _has_header(self.sink.typestore, msgtype)
+        tp.batch = msgtype == BATCH_TYPE and topic.endswith("/state_batch")
         self.topics[topic] = tp
         if topic == self.clock_topic and self.sim_time:
             self._clock_topic = tp
@@ -539,8 +549,13 @@ class RecorderNode(Node):
                                                   clocks_live=live)
             for t, _src, tp, raw in out:
                 write(tp.conn, t, raw)
-                if t > tp.last_t:
-                    tp.last_t = t
+                held = t
+                if tp.stamped:
+                    held = _stamp_ns(raw)
+                elif tp.batch:
+                    held = self._batch_last_ns(raw)
+                if held is not None and held > tp.last_t:
+                    tp.last_t = held
         if self._ack_pub is not None:
             self._acknowledge()
         if len(ck) > 2 * CLOCK_HISTORY:
@@ -548,6 +563,18 @@ class RecorderNode(Node):
             del cv[:-CLOCK_HISTORY]
             del cs[:-CLOCK_HISTORY]
         return taken
+
+    def _batch_last_ns(self, raw: bytes) -> int | None:
+        """Time of the last row of a ``~/state_batch`` message [ns] (None if it has no rows)."""
+        try:
+            msg = self.sink.typestore.deserialize_cdr(raw, BATCH_TYPE)
+            width = int(msg.layout.dim[1].size)
+            data = msg.data
+            if width < 2 or len(data) < width:
+                return None
+            return int(data[-width]) * 1_000_000_000 + int(data[-width + 1])
+        except (IndexError, ValueError, TypeError, AssertionError):
+            return None
 
     def _acknowledge(self) -> None:
         """Publish the sim time of the last step every ack topic has been written up to.

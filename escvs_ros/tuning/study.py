@@ -35,6 +35,9 @@ from escvs_ros.tuning.space import SearchSpace, space_from_description
 
 ATTR = "escvs_tune"
 SAMPLERS = ("tpe", "random", "nsga2")
+#: Worker processes other than the first wait at most this long for the study's enqueued
+#: (WAITING) trials to be taken before they start their own trials [s].
+WAITING_TRIALS_WAIT_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -234,6 +237,8 @@ def worker(settings: TuneSettings, n_trials: int, worker_id: int, timeout_s: flo
     _quiet_optuna()
     study = open_study(settings, seed_offset=7919 * worker_id)
     problem = Problem.build(settings)
+    if worker_id > 0:
+        wait_for_waiting_trials(study, WAITING_TRIALS_WAIT_S)
     done = [0]
 
     def count(study, trial) -> None:
@@ -242,6 +247,24 @@ def worker(settings: TuneSettings, n_trials: int, worker_id: int, timeout_s: flo
     study.optimize(make_objective(problem), n_trials=n_trials, timeout=timeout_s,
                    catch=(EscVsError,), callbacks=[count, *callbacks], gc_after_trial=False)
     return done[0]
+
+
+def wait_for_waiting_trials(study, timeout_s: float, poll_s: float = 0.1) -> bool:
+    """Block until ``study`` holds no WAITING (enqueued) trial, at most ``timeout_s``.
+
+    Optuna takes a WAITING trial by reading it and then setting it RUNNING. On SQLite (no row
+    locks) two processes can both read it as WAITING and both run it; the second to finish then
+    fails with "Cannot tell a COMPLETE trial" (optuna/optuna#4621). So only the first worker takes
+    the enqueued trials (the config's own values); the others start once they are taken.
+    Returns False on timeout (the caller goes on: a worker that died leaves its trial WAITING)."""
+    import optuna
+
+    deadline = time.monotonic() + timeout_s
+    while study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,)):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(poll_s)
+    return True
 
 
 def _worker_entry(settings: TuneSettings, n_trials: int, worker_id: int, timeout_s: float | None) -> None:
