@@ -288,6 +288,11 @@ def read_topics(bag: BagReader | str | Path, topics: Iterable[str] | None = None
 STATE_BATCH_TYPE = "std_msgs/msg/Float64MultiArray"
 
 
+def is_state_batch(topic: str, msgtype: str) -> bool:
+    """True for a node's ``~/state_batch`` topic (rows ``sec, nanosec, ...``)."""
+    return msgtype == STATE_BATCH_TYPE and topic.rsplit("/", 1)[-1] == "state_batch"
+
+
 def read_state_batches(bag: BagReader | str | Path, topics: Iterable[str]) -> dict[str, TopicData]:
     """Decode ``~/state_batch`` topics into one row per step, shaped like a ``~/state`` topic.
 

@@ -191,13 +191,13 @@ def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] = SUMM
 
 def write_csv_tables(run, out: Path) -> list[Path]:
     """Every topic of the bag as a flat CSV (decodes the topics not read for the metrics)."""
-    from escvs_ros.analysis.bags import STATE_BATCH_TYPE, read_state_batches, read_topics, topic_table
+    from escvs_ros.analysis.bags import is_state_batch, read_state_batches, read_topics, topic_table
     from escvs_ros.analysis.results import write_timeseries_csv
 
     out.mkdir(parents=True, exist_ok=True)
     info = run.metrics["bag"]["topics"]
     missing = [t for t in info if t not in run.topics]
-    batches = [t for t in missing if info[t]["type"] == STATE_BATCH_TYPE and t.endswith("/state_batch")]
+    batches = [t for t in missing if is_state_batch(t, info[t]["type"])]
     topics = dict(run.topics)
     if batches:
         topics.update(read_state_batches(run.path, batches))      # one row per step

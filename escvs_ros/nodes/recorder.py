@@ -85,6 +85,7 @@ from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+from escvs_ros.analysis.bags import STATE_BATCH_TYPE, is_state_batch
 from escvs_ros.analysis.recorder_timing import assign_sim_times
 from escvs_ros.errors import ConfigError
 from escvs_ros.ros.node_params import declare_schema
@@ -111,8 +112,6 @@ CLOCK_HISTORY = 20_000
 #: QoS of the acknowledgements (ack_topic): reliable, keep_last 10, volatile.
 ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
-#: Message type of the ``~/state_batch`` topics (escvs_ros.ros.state_batch).
-BATCH_TYPE = "std_msgs/msg/Float64MultiArray"
 #: At shutdown, take queued messages for at most this long [s] ...
 DRAIN_MAX_S = 3.0
 #: ... stopping once nothing arrived for this long [s].
@@ -448,7 +447,7 @@ class RecorderNode(Node):
         sub = self._readers.create_subscription(cls, topic, _never_called, qos, raw=True)
         tp = _Topic(topic, msgtype, conn, sub, record, track_seq=len(pubs) == 1)
         tp.stamped = _has_header(self.sink.typestore, msgtype)
-        tp.batch = msgtype == BATCH_TYPE and topic.endswith("/state_batch")
+        tp.batch = is_state_batch(topic, msgtype)
         self.topics[topic] = tp
         if topic == self.clock_topic and self.sim_time:
             self._clock_topic = tp
@@ -567,7 +566,7 @@ class RecorderNode(Node):
     def _batch_last_ns(self, raw: bytes) -> int | None:
         """Time of the last row of a ``~/state_batch`` message [ns] (None if it has no rows)."""
         try:
-            msg = self.sink.typestore.deserialize_cdr(raw, BATCH_TYPE)
+            msg = self.sink.typestore.deserialize_cdr(raw, STATE_BATCH_TYPE)
             width = int(msg.layout.dim[1].size)
             data = msg.data
             if width < 2 or len(data) < width:

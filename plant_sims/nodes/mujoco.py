@@ -22,10 +22,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from nav_msgs.msg import Odometry
 
 from escvs_ros.errors import ConfigError
-from escvs_ros.ros.qos import TELEMETRY_QOS
 from plant_sims.nodes.node import PlantNode
 
 
@@ -63,11 +61,7 @@ class MujocoPlantNode(PlantNode):
         self._command_realtime(data)
 
     def _setup_telemetry(self, frame_id: str, child: str) -> None:
-        self._odom_msg = Odometry()
-        self._odom_msg.header.frame_id = frame_id
-        self._odom_msg.child_frame_id = child
-        self._odom_pub = self.create_publisher(Odometry, "odom", TELEMETRY_QOS)
-        self._euler_pub = self._wheel_pub = None
+        self._setup_odom(frame_id, child)
         plant = self.plant
         mj, m = plant._mj, plant.model
         v = plant.values

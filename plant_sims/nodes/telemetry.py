@@ -108,12 +108,16 @@ class TelemetryMixin:
         self._setup_batch(values["state_batch"])
         self._refresh_listeners()
 
-    def _setup_telemetry(self, frame_id: str, child: str) -> None:
+    def _setup_odom(self, frame_id: str, child: str) -> None:
+        """The ``odom`` publisher and its message (every plant node has one)."""
         self._odom_msg = Odometry()
         self._odom_msg.header.frame_id = frame_id
         self._odom_msg.child_frame_id = child
         self._odom_pub = self.create_publisher(Odometry, "odom", TELEMETRY_QOS)
         self._euler_pub = self._wheel_pub = None
+
+    def _setup_telemetry(self, frame_id: str, child: str) -> None:
+        self._setup_odom(frame_id, child)
         if self.plant_cls is Quadcopter:
             self._euler_msg = Vector3Stamped()
             self._euler_msg.header.frame_id = frame_id
