@@ -92,6 +92,28 @@ def test_changed_settings_refuse_to_continue_a_study(tmp_path, capsys):
     assert len(_trials(out / "study.db")) == 1
 
 
+def test_edited_config_of_the_same_name_refuses_to_continue_a_study(tmp_path, capsys):
+    """A study is tied to its config's values, not only to its file name: a comment may change,
+    a value may not."""
+    cfg = tmp_path / "quad.yaml"
+    text = Path(QUAD).read_text()
+    cfg.write_text(text)
+    out = tmp_path / "study"
+    base = [str(cfg), "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), *SHORT]
+    assert tune.main(base) in (0, 1)
+    cfg.write_text("# a new comment\n" + text)
+    assert tune.main(base) in (0, 1)                   # same values: continued
+    assert len(_trials(out / "study.db")) == 2
+    doc = yaml.safe_load(text)
+    doc["quadcopter_sim"]["ros__parameters"]["k_r"] = [0.2, 0.2, 0.2]
+    cfg.write_text(yaml.safe_dump(doc))
+    capsys.readouterr()
+    assert tune.main(base) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "config_sha256" in line and "another --study" in line
+    assert len(_trials(out / "study.db")) == 2
+
+
 def test_two_processes_share_one_sqlite_study(tmp_path):
     """Two independent escvs-tune processes on one storage: every trial is kept once."""
     out = tmp_path / "shared"

@@ -22,6 +22,7 @@ from typing import Any
 
 from escvs_ros.errors import ConfigError, EscVsError
 from escvs_ros.offline.sim import Experiment
+from escvs_ros.schemas.files import read_yaml
 from escvs_ros.tuning.objective import (
     ObjectiveSettings,
     aggregate,
@@ -40,6 +41,15 @@ SAMPLERS = ("tpe", "random", "nsga2")
 WAITING_TRIALS_WAIT_S = 600.0
 
 
+def config_digest(configs: Sequence[str]) -> str:
+    """SHA-256 of the parsed YAML of ``configs`` in order (keys sorted): equal for files that
+    differ only in comments or layout."""
+    import hashlib
+
+    doc = [read_yaml(c, "config") for c in configs]
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
+
+
 @dataclass(frozen=True)
 class TuneSettings:
     """Everything a worker needs to rebuild the problem (picklable)."""
@@ -56,8 +66,10 @@ class TuneSettings:
     record_every: int = 1
 
     def signature(self) -> dict[str, Any]:
-        """What must match for a study to be continued."""
-        return {"configs": [Path(c).name for c in self.configs], "space": dict(self.space),
+        """What must match for a study to be continued: the configs' names and contents (their
+        parsed YAML: a comment may change, a value may not), space, batch, objective, length."""
+        return {"configs": [Path(c).name for c in self.configs], "config_sha256": config_digest(self.configs),
+                "space": dict(self.space),
                 "scenarios": self.scenarios.describe(), "objective": self.objective.describe(),
                 "duration_s": self.duration_s, "record_every": self.record_every}
 
