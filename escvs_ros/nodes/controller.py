@@ -343,18 +343,27 @@ class ControllerNode(Node):
         self._j_sub = self._j_reader.create_subscription(Float64, topic, _never_called, J_QOS, raw=self._raw)
         self._j_take = self._j_sub.handle.take_message
 
-    def _take_j(self, t_ns: int) -> None:
-        """Timer trigger: classify every J received since the previous step, in order."""
+    def _take_j(self) -> int:
+        """Timer trigger: classify every J received since the previous step, in order, at the
+        node-clock time read *after* taking them, and return that time.
+
+        Read before the take, the time could precede a J that arrived in between (a thread
+        preempted there under load): the step would then be stamped before the J it used."""
         take = self._j_take
         if take is None:
-            return
+            return self._now_ns()
         raw = self._raw
+        values = []
         with self._j_sub.handle:
             while True:
                 got = take(Float64, raw)
                 if got is None:
-                    return
-                self._receive(read_float64(got[0]) if raw else got[0].data, t_ns)
+                    break
+                values.append(read_float64(got[0]) if raw else got[0].data)
+        t_ns = self._now_ns()
+        for v in values:
+            self._receive(v, t_ns)
+        return t_ns
 
     # ------------------------------------------------------------------ callbacks
     def _receive(self, value: float, t_ns: int) -> None:
@@ -403,13 +412,10 @@ class ControllerNode(Node):
         self._step(t_ns)
 
     def _on_timer(self) -> None:
-        t_ns = self._now_ns()
-        self._take_j(t_ns)
-        self._step(t_ns)
+        self._step(self._take_j())
 
     def _on_watchdog(self) -> None:
-        t_ns = self._now_ns()
-        self._take_j(t_ns)
+        t_ns = self._take_j()
         self.core.poll(t_ns)
         self._log_events()
         if self._had_j and self.core.guard.stale:
@@ -593,7 +599,7 @@ class ControllerNode(Node):
         super().destroy_node()
 
 
-def _never_called(_msg) -> None:  # pragma: no cover - the polled J subscription is never spun
+def _never_called(_msg: object) -> None:  # pragma: no cover - the polled J subscription is never spun
     raise AssertionError("the polled J subscription has no executor")
 
 
