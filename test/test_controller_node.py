@@ -136,10 +136,9 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     assert "Traceback" not in spawn.stderr(p)
 
 
-def test_timer_trigger_takes_j_through_remaps_and_lists_its_reader(spawn, ros_probe, params_file):
-    """Timer trigger: J is taken at each step from a subscription on a hidden helper node
-    (no executor callback per J). It honours the node's remaps (``-r J:=...``) and namespace,
-    every J is classified (the non-finite ones counted), and the graph lists the reader."""
+def test_timer_trigger_j_through_remaps_and_a_nonfinite_burst(spawn, ros_probe, params_file):
+    """Timer trigger: the J subscription honours the node's remaps (``-r J:=...``) and
+    namespace, every J of a burst is classified (the non-finite ones rejected, never used)."""
     pf = params_file(NODE, {**QUAD, "rate_hz": 500.0})
     p = spawn.node(MODULE, "--params-file", str(pf), "-r", "J:=J_remapped")
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
@@ -148,7 +147,7 @@ def test_timer_trigger_takes_j_through_remaps_and_lists_its_reader(spawn, ros_pr
     assert ros_probe.wait_matched(jpub), spawn.stderr(p)
     connect(ros_probe, jpub, state, value=3.0, done=lambda: _state(state.last)["J_used"] == 3.0)
     subs = ros_probe.node.get_subscriptions_info_by_topic(f"{ros_probe.namespace}/J_remapped")
-    assert [s.node_name for s in subs] == [f"_{NODE}_j_reader"], [s.node_name for s in subs]
+    assert [s.node_name for s in subs] == [NODE], [s.node_name for s in subs]
     assert subs[0].node_namespace == ros_probe.namespace
     for v in (math.nan, math.inf, 2.5):          # in one burst: taken together at one step
         jpub.publish(Float64(data=v))

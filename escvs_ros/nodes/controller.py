@@ -11,11 +11,7 @@ DDS and those classes.
 Topics and services (relative names, remappable)
     ``j_topic`` (default ``J``, std_msgs/Float64, in)
         The objective. Each message is classified by :class:`escvs_ros.core.safety.InputGuard`
-        (good / non-finite / out of order) at its node-clock arrival time (measurement
-        trigger), or at the node-clock time of the step that takes it (timer trigger: the
-        subscription is on a hidden helper node ``_<node name>_j_reader`` in the same
-        namespace, taken at every step and watchdog tick instead of one executor callback per J;
-        ``ros2 topic info -v J`` lists that node as the subscriber).
+        (good / non-finite / out of order) at its node-clock arrival time.
     ``command_topic`` (default ``command``, out)
         geometry_msgs/WrenchStamped (``command_type: wrench``) or geometry_msgs/Vector3Stamped
         (``command_type: vector3``, torque axes only). ``header.stamp`` = node-clock time of the
@@ -277,14 +273,13 @@ class ControllerNode(Node):
         self._enable_srv = self.create_service(SetBool, "~/enable", self._on_enable)
         self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
 
-        self._j_reader: Node | None = None
-        self._j_take = None
-        if cfg.trigger == "timer":
-            self._setup_polled_j(cfg.j_topic)
-        elif self._raw:
-            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step_raw, J_QOS, raw=True)
-        else:
+        if self._raw:
+            cb = self._on_j_step_raw if cfg.trigger == "measurement" else self._on_j_store_raw
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, cb, J_QOS, raw=True)
+        elif cfg.trigger == "measurement":
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, J_QOS)
+        else:
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, J_QOS)
         # lockstep (sim time, one step per J): each J is handled at the clock time it belongs to
         self._order = SimTimeOrderGate(
             self._clock, self._receive_and_step,
@@ -326,45 +321,6 @@ class ControllerNode(Node):
         self._diag_timer = self.create_timer(self.config.diagnostics_period_s, self._on_diag,
                                              clock=self._wall)
 
-    def _setup_polled_j(self, j_topic: str) -> None:
-        """Timer trigger: the J subscription lives on a hidden helper node that no executor spins
-        (``_<node name>_j_reader``, same namespace) and the step takes what arrived (:meth:`_take_j`).
-
-        A J message then costs no executor wake-up and callback of its own: at 1 kHz that was
-        about a third of the controller's CPU beside a bare timer. The J is classified at the
-        node-clock time of the step that takes it (at most one timer period after its arrival;
-        the law uses the latest J at each step either way)."""
-        import rclpy
-
-        topic = self.resolve_topic_name(j_topic)         # this node's remaps and namespace
-        self._j_reader = rclpy.create_node(f"_{self.get_name()}_j_reader", namespace=self.get_namespace(),
-                                           context=self.context, use_global_arguments=False,
-                                           start_parameter_services=False, enable_rosout=False)
-        self._j_sub = self._j_reader.create_subscription(Float64, topic, _never_called, J_QOS, raw=self._raw)
-        self._j_take = self._j_sub.handle.take_message
-
-    def _take_j(self) -> int:
-        """Timer trigger: classify every J received since the previous step, in order, at the
-        node-clock time read *after* taking them, and return that time.
-
-        Read before the take, the time could precede a J that arrived in between (a thread
-        preempted there under load): the step would then be stamped before the J it used."""
-        take = self._j_take
-        if take is None:
-            return self._now_ns()
-        raw = self._raw
-        values = []
-        with self._j_sub.handle:
-            while True:
-                got = take(Float64, raw)
-                if got is None:
-                    break
-                values.append(read_float64(got[0]) if raw else got[0].data)
-        t_ns = self._now_ns()
-        for v in values:
-            self._receive(v, t_ns)
-        return t_ns
-
     # ------------------------------------------------------------------ callbacks
     def _receive(self, value: float, t_ns: int) -> None:
         verdict = self.core.on_j(value, t_ns)
@@ -395,10 +351,16 @@ class ControllerNode(Node):
         self._log_last[key] = now
         return True
 
+    def _on_j_store(self, msg: Float64) -> None:
+        self._receive(msg.data, self._now_ns())
+
     def _on_j_step(self, msg: Float64) -> None:
         t_ns = self._now_ns()
         if self._order.offer(msg.data, t_ns):
             self._receive_and_step(msg.data, t_ns)
+
+    def _on_j_store_raw(self, raw: bytes) -> None:
+        self._receive(read_float64(raw), self._now_ns())
 
     def _on_j_step_raw(self, raw: bytes) -> None:
         t_ns = self._now_ns()
@@ -412,10 +374,10 @@ class ControllerNode(Node):
         self._step(t_ns)
 
     def _on_timer(self) -> None:
-        self._step(self._take_j())
+        self._step(self._now_ns())
 
     def _on_watchdog(self) -> None:
-        t_ns = self._take_j()
+        t_ns = self._now_ns()
         self.core.poll(t_ns)
         self._log_events()
         if self._had_j and self.core.guard.stale:
@@ -588,19 +550,7 @@ class ControllerNode(Node):
         order = getattr(self, "_order", None)
         if order is not None:
             order.close()
-        reader = getattr(self, "_j_reader", None)
-        if reader is not None:
-            self._j_take = None
-            try:
-                reader.destroy_node()
-            except Exception:  # noqa: BLE001 - context already down
-                pass
-            self._j_reader = None
         super().destroy_node()
-
-
-def _never_called(_msg: object) -> None:  # pragma: no cover - the polled J subscription is never spun
-    raise AssertionError("the polled J subscription has no executor")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
