@@ -540,7 +540,6 @@ class ControllerNode(Node):
         self._cmd_pub.publish(self._cmd_msg)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.5))
 
-
     def on_shutdown(self) -> None:
         """Called by run_node before the context goes down: the final zero command."""
         self._final_zero()

@@ -59,7 +59,6 @@ class DelayInjectorNode(Node):
             self.destroy_node()
             raise
 
-
     def _on_j(self, msg: Float64) -> None:
         t_ns = self._clock.now().nanoseconds
         if self._order.offer(msg.data, t_ns):
