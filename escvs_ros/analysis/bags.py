@@ -293,6 +293,24 @@ def is_state_batch(topic: str, msgtype: str) -> bool:
     return msgtype == STATE_BATCH_TYPE and topic.rsplit("/", 1)[-1] == "state_batch"
 
 
+def state_batch_rows(msg: Any) -> tuple[list[str], np.ndarray]:
+    """Column names and rows (one row per step, ``[sec, nanosec, *columns]``) of a deserialized
+    ``~/state_batch`` message.
+
+    Raises:
+        ValueError: the layout is not a state batch's, or the data does not fill its rows
+            (the text says which, to follow "message i ...").
+    """
+    dims = msg.layout.dim
+    names = dims[1].label.split(",") if len(dims) == 2 else []
+    if len(names) < 2 or names[:2] != ["sec", "nanosec"] or dims[1].size != len(names):
+        raise ValueError(f"is not a state batch (layout {[(d.label[:40], d.size) for d in dims]})")
+    data = np.asarray(msg.data, dtype=np.float64)
+    if data.size != dims[0].size * len(names):
+        raise ValueError(f"has {data.size} values for {dims[0].size} rows of {len(names)}")
+    return names, data.reshape(dims[0].size, len(names))
+
+
 def read_state_batches(bag: BagReader | str | Path, topics: Iterable[str]) -> dict[str, TopicData]:
     """Decode ``~/state_batch`` topics into one row per step, shaped like a ``~/state`` topic.
 
@@ -312,21 +330,15 @@ def read_state_batches(bag: BagReader | str | Path, topics: Iterable[str]) -> di
         cols: list[str] | None = None
         for seg in parts:
             for i in range(seg.n):
-                msg = ts.deserialize_cdr(seg.raw(i), STATE_BATCH_TYPE)
-                dims = msg.layout.dim
-                names = dims[1].label.split(",") if len(dims) == 2 else []
-                if len(names) < 2 or names[:2] != ["sec", "nanosec"] or dims[1].size != len(names):
-                    raise BagError(f"{name}: message {i} is not a state batch (layout "
-                                   f"{[(d.label[:40], d.size) for d in dims]})")
+                try:
+                    names, block = state_batch_rows(ts.deserialize_cdr(seg.raw(i), STATE_BATCH_TYPE))
+                except ValueError as exc:
+                    raise BagError(f"{name}: message {i} {exc}") from None
                 if cols is None:
                     cols = names
                 elif names != cols:
                     raise BagError(f"{name}: the batch columns changed within the bag")
-                data = np.asarray(msg.data, dtype=np.float64)
-                if data.size != dims[0].size * len(names):
-                    raise BagError(f"{name}: message {i} has {data.size} values for {dims[0].size} rows "
-                                   f"of {len(names)}")
-                blocks.append(data.reshape(dims[0].size, len(names)))
+                blocks.append(block)
         rows = np.concatenate(blocks) if blocks else np.zeros((0, len(cols or ["sec", "nanosec"])))
         stamp = rows[:, 0].astype(np.int64) * 1_000_000_000 + rows[:, 1].astype(np.int64)
         order = np.argsort(stamp, kind="stable")

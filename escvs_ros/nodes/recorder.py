@@ -85,7 +85,7 @@ from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from escvs_ros.analysis.bags import STATE_BATCH_TYPE, is_state_batch
+from escvs_ros.analysis.bags import STATE_BATCH_TYPE, is_state_batch, state_batch_rows
 from escvs_ros.analysis.recorder_timing import assign_sim_times
 from escvs_ros.errors import ConfigError
 from escvs_ros.ros.node_params import declare_schema
@@ -566,14 +566,12 @@ class RecorderNode(Node):
     def _batch_last_ns(self, raw: bytes) -> int | None:
         """Time of the last row of a ``~/state_batch`` message [ns] (None if it has no rows)."""
         try:
-            msg = self.sink.typestore.deserialize_cdr(raw, STATE_BATCH_TYPE)
-            width = int(msg.layout.dim[1].size)
-            data = msg.data
-            if width < 2 or len(data) < width:
-                return None
-            return int(data[-width]) * 1_000_000_000 + int(data[-width + 1])
+            _names, rows = state_batch_rows(self.sink.typestore.deserialize_cdr(raw, STATE_BATCH_TYPE))
         except (IndexError, ValueError, TypeError, AssertionError):
             return None
+        if not len(rows):
+            return None
+        return int(rows[-1, 0]) * 1_000_000_000 + int(rows[-1, 1])
 
     def _acknowledge(self) -> None:
         """Publish the sim time of the last step every ack topic has been written up to.
