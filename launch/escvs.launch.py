@@ -127,6 +127,7 @@ def _launch_setup(context):
             plant_over['duration_s'] = float(arg('duration'))
     else:
         plant_over['duration_s'] = 0.0
+        plant_over['start_j_subscribers'] = 1     # hold the initial state until the chain's head reads J
     plant_node = Node(package=PACKAGE, executable=PLANT_EXECUTABLES[plant], name=plant,
                       parameters=[config, plant_over], remappings=remaps['plant'], output='screen')
     actions.append(plant_node)

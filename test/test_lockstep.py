@@ -321,6 +321,38 @@ def test_realtime_plant_holds_command_then_zero_after_timeout(spawn, ros_probe, 
     assert i_stop > i_start
 
 
+def test_realtime_start_gate_holds_the_initial_state_until_the_readers_match(spawn, ros_probe, tmp_path):
+    """Realtime with start_j/state_subscribers: nothing is published and no time is integrated
+    until both outputs have their readers; then the first sample is the initial state (J0 is
+    the initial objective, although the body spins from the start and no command comes)."""
+    from std_msgs.msg import Float64
+
+    from escvs_ros.schemas.files import load_params_files, node_params
+    from plant_sims import PLANTS
+
+    cls = next(c for c in PLANTS.values() if c.NAME == "quadcopter")
+    values = node_params(load_params_files([REPO / "config" / "quad.yaml"]), cls.NODE_NAME)
+    values.update(mode="realtime", omega0=[0.5, -0.3, 0.2], start_j_subscribers=1,
+                  start_state_subscribers=1, start_settle_s=0.1)
+    plant_obj = cls(values)
+    pf = _write_params(tmp_path, {cls.NODE_NAME: values}, "rt_gate.yaml")
+    st = ros_probe.subscribe(JointState, f"{cls.NODE_NAME}/state", DEEP)
+    args = spawn.node_args(PLANT, "--params-file", str(pf))
+    args.insert(3, "quadcopter")
+    plant = spawn(args, name="rt_gate")
+    assert ros_probe.spin_until(lambda: "holding the initial state" in spawn.stderr(plant), 30.0), \
+        spawn.stderr(plant)
+    ros_probe.spin_for(1.0)                  # ~/state matched, J not: still holding
+    assert len(st) == 0, [m.header.stamp for m in st.msgs[:3]]
+    j = ros_probe.subscribe(Float64, "J_true", DEEP)
+    assert ros_probe.spin_until(lambda: len(j) > 20 and len(st) > 20, 30.0), spawn.stderr(plant)
+    assert "realtime: started" in spawn.stderr(plant)
+    assert j.msgs[0].data == plant_obj.objective()
+    assert list(st.msgs[0].position) == plant_obj.x0.tolist()
+    assert st.msgs[-1].position[3] != plant_obj.x0[3]       # then it runs: the rates change
+    assert spawn.stop(plant) == 0
+
+
 # --------------------------------------------------------------------------- topics
 @pytest.mark.parametrize("system", ["quadcopter", "satellite", "unicycle"])
 def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):

@@ -161,10 +161,12 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
     # real loop latency (plant J stamp -> the command that used it): positive, and almost every
-    # output that used a J is matched (no injector: the controller uses the plant's own floats;
-    # the first moments, when a J sent before the recorder subscribed can still be in use, are
-    # left out). Under a CPU hog a few outputs (8 of 2542 once, 5 of 2433 once) match no plant
-    # sample: not explained yet, so bounded here, not assumed away
+    # output that used a J is matched (no injector: the controller uses the plant's own floats).
+    # Before the realtime start gate, a few outputs under a CPU hog (8 of 2542 once, 5 of 2433
+    # once) matched no plant sample: most likely J published before the recorder's subscription
+    # matched, used by the controller past the analysis's settling window. Now the plant holds
+    # its first sample until the recorder's J and ~/state readers match (0 of ~2900 in 3 of 3
+    # runs under a busy loop); the bound stays until more runs confirm the cause
     lat = m["loop_latency"]
     assert lat["matched"] > 100 and lat["unmatched"] <= 0.01 * lat["matched"], lat
     assert 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat

@@ -160,6 +160,11 @@ def test_plan_realtime():
     doc = yaml.safe_load(plan.params_yaml)
     pv = doc["quadcopter_sim"]["ros__parameters"]
     assert pv["mode"] == "realtime" and pv["duration_s"] == 0.0
+    # the plant holds its initial state until the controller (J) and the probe (~/state) match
+    assert pv["start_j_subscribers"] == 1 and pv["start_state_subscribers"] == 1
+    rec = escvs_run.make_plan(exp, lockstep=False, record_dir="bags")
+    pv = yaml.safe_load(rec.params_yaml)["quadcopter_sim"]["ros__parameters"]
+    assert pv["start_j_subscribers"] == 2 and pv["start_state_subscribers"] == 2   # + the recorder
     assert "use_sim_time" not in doc["escvs_controller"]["ros__parameters"]
     assert not any(n.sim_time for n in plan.nodes)
 
@@ -224,6 +229,7 @@ def test_launch_parameters_match_escvs_run():
     assert "'trigger': 'measurement', 'use_sim_time': True" in text
     assert "plant_over['start_clock_subscribers'] = len(actions)" in text
     assert "'mode': 'lockstep' if lockstep else 'realtime'" in text
+    assert "plant_over['start_j_subscribers'] = 1" in text          # realtime start gate
     for sysname in ("quad", "satellite", "unicycle"):
         t = (REPO / "launch" / f"{sysname}.launch.py").read_text()
         assert f"{{'config': '{sysname}'}}" in t

@@ -240,6 +240,14 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
                   start_state_subscribers=1 if probe and probe_state_topic else 0,
                   state_batch=PLANT_STATE_BATCH if batches else 0)
+    else:
+        # real time: the plant holds its initial state until its readers are matched, so the
+        # probe, the chain's head and the recorder all receive the run from its first sample
+        # (J0 is the initial objective; no command uses a J the bag lacks). The recorder counts
+        # only with its default topics (J and the plant's ~/state among them).
+        rec = int(record_dir is not None and not any(x.startswith("topics:=") for x in set_map.get(RECORDER, [])))
+        pv.update(start_j_subscribers=1 + rec,
+                  start_state_subscribers=(1 if probe and probe_state_topic else 0) + rec)
     if lockstep and record_dir is not None:
         # lossless recording by construction: the recorder acknowledges the steps it holds, the
         # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)

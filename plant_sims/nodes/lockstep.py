@@ -143,12 +143,7 @@ class LockstepMixin:
     # ---- start gate
     def _gate_open(self) -> bool:
         return (self._clock_pub.get_subscription_count() >= self._need_clock
-                and self._state_subscribers() >= self._need_state
-                and self._j_pub.get_subscription_count() >= self._need_j)
-
-    def _state_subscribers(self) -> int:
-        n = self._state_pub.get_subscription_count()
-        return n + (self._batch.publisher.get_subscription_count() if self._batch is not None else 0)
+                and self._readers_matched(self._need_j, self._need_state))
 
     # ---- commands and stepping
     def _on_command_lockstep_raw(self, raw: bytes) -> None:

@@ -57,11 +57,13 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("start_clock_subscribers", "integer", 0,
               "lockstep: hold step 0 until /clock has this many matched subscriptions", min=0),
     ParamSpec("start_state_subscribers", "integer", 0,
-              "lockstep: hold step 0 until ~/state and ~/state_batch together have this many "
-              "matched subscriptions", min=0),
+              "hold the start (lockstep: step 0; realtime: the initial state, nothing published) "
+              "until ~/state and ~/state_batch together have this many matched subscriptions",
+              min=0),
     ParamSpec("start_j_subscribers", "integer", 0,
-              "lockstep: hold step 0 until the J output has this many matched subscriptions "
-              "(discovery is asymmetric: a reader seen on /clock may not yet be matched on J, and "
+              "hold the start (lockstep: step 0; realtime: the initial state, nothing published) "
+              "until the J output has this many matched subscriptions (discovery is asymmetric: a "
+              "reader seen on /clock may not yet be matched on J, and "
               "J samples published before the match are lost to it)", min=0),
     ParamSpec("record_window", "integer", 0,
               "lockstep: never run more than this many steps ahead of the last step the recorder "
@@ -72,7 +74,8 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "lockstep with record_window > 0: rosgraph_msgs/Clock, the sim time of the last step "
               "the recorder holds completely"),
     ParamSpec("start_settle_s", "double", 0.2,
-              "lockstep: extra wait (re-sending step 0) at step 0 once everything matched [s]",
+              "extra wait at the start once everything matched (lockstep: re-sending step 0; "
+              "realtime: holding the initial state) [s]",
               min=0.0, max=60.0),
     ParamSpec("start_silence_s", "double", 0.5,
               "lockstep: silence (no command stamped 0, no re-send) required before the first step, "

@@ -9,6 +9,15 @@ Mode ``realtime``
     publishes J, the state and telemetry stamped with the node clock. The latest command is held;
     if none arrived for ``input_timeout_s`` (or none yet), the input is zero (logged once per
     timeout episode). ``duration_s > 0`` stops after that much simulated time.
+
+    Start: with ``start_j_subscribers`` / ``start_state_subscribers`` > 0 the plant holds its
+    initial state, publishing nothing and integrating no time, until the J output and
+    ``~/state(+_batch)`` have that many matched subscriptions and ``start_settle_s`` more
+    seconds have passed; then it publishes the initial state (stamped with the node clock) and
+    starts integrating from there. So every reader that was waited for receives the run from
+    its first sample: J at t0 is the plant's initial objective, not a sample taken after the
+    body already moved (escvs-run waits for its probe, the chain's head and the recorder).
+    With both 0 (the default) it starts at once.
 """
 
 from __future__ import annotations
@@ -55,7 +64,41 @@ class RealtimeMixin:
         else:
             self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
                                                      self._on_command_realtime, J_QOS)
+        self._need_j = values["start_j_subscribers"]
+        self._need_state = values["start_state_subscribers"]
+        self._settle_ns = s_to_ns(values["start_settle_s"])
+        self._running = not (self._need_j or self._need_state)
+        self._gate_ns: int | None = None          # steady clock: when the readers were first matched
+        self._wait_logged_ns = time.monotonic_ns()
         self._timer = self.create_timer(self.dt_s, self._on_tick)
+        if self._running:
+            self._publish_outputs(self._last_tick_ns, clock=False)
+        else:
+            self.get_logger().info(
+                f"realtime: holding the initial state until {self._need_j} J and {self._need_state} "
+                "~/state(+_batch) subscribers are matched")
+
+    def _hold_tick(self) -> None:
+        """Before the start: check the readers (the gate); start once they are matched and settled."""
+        wall = time.monotonic_ns()
+        if not self._readers_matched(self._need_j, self._need_state):
+            self._gate_ns = None
+            if wall - self._wait_logged_ns >= 5_000_000_000:
+                self._wait_logged_ns = wall
+                self.get_logger().info(
+                    f"realtime: waiting to start (J subscribers {self._j_pub.get_subscription_count()}/"
+                    f"{self._need_j}, ~/state(+_batch) subscribers {self._state_subscribers()}/"
+                    f"{self._need_state})")
+            return
+        if self._gate_ns is None:
+            self._gate_ns = wall
+        if wall - self._gate_ns < self._settle_ns:
+            return
+        self._running = True
+        self._last_tick_ns = self._clock.now().nanoseconds
+        self._acc_ns = 0
+        self.get_logger().info("realtime: started")
+        self._refresh_listeners()
         self._publish_outputs(self._last_tick_ns, clock=False)
 
     def _on_command_realtime(self, msg) -> None:
@@ -69,6 +112,9 @@ class RealtimeMixin:
             self.get_logger().info("commands received again: applying them")
 
     def _on_tick(self) -> None:
+        if not self._running:
+            self._hold_tick()
+            return
         self._ticks += 1
         if self._ticks % 50 == 0:
             self._refresh_listeners()

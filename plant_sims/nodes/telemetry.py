@@ -128,6 +128,16 @@ class TelemetryMixin:
             self._wheel_msg.name = ["wheel_x", "wheel_y", "wheel_z"]
             self._wheel_pub = self.create_publisher(JointState, "wheel_speeds", TELEMETRY_QOS)
 
+    def _state_subscribers(self) -> int:
+        """Matched subscriptions of ``~/state`` and ``~/state_batch`` together."""
+        n = self._state_pub.get_subscription_count()
+        return n + (self._batch.publisher.get_subscription_count() if self._batch is not None else 0)
+
+    def _readers_matched(self, need_j: int, need_state: int) -> bool:
+        """The start gate's output part: the J output and ``~/state(+_batch)`` have at least
+        ``need_j`` / ``need_state`` matched subscriptions."""
+        return self._j_pub.get_subscription_count() >= need_j and self._state_subscribers() >= need_state
+
     def _setup_batch(self, n: int) -> None:
         self._batch = StateBatch(self, n, ["J", *self.plant.STATE_NAMES]) if n else None
 
