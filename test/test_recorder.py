@@ -165,8 +165,9 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     # Before the realtime start gate, a few outputs under a CPU hog (8 of 2542 once, 5 of 2433
     # once) matched no plant sample: most likely J published before the recorder's subscription
     # matched, used by the controller past the analysis's settling window. Now the plant holds
-    # its first sample until the recorder's J and ~/state readers match (0 of ~2900 in 3 of 3
-    # runs under a busy loop); the bound stays until more runs confirm the cause
+    # its first sample until the recorder's J and ~/state readers match: 0 unmatched in 11 of 11
+    # runs of this test, against 1 run of 8 with one unmatched output without the gate. The
+    # bound stays until more runs confirm the cause
     lat = m["loop_latency"]
     assert lat["matched"] > 100 and lat["unmatched"] <= 0.01 * lat["matched"], lat
     assert 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
