@@ -152,7 +152,7 @@ from escvs_ros.core.safety import (
     GuardedLaw,
 )
 from escvs_ros.ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, read_float64
-from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter, ns_reader, set_stamp, steady_timer_factory
+from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter, ns_reader, set_stamp
 from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
@@ -284,8 +284,7 @@ class ControllerNode(Node):
         self._order = SimTimeOrderGate(
             self._clock, self._receive_and_step,
             enabled=cfg.trigger == "measurement" and bool(self.get_parameter("use_sim_time").value),
-            on_late_duplicate=late_duplicate_reporter(self.get_logger()),
-            create_timer=steady_timer_factory(self))
+            on_late_duplicate=late_duplicate_reporter(self.get_logger()))
         self._make_step_timer()
         self._make_diag_timer()
 

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter, steady_timer_factory
+from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter
 from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
 from escvs_ros.ros.qos import J_QOS
 from escvs_ros.ros.spin import run_node
@@ -44,8 +44,7 @@ class NoiseInjectorNode(Node):
             # lockstep: each sample is handled at the sim time it belongs to (see SimTimeOrderGate)
             self._order = SimTimeOrderGate(self._clock, self._process,
                                            enabled=bool(self.get_parameter("use_sim_time").value),
-                                           on_late_duplicate=late_duplicate_reporter(self.get_logger()),
-                                           create_timer=steady_timer_factory(self))
+                                           on_late_duplicate=late_duplicate_reporter(self.get_logger()))
             self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
             self._params = add_validated_param_callback(self, NOISE_SCHEMA, lambda upd: None,
                                                         values=values)

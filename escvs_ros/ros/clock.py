@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from typing import Any
 
 from builtin_interfaces.msg import Time as TimeMsg
 
@@ -87,22 +86,6 @@ def late_duplicate_reporter(logger) -> Callable[[int], None]:
     return report
 
 
-def steady_timer_factory(node) -> Callable[[float, Callable[[], None]], Any]:
-    """``create_timer(period_s, callback)`` for ``node`` on the steady clock (not the node's
-    ROS clock, which stands still in lockstep while the gate waits)."""
-    from rclpy.clock import Clock, ClockType
-
-    steady = Clock(clock_type=ClockType.STEADY_TIME)
-
-    def create(period_s: float, callback: Callable[[], None]):
-        return node.create_timer(period_s, callback, clock=steady)
-    return create
-
-
-#: SimTimeOrderGate: longest hold of a sample equal to the previous one at its time [s].
-REPEAT_WAIT_S = 0.01
-
-
 class SimTimeOrderGate:
     """Hands each lockstep sample to its handler at the node-clock time it belongs to.
 
@@ -113,24 +96,14 @@ class SimTimeOrderGate:
     sample of step ``k-1`` (a zero-length step) and the run would leave the offline sequence.
 
     The gate tells the two cases apart by value: a sample arriving at the time of the previous
-    one is an *early* sample when it differs from that sample. It is held and handed over from
-    a clock jump callback as soon as the clock moves forward, so it is handled at exactly
-    ``t_k``. A sample equal to the previous one bit for bit is ambiguous: a *re-send* of step
-    ``k-1`` (the drain rule of the lockstep protocol counts its output), or an early ``J_k``
-    that happens to be equal (a delay injector holding its first value; an infinite J of a run
-    that diverged, the same bits at every step). With ``create_timer`` the gate holds it too,
-    for at most ``repeat_wait_s`` (steady clock): if the clock moves meanwhile it was early and
-    is handled at ``t_k``; if not, it was a re-send and is handled at ``t_{k-1}``. Re-sends
-    come ``lockstep_resend_s`` (50 ms) apart, so the wait never merges two of them, and it only
-    delays the output of a re-send, which exists to be counted. Without ``create_timer`` the
-    repeat is handled at once as a re-send. Only for ``use_sim_time`` nodes; with a wall clock
-    the gate passes every sample through.
+    one is a *re-send* when it equals that sample bit for bit (handled at once: the drain rule
+    of the lockstep protocol counts its output), and an *early* sample otherwise. An early
+    sample is held and handed over from a clock jump callback as soon as the clock moves
+    forward, so it is handled at exactly ``t_k``. Only for ``use_sim_time`` nodes; with a
+    wall clock the gate passes every sample through.
 
     ``offer(value, now_ns)`` returns True when the caller should handle the sample now; False
     when the gate holds it (it then calls ``handler(value, t_ns)`` itself later).
-    ``create_timer(period_s, callback)`` makes a timer on the steady clock (rclpy's
-    ``Node.create_timer`` with a ``STEADY_TIME`` clock); the gate cancels it at once and arms it
-    with ``reset()`` for each ambiguous repeat.
 
     What the gate cannot repair, it reports: a re-send of step ``k-1`` that reaches the node only
     after its clock moved to ``t_k`` (the start gate's re-sends of step 0 under heavy load) is
@@ -144,20 +117,11 @@ class SimTimeOrderGate:
     """
 
     def __init__(self, clock, handler: Callable[[float, int], None], *, enabled: bool,
-                 on_late_duplicate: Callable[[int], None] | None = None,
-                 create_timer: Callable[[float, Callable[[], None]], Any] | None = None,
-                 repeat_wait_s: float = REPEAT_WAIT_S) -> None:
-        if not 0.0 < repeat_wait_s < 1.0:
-            raise ValueError(f"repeat_wait_s = {repeat_wait_s!r}: expected 0 < repeat_wait_s < 1 s")
+                 on_late_duplicate: Callable[[int], None] | None = None) -> None:
         self._clock = clock
         self._handler = handler
         self.enabled = enabled
         self._on_late = on_late_duplicate
-        self._repeat_timer = None
-        if enabled and create_timer is not None:
-            self._repeat_timer = create_timer(repeat_wait_s, self._on_repeat_timeout)
-            self._repeat_timer.cancel()
-        self._repeat: float | None = None     # an ambiguous repeat, held for repeat_wait_s
         self._last_ns: int | None = None
         self._last_bits: bytes | None = None
         self._held: float | None = None
@@ -169,22 +133,12 @@ class SimTimeOrderGate:
         self.n_held = 0
         #: a repeat of the previous step's sample was handled, then a different one came at that time
         self.n_late_duplicates = 0
-        #: ambiguous repeats (equal to the previous sample, at its time) that turned out early
-        #: (the clock moved within repeat_wait_s) and were handled at their own step
-        self.n_early_repeats = 0
-        #: ... and those handled as re-sends (the clock did not move)
-        self.n_resends = 0
 
     def offer(self, value: float, now_ns: int) -> bool:
         """True: handle ``value`` at ``now_ns`` now. False: held until the clock moves on."""
         if not self.enabled:
             return True
         bits = _f64_bits(value)
-        if self._repeat is not None:
-            if now_ns > self._last_ns:
-                self._release_early_repeat(now_ns)   # the clock moved (its jump not seen yet)
-            else:
-                self._release_resend()            # another sample, the clock stood still: a re-send
         if self._held is not None:
             # still waiting for the clock: a repeat of the held sample adds nothing
             if bits == _f64_bits(self._held):
@@ -202,13 +156,13 @@ class SimTimeOrderGate:
                 self._suspect = True         # a late re-send, or a genuine repeat and an early J
             self._held = value
             self.n_held += 1
-            self._watch_clock()
-            return False
-        if now_ns == self._last_ns and self._repeat_timer is not None:
-            # equal bit for bit at the previous one's time: a re-send, or an early equal J_{k+1}
-            self._repeat = value
-            self._watch_clock()
-            self._repeat_timer.reset()
+            if self._jump is None:
+                from rclpy.clock import JumpThreshold
+                from rclpy.duration import Duration
+                self._jump = self._clock.create_jump_callback(
+                    JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
+                                  on_clock_change=False),
+                    post_callback=self._on_jump)
             return False
         if self._last_ns is not None and now_ns > self._last_ns:
             self._confirm_ns = None
@@ -217,42 +171,9 @@ class SimTimeOrderGate:
         self._last_ns, self._last_bits = now_ns, bits
         return True
 
-    def _watch_clock(self) -> None:
-        if self._jump is None:
-            from rclpy.clock import JumpThreshold
-            from rclpy.duration import Duration
-            self._jump = self._clock.create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
-                              on_clock_change=False),
-                post_callback=self._on_jump)
-
     def _on_jump(self, _jump) -> None:
-        if self._repeat is not None:
-            self._release_early_repeat(self._clock.now().nanoseconds)
         if self._held is not None:
             self._release(self._clock.now().nanoseconds)
-
-    def _release_early_repeat(self, t_ns: int) -> None:
-        """The clock moved within repeat_wait_s: the held repeat was J_{k+1}, early."""
-        value, self._repeat = self._repeat, None
-        self._repeat_timer.cancel()
-        self.n_early_repeats += 1
-        self._confirm_ns = None
-        self._repeat_ns = t_ns                   # equal to the previous step's sample, at a new step
-        self._last_ns = t_ns
-        self._handler(value, t_ns)
-
-    def _on_repeat_timeout(self) -> None:
-        self._repeat_timer.cancel()
-        if self._repeat is not None:
-            self._release_resend()
-
-    def _release_resend(self) -> None:
-        """The held repeat was a re-send of the current step: handled at its time."""
-        value, self._repeat = self._repeat, None
-        self._repeat_timer.cancel()
-        self.n_resends += 1
-        self._handler(value, self._last_ns)
 
     def _release(self, t_ns: int) -> None:
         if self._suspect:
@@ -263,9 +184,7 @@ class SimTimeOrderGate:
         self._handler(value, t_ns)
 
     def close(self) -> None:
-        """Drop the jump callback and stop the repeat timer (before the node is destroyed)."""
-        if self._repeat_timer is not None:
-            self._repeat_timer.cancel()
+        """Drop the jump callback (before the node is destroyed)."""
         if self._jump is not None:
             self._jump.unregister()
             self._jump = None
