@@ -267,6 +267,40 @@ def test_rclpy_shutdown_by_someone_else_publishes_one_final_zero(ros_probe, para
         rclpy.try_shutdown(context=ctx)
 
 
+def test_measurement_trigger_bad_j_gets_one_output_each_and_no_watchdog_output(spawn, ros_probe, params_file):
+    """Measurement trigger, J arriving but non-finite for longer than j_timeout_s: every bad J
+    gets its own safe output and the watchdog adds none (in lockstep an extra output would let
+    the plant advance before J_k went through the chain). Expectation from the feed itself: no
+    more outputs than J sent in the window, all zero, and the state stale."""
+    p = spawn.node(CONTROLLER, "--params-file",
+                   str(params_file(NODE, {**QUAD, "trigger": "measurement", "rate_hz": 1000.0,
+                                          "j_timeout_s": 0.3})))
+    cmd, state = subscribe_controller(ros_probe)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
+    good = Feeder(ros_probe, rate_hz=200.0, value=2.0)
+    good.pub = jpub
+    assert ros_probe.spin_until(lambda: len(cmd) > 20, 10.0, poll=good.poll), spawn.stderr(p)
+    # NaN every 100 ms for 2 s: stale after 0.3 s, while the watchdog period is 30 ms
+    bad = Feeder(ros_probe, rate_hz=10.0, value=math.nan)
+    bad.pub = jpub
+    t0 = time.time_ns()
+    spin_feeding(ros_probe, bad, 2.0)
+    t1 = time.time_ns()
+    ros_probe.spin_for(0.15)                 # outputs of the last NaN (within j_timeout_s of it)
+    window = [m for m in cmd.msgs if t0 <= stamp_to_ns(m.header.stamp) <= t1 + 150_000_000]
+    assert bad.sent >= 15 and 0 < len(window) <= bad.sent, (len(window), bad.sent)
+    late = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t0 + 500_000_000
+            and stamp_to_ns(m.header.stamp) <= t1]
+    assert late and all(st["stale"] == 1.0 for st in late), late[:2]
+    assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in window if stamp_to_ns(m.header.stamp) > t0 + 500_000_000)
+    # then J stops altogether: now the watchdog publishes the safe output
+    n = len(cmd)
+    assert ros_probe.spin_until(lambda: len(cmd) - n >= 5, 10.0), len(cmd) - n
+    assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs[n:])
+    assert spawn.stop(p) == 0
+
+
 def test_measurement_trigger_watchdog_publishes_safe_output(spawn, ros_probe, params_file):
     """Measurement trigger: nothing before the first J; after J stops, the watchdog publishes
     the safe output (zero) within j_timeout_s + one watchdog period."""

@@ -92,9 +92,13 @@ Triggers
     the same t (plant re-publishing after a timeout) re-runs the step without integrating
     (dt = 0) and re-publishes the same command. ``rate_hz`` should still be the plant's step
     rate: it sets the hold-compensation horizon. A watchdog timer (node clock, period
-    ``max(1/rate_hz, j_timeout_s/10)``) publishes the safe output while J is stale, once a
-    first J has been received (before it nothing is published: in lockstep a command stamped
-    0 that does not answer J_0 would be taken for step 0's command).
+    ``max(1/rate_hz, j_timeout_s/10)``) publishes the safe output while no J at all has
+    arrived for ``j_timeout_s``, once a first good J has been received (before it nothing is
+    published: in lockstep a command stamped 0 that does not answer J_0 would be taken for step
+    0's command). While J keeps arriving but is bad (NaN/inf), every J already gets its own
+    (safe) output and the watchdog adds none: in lockstep an extra output stamped t_k, sent when
+    the clock reached t_k but before J_k arrived, would let the plant advance before J_k had
+    gone through the chain (a run whose J became infinite left the offline sequence that way).
 
 Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.core.safety`)
     After ``j_timeout_s`` of node-clock time without a good J the output is the safe output
@@ -222,6 +226,7 @@ class ControllerNode(Node):
         warm.step(1e-3, 1.0)
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
+        self._rx_ns = 0                   # node-clock time of the latest J received (any verdict)
         self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
@@ -323,6 +328,7 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _receive(self, value: float, t_ns: int) -> None:
+        self._rx_ns = t_ns
         verdict = self.core.on_j(value, t_ns)
         self.health.on_j(verdict, time.monotonic_ns())
         if verdict == NONFINITE:
@@ -380,8 +386,8 @@ class ControllerNode(Node):
         t_ns = self._now_ns()
         self.core.poll(t_ns)
         self._log_events()
-        if self._had_j and self.core.guard.stale:
-            self._step(t_ns)
+        if self._had_j and self.core.guard.stale and t_ns - self._rx_ns > self.core.guard.timeout_ns:
+            self._step(t_ns)              # no J arrives at all (a bad J gets its own safe output)
 
     def _log_events(self) -> None:
         if not self.core.events:          # the common case: nothing to log, no list built
