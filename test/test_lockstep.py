@@ -220,6 +220,29 @@ def test_lockstep_with_delay_and_noise_equals_offline(spawn, ros_probe, tmp_path
     assert not np.array_equal(online["J_used"], online["J"])
 
 
+def test_lockstep_stale_controller_equals_offline(spawn, ros_probe, tmp_path):
+    """A run whose J becomes infinite (unicycle, 10x k, 50 ms delay): the controller goes stale
+    after j_timeout_s (law frozen, zero output) and stays so; lockstep equals the offline
+    simulator bit for bit through it (one output per J, the same input guard in both)."""
+    import yaml
+
+    f = tmp_path / "diverge.yaml"
+    f.write_text(yaml.safe_dump({"escvs_controller": {"ros__parameters": {"k": 125.0, "j_timeout_s": 0.1}}}))
+    exp = Experiment.from_files([REPO / "config" / "unicycle.yaml", f], duration_s=6.0, delay_s=0.05)
+    off = simulate(exp)
+    bad = ~np.isfinite(off.J_measured)
+    assert bad.any() and bad[-1]
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=False)
+    # J_used is the law's held sample: the measured J where finite, else the last finite one
+    held = off.J_measured.copy()
+    for k in np.flatnonzero(bad):
+        held[k] = held[k - 1]
+    np.testing.assert_array_equal(online["J_used"], held)
+    assert_same_as_offline({**online, "J_used": off.J_measured}, off)   # every other column
+    i = int(np.argmax(bad)) + 101                     # j_timeout_s (100 steps) after the last finite J
+    assert np.all(online["command"][i:] == 0.0) and np.all(online["uhat"][i:] == online["uhat"][i])
+
+
 def test_lockstep_survives_stalled_nodes(spawn, ros_probe, tmp_path):
     """Freeze the controller and the noise injector (SIGSTOP) longer than lockstep_resend_s: the
     plant re-sends Clock(t_k)/J_k, the duplicates travel the chain, the drain rule waits for

@@ -111,3 +111,48 @@ def test_linearised_averaged_system_is_not_asymptotically_stable():
     assert lin.n_unstable == 2
     ev = lin.eigenvalues[lin.eigenvalues.real > lin.tol]
     assert np.all(ev.real < 1e-3)
+
+
+def _diverging_unicycle(tmp_path, action: str) -> Experiment:
+    """Unicycle, 10x the paper's k, 50 ms delay: J becomes infinite at 4.97 s and stays so; with
+    j_timeout_s 0.1 the controller is stale from 5.07 s to the end (6 s)."""
+    import yaml
+
+    f = tmp_path / f"diverge_{action}.yaml"
+    f.write_text(yaml.safe_dump({"escvs_controller": {"ros__parameters": {
+        "k": 125.0, "j_timeout_s": 0.1, "timeout_action": action}}}))
+    return Experiment.from_files(["config/unicycle.yaml", str(f)], duration_s=6.0, delay_s=0.05)
+
+
+@pytest.mark.parametrize("action", ["zero", "hold_estimate"])
+def test_offline_loop_applies_the_controller_input_guard_bit_for_bit(tmp_path, action):
+    """The compiled loop's J timeout is the node's GuardedLaw: driven with the same measured J,
+    the Python guard gives the same command and uhat at every step, through the stale episode
+    (law frozen, safe output) that a non-finite J causes after j_timeout_s."""
+    from escvs_ros.core.safety import FLAG_STALE, GuardedLaw
+
+    exp = _diverging_unicycle(tmp_path, action)
+    r = simulate(exp)
+    assert r.completed, r.error
+    bad = ~np.isfinite(r.J_measured)
+    assert bad.any() and bad[-1]                                   # J became infinite and stayed so
+    cfg = exp.controller
+    g = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action, now_ns=0)
+    stale = []
+    for i in range(len(r.t)):
+        t_ns = i * exp.dt_ns
+        g.on_j(float(r.J_measured[i]), t_ns)
+        stale.append(bool(g.step(t_ns) & FLAG_STALE))
+        assert g.law.uhat == r.uhat[i], (i, g.law.uhat, r.uhat[i])
+        np.testing.assert_array_equal(g.cmd, r.command[i], err_msg=f"step {i}")
+    stale = np.asarray(stale)
+    first_bad = int(np.argmax(bad))
+    assert not stale[:first_bad].any() and stale[-1]
+    # stale exactly after j_timeout_s without a finite J; the law frozen from then on
+    i_stale = int(np.argmax(stale))
+    assert (i_stale - first_bad + 1) * exp.dt_s > cfg.j_timeout_s
+    assert np.all(r.uhat[i_stale:] == r.uhat[i_stale])
+    if action == "zero":
+        assert np.all(r.command[i_stale:] == 0.0)
+    else:
+        assert np.any(r.command[i_stale:] != 0.0)

@@ -423,6 +423,38 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
     return flags
 
 
+@njit(cache=True, nogil=True)
+def law_resume(state: np.ndarray, t: float, j: float, e: float) -> None:
+    """Restart the J hold at ``t`` [s] after an input gap (see :meth:`EscVsLaw.resume`)."""
+    if state[S_INIT] == 0.0:
+        return
+    state[S_TPREV] = t
+    if math.isfinite(j):
+        state[S_JPREV] = j
+        if e > 0.0:
+            state[S_H] = j / e
+
+
+@njit(cache=True, nogil=True)
+def hold_estimate_output(uhat: float, C: np.ndarray, scale: np.ndarray, command_limit: np.ndarray,
+                         u_out: np.ndarray, cmd_out: np.ndarray) -> bool:
+    """The ``hold_estimate`` safe output: ``u = C * uhat`` (no dither), ``cmd = clip(scale * u,
+    +-command_limit)``, 0 on an axis where either is non-finite; True if a command saturated."""
+    sat = False
+    for i in range(C.shape[0]):
+        u = C[i] * uhat
+        c = scale[i] * u
+        if not (math.isfinite(u) and math.isfinite(c)):
+            u = 0.0
+            c = 0.0
+        lim = command_limit[i]
+        if abs(c) > lim:
+            sat = True
+        u_out[i] = u
+        cmd_out[i] = min(max(c, -lim), lim)
+    return sat
+
+
 def _vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
     if arr.size == 0:
@@ -682,17 +714,9 @@ class EscVsLaw:
         previous sample; before the first step there is nothing to restart (the next step
         starts the law).
 
-        This is a new entry point; :func:`law_step` and its numerics are unchanged.
+        The kernel is :func:`law_resume` (also called by the offline simulator's loop).
         """
-        s = self._state
-        if s[S_INIT] == 0.0:
-            return
-        s[S_TPREV] = float(t_s)
-        j = float(J)
-        if math.isfinite(j):
-            s[S_JPREV] = j
-            if self._params.e > 0.0:
-                s[S_H] = j / self._params.e
+        law_resume(self._state, float(t_s), float(J), float(self._params.e))
 
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""

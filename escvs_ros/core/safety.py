@@ -79,7 +79,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, EscVsLaw, EscVsParams
+from escvs_ros.core.law import (
+    FLAG_NONFINITE_J,
+    FLAG_NOT_STARTED,
+    FLAG_SATURATED,
+    EscVsLaw,
+    EscVsParams,
+    hold_estimate_output,
+)
 from escvs_ros.errors import ConfigError
 from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 
@@ -295,17 +302,10 @@ def safe_output(action: str, params: EscVsParams, uhat: float, u_out: np.ndarray
     if action != "hold_estimate":
         raise ConfigError(f"timeout_action = {action!r}: allowed {', '.join(TIMEOUT_ACTIONS)}",
                           parameter="timeout_action")
-    with np.errstate(over="ignore", invalid="ignore"):
-        u = params.C * float(uhat)
-        c = np.asarray(params.scale) * u
-    bad = ~(np.isfinite(u) & np.isfinite(c))
-    u[bad] = 0.0
-    c[bad] = 0.0
-    lim = np.asarray(params.command_limit)
-    sat = bool(np.any(np.abs(c) > lim))
-    u_out[:] = u
-    cmd_out[:] = np.clip(c, -lim, lim)
-    return sat
+    return bool(hold_estimate_output(float(uhat), np.ascontiguousarray(params.C, dtype=np.float64),
+                                     np.ascontiguousarray(params.scale, dtype=np.float64),
+                                     np.ascontiguousarray(params.command_limit, dtype=np.float64),
+                                     u_out, cmd_out))
 
 
 class GuardedLaw:

@@ -31,6 +31,7 @@ from numba import njit, prange
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
 from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
+from escvs_ros.core.safety import InputGuard
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.controller import ControllerConfig
@@ -180,9 +181,15 @@ class Experiment:
 
 @njit(cache=True, nogil=True)
 def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, a, scale, cmd_limit,
-                 hold, opts, bias, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise, noise_period, record_every,
-                 rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
-    """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps."""
+                 hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
+                 noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
+    """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps.
+
+    The controller's input guard as the node applies it in lockstep (one J per step, the clock
+    only going forward; :class:`escvs_ros.core.safety.GuardedLaw`): the J age is the time since
+    the last finite J (since 0 before one); above ``j_timeout_ns`` the controller is stale and
+    the law is not stepped, the output is the safe output (zero, or with ``safe_hold`` the held
+    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`)."""
     nx = x.shape[0]
     n = c.shape[0]
     nu = in_index.shape[0]
@@ -193,8 +200,13 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
     dt = dt_ns / 1e9
     has_noise = noise.shape[0] > 0
     r = 0
+    ref_ns = 0                  # time of the last finite J (0 before the first)
+    had_good = False
+    stale = False
+    resume = False
     for kk in range(n_steps):
-        t = (kk * dt_ns) / 1e9
+        t_ns = kk * dt_ns
+        t = t_ns / 1e9
         jt = pk.objective(pid, x, p)
         delay_push(dbuf_t, dbuf_v, dmeta, t, jt)
         jm = delay_query(dbuf_t, dbuf_v, dmeta, t, delay_s, TIME_TOL_S)
@@ -203,8 +215,24 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
             if ni >= noise.shape[0]:
                 ni = noise.shape[0] - 1
             jm = jm + noise[ni]
-        lawmod.law_step_opts(lstate, t, jm, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold, opts, bias,
-                             u, cmd)
+        if not stale and t_ns - ref_ns > j_timeout_ns:
+            stale = True
+        if math.isfinite(jm):
+            resume = stale and had_good
+            stale = False
+            had_good = True
+            ref_ns = t_ns
+        if had_good and not stale:
+            if resume:
+                lawmod.law_resume(lstate, t, jm, e)
+                resume = False
+            lawmod.law_step_opts(lstate, t, jm, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold, opts,
+                                 bias, u, cmd)
+        elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
+            lawmod.hold_estimate_output(lstate[lawmod.S_UHAT], c, scale, cmd_limit, u, cmd)
+        else:
+            u[:] = 0.0
+            cmd[:] = 0.0
         for j in range(nu):
             tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
         if kk % record_every == 0:
@@ -226,8 +254,8 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_limit, c, a, scale,
-                       cmd_limit, hold, opts, bias, in_index, delay_s, dcap, noise, noise_period, record_every,
-                       rec_j, status_out):
+                       cmd_limit, hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dcap, noise,
+                       noise_period, record_every, rec_j, status_out):
     """Batch of independent runs (one per noise row), parallel over runs; records J only."""
     runs = noise.shape[0]
     nrec = rec_j.shape[1]
@@ -245,8 +273,8 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_li
         rc = np.zeros((nrec, c.shape[0]))
         rj = np.zeros(nrec)
         st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omega, e, uhat_limit, c, a, scale,
-                                  cmd_limit, hold, opts, bias, in_index, delay_s, dbt, dbv, dm, noise[rr], noise_period,
-                                  record_every, rt, rj, rjm, ru, rh, rx, rc)
+                                  cmd_limit, hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dbt, dbv,
+                                  dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc)
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
         status_out[rr] = st
@@ -322,7 +350,9 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             parameter="rate_hz")
     return (lp.k, lp.omega, lp.e, lp.uhat_limit, np.ascontiguousarray(lp.C), np.ascontiguousarray(lp.A),
             np.ascontiguousarray(lp.scale), np.ascontiguousarray(lp.command_limit), lp.hold_s,
-            np.ascontiguousarray(lp.options), np.ascontiguousarray(lp.bias))
+            np.ascontiguousarray(lp.options), np.ascontiguousarray(lp.bias),
+            # the input guard: j_timeout_s on the same integer-ns grid as the node's InputGuard
+            np.int64(InputGuard(cfg.j_timeout_s, 0).timeout_ns), cfg.timeout_action == "hold_estimate")
 
 
 def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:
