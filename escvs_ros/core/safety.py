@@ -133,7 +133,8 @@ class GuardEvent:
     never: bool = False
 
 
-def _timeout_ns(timeout_s: float) -> int:
+def j_timeout_ns(timeout_s: float) -> int:
+    """``j_timeout_s`` [s] as the guard's integer nanoseconds (>= 1); ConfigError unless finite and > 0."""
     t = float(timeout_s)
     if not (math.isfinite(t) and t > 0.0):
         raise ConfigError(f"j_timeout_s = {timeout_s!r}: must be finite and > 0", parameter="j_timeout_s")
@@ -149,7 +150,7 @@ class InputGuard:
     """
 
     def __init__(self, timeout_s: float, now_ns: int) -> None:
-        self.timeout_ns = _timeout_ns(timeout_s)
+        self.timeout_ns = j_timeout_ns(timeout_s)
         self._seen_ns = int(now_ns)
         self._high_ns = int(now_ns)     # latest node-clock time seen (high-water mark)
         self._age_ns = 0
@@ -175,7 +176,7 @@ class InputGuard:
     # ------------------------------------------------------------------ configuration
     def set_timeout(self, timeout_s: float) -> None:
         """Change ``j_timeout_s`` (takes effect at the next check)."""
-        self.timeout_ns = _timeout_ns(timeout_s)
+        self.timeout_ns = j_timeout_ns(timeout_s)
 
     # ------------------------------------------------------------------ inputs
     def on_j(self, value: float, now_ns: int) -> str:
@@ -371,7 +372,7 @@ class GuardedLaw:
         """Swap parameters between steps (state kept, see EscVsLaw.set_params)."""
         action = self.timeout_action if timeout_action is None else self._check_action(timeout_action)
         if j_timeout_s is not None:
-            _timeout_ns(j_timeout_s)
+            j_timeout_ns(j_timeout_s)
         self.law.set_params(params)
         if j_timeout_s is not None:
             self.guard.set_timeout(j_timeout_s)

@@ -31,7 +31,7 @@ from numba import njit, prange
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
 from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
-from escvs_ros.core.safety import InputGuard
+from escvs_ros.core.safety import j_timeout_ns as guard_timeout_ns
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.controller import ControllerConfig
@@ -352,7 +352,7 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             np.ascontiguousarray(lp.scale), np.ascontiguousarray(lp.command_limit), lp.hold_s,
             np.ascontiguousarray(lp.options), np.ascontiguousarray(lp.bias),
             # the input guard: j_timeout_s on the same integer-ns grid as the node's InputGuard
-            np.int64(InputGuard(cfg.j_timeout_s, 0).timeout_ns), cfg.timeout_action == "hold_estimate")
+            np.int64(guard_timeout_ns(cfg.j_timeout_s)), cfg.timeout_action == "hold_estimate")
 
 
 def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:
