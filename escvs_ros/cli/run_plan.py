@@ -195,6 +195,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     use_noise = full_chain or exp.noise["std"] > 0.0
     remaps = chain_remaps(use_delay, use_noise)
     set_map = _parse_sets(sets)
+    #: the recorder's topic list set on the command line (then neither gated for nor replaced)
+    recorder_topics_set = any(x.startswith("topics:=") for x in set_map.get(RECORDER, []))
+    probe_state = 1 if probe and probe_state_topic else 0    # the probe's ~/state subscription
     known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER}
     for n in set_map:
         if n not in known:
@@ -221,7 +224,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                          "seed": int(nz["seed"]), **sim}
         nodes.append(NodeSpec(NOISE, MODULES[NOISE], remaps=remaps[NOISE], sim_time=lockstep, role="noise"))
     ctrl = dict(exp.controller_values)
-    batches = lockstep and ((probe and probe_state_topic) or record_dir is not None)
+    batches = lockstep and (bool(probe_state) or record_dir is not None)
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
         if batches:
@@ -238,16 +241,15 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         # J output readers: the head of the measurement chain, plus the recorder if any
         n_j = 1 + sum(1 for n in nodes if n.role == "recorder")
         pv.update(start_clock_subscribers=n_clock, start_j_subscribers=n_j,
-                  start_state_subscribers=1 if probe and probe_state_topic else 0,
+                  start_state_subscribers=probe_state,
                   state_batch=PLANT_STATE_BATCH if batches else 0)
     else:
         # real time: the plant holds its initial state until its readers are matched, so the
         # probe, the chain's head and the recorder all receive the run from its first sample
         # (J0 is the initial objective; no command uses a J the bag lacks). The recorder counts
         # only with its default topics (J and the plant's ~/state among them).
-        rec = int(record_dir is not None and not any(x.startswith("topics:=") for x in set_map.get(RECORDER, [])))
-        pv.update(start_j_subscribers=1 + rec,
-                  start_state_subscribers=(1 if probe and probe_state_topic else 0) + rec)
+        rec = int(record_dir is not None and not recorder_topics_set)
+        pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec)
     if lockstep and record_dir is not None:
         # lossless recording by construction: the recorder acknowledges the steps it holds, the
         # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
@@ -257,7 +259,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         pv.update(record_window=RECORD_WINDOW, record_ack_topic=RECORD_ACK_TOPIC)
         params[RECORDER].update(ack_topic=RECORD_ACK_TOPIC,
                                 ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
-        if not any(x.startswith("topics:=") for x in set_map.get(RECORDER, [])):
+        if not recorder_topics_set:
             params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise)
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
