@@ -70,6 +70,25 @@ def test_guard_good_stale_resumed_once():
     assert g.usable and g.value == 2.0 and g.stale_episodes == 1
 
 
+def test_guard_silent_only_while_no_j_arrives_at_all():
+    """Stale from bad J alone is not silent (each J gets its own output); silent once no J at
+    all arrived for more than the timeout (the measurement trigger's watchdog then publishes)."""
+    g = InputGuard(0.5, 0)
+    assert not g.silent(0)
+    g.on_j(1.0, 0)
+    for t in range(100, 1100, 100):                      # a NaN every 100 ms for 1 s
+        g.on_j(math.nan, t * MS)
+        assert not g.silent(t * MS)
+    assert g.stale                                       # no good J for 1 s > 0.5 s
+    assert not g.silent(1500 * MS)                       # the last (bad) J came 0.5 s ago
+    g.poll(1501 * MS)
+    assert g.silent(1501 * MS)
+    g.on_j(math.inf, 1600 * MS)
+    assert not g.silent(1600 * MS)
+    g.on_j(2.0, 1700 * MS)                               # good: no longer stale
+    assert not g.stale and not g.silent(3 * S)
+
+
 def test_guard_no_j_at_all_goes_stale_with_never():
     g = InputGuard(0.2, now_ns=5 * S)
     g.poll(5 * S + 200 * MS)

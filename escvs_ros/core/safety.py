@@ -160,6 +160,7 @@ class InputGuard:
         self.value = math.nan
         #: Latest J received, whatever its verdict (NaN before the first).
         self.latest = math.nan
+        self._rx_ns: int | None = None  # node-clock time of the latest J received, any verdict
         self._fresh = False
         self._resume = False
         self.events: list[GuardEvent] = []
@@ -187,6 +188,7 @@ class InputGuard:
         self._fresh = True
         v = float(value)
         self.latest = v
+        self._rx_ns = int(now_ns)
         self._advance(int(now_ns))
         self._check(int(now_ns))
         if not math.isfinite(v):
@@ -238,6 +240,12 @@ class InputGuard:
     def stale(self) -> bool:
         """True while no good J arrived for more than ``j_timeout_s``."""
         return self.state == STALE
+
+    def silent(self, now_ns: int) -> bool:
+        """True while stale and no J at all (whatever its verdict) arrived for more than
+        ``j_timeout_s``. With the measurement trigger only then does the watchdog publish the
+        safe output: a J that arrives, even a bad one, gets its own output."""
+        return self.state == STALE and (self._rx_ns is None or int(now_ns) - self._rx_ns > self.timeout_ns)
 
     @property
     def usable(self) -> bool:

@@ -226,7 +226,6 @@ class ControllerNode(Node):
         warm.step(1e-3, 1.0)
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
-        self._rx_ns = 0                   # node-clock time of the latest J received (any verdict)
         self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
@@ -328,7 +327,6 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _receive(self, value: float, t_ns: int) -> None:
-        self._rx_ns = t_ns
         verdict = self.core.on_j(value, t_ns)
         self.health.on_j(verdict, time.monotonic_ns())
         if verdict == NONFINITE:
@@ -386,7 +384,7 @@ class ControllerNode(Node):
         t_ns = self._now_ns()
         self.core.poll(t_ns)
         self._log_events()
-        if self._had_j and self.core.guard.stale and t_ns - self._rx_ns > self.core.guard.timeout_ns:
+        if self._had_j and self.core.guard.silent(t_ns):
             self._step(t_ns)              # no J arrives at all (a bad J gets its own safe output)
 
     def _log_events(self) -> None:
