@@ -310,7 +310,7 @@ class LockstepMixin:
                     self.get_logger().info(
                         f"lockstep: waiting at t = 0 (command stamped 0: {'yes' if self._acks else 'no'}, "
                         f"/clock subscribers {self._clock_pub.get_subscription_count()}/{self._need_clock}, "
-                        f"~/state(+_batch) subscribers {self._state_subscribers()}/{self._need_state})")
+                        f"{self._readers_status(self._need_j, self._need_state)})")
                 self._wait_logged_ns = now
         if self._gate_ns is None or now - self._gate_ns < self._settle_ns:
             if now - self._last_pub_ns >= self._resend_ns:

@@ -86,9 +86,7 @@ class RealtimeMixin:
             if wall - self._wait_logged_ns >= 5_000_000_000:
                 self._wait_logged_ns = wall
                 self.get_logger().info(
-                    f"realtime: waiting to start (J subscribers {self._j_pub.get_subscription_count()}/"
-                    f"{self._need_j}, ~/state(+_batch) subscribers {self._state_subscribers()}/"
-                    f"{self._need_state})")
+                    f"realtime: waiting to start ({self._readers_status(self._need_j, self._need_state)})")
             return
         if self._gate_ns is None:
             self._gate_ns = wall

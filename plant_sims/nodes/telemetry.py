@@ -133,6 +133,11 @@ class TelemetryMixin:
         n = self._state_pub.get_subscription_count()
         return n + (self._batch.publisher.get_subscription_count() if self._batch is not None else 0)
 
+    def _readers_status(self, need_j: int, need_state: int) -> str:
+        """The start gate's output part for a log line: matched / needed readers."""
+        return (f"J subscribers {self._j_pub.get_subscription_count()}/{need_j}, "
+                f"~/state(+_batch) subscribers {self._state_subscribers()}/{need_state}")
+
     def _readers_matched(self, need_j: int, need_state: int) -> bool:
         """The start gate's output part: the J output and ``~/state(+_batch)`` have at least
         ``need_j`` / ``need_state`` matched subscriptions."""
