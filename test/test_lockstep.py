@@ -176,7 +176,8 @@ def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, 
     log = spawn.stderr(plant)
     return {"t": np.array(stamps) / 1e9, "J": J, "x": X, "uhat": C[:, names.index("uhat")],
             "h": C[:, names.index("h")], "J_used": C[:, names.index("J_used")],
-            "command": C[:, cmd_idx], "duplicates": (pdup, cdup), "wall_s": wall, "log": log}
+            "command": C[:, cmd_idx], "duplicates": (pdup, cdup), "wall_s": wall, "log": log,
+            "names": list(names), "state": C}
 
 
 def assert_same_as_offline(online: dict, offline) -> None:
@@ -199,6 +200,20 @@ def test_lockstep_quadcopter_equals_offline(spawn, ros_probe, tmp_path):
     assert_same_as_offline(online, simulate(exp))
     # the loop did move (not a trivially constant J)
     assert online["J"][-1] < 0.5 * online["J"][0]
+
+
+def test_lockstep_channels_law_equals_offline(spawn, ros_probe, tmp_path):
+    """The channels law (one estimate and one dither frequency per wheel) over DDS, with a delay
+    and noise: bit for bit the offline loop, and ``~/state`` carries every channel's estimate."""
+    exp = Experiment.from_files([REPO / "config" / "satellite_channels.yaml"], duration_s=2.0,
+                                delay_s=0.008, noise_std=1e-4, seed=5)
+    assert exp.controller.law.n_channels == 3
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
+    assert_same_as_offline(online, simulate(exp))
+    names = online["names"]
+    assert names[-2:] == ["uhat.1", "uhat.2"]
+    est = online["state"][:, [names.index("uhat"), names.index("uhat.1"), names.index("uhat.2")]]
+    assert np.all(np.abs(est[-1]) > 0) and len({float(v) for v in est[-1]}) == 3   # three estimates
 
 
 def test_lockstep_is_deterministic(spawn, ros_probe, tmp_path):

@@ -42,7 +42,7 @@ def _result_from_probe(exp, probe: Probe, *, lockstep: bool, error: str | None):
 
     plant = exp.plant()
     cfg = exp.controller
-    names = state_names(cfg.axes)
+    names = state_names(cfg.axes, cfg.law.n_channels)
     ctrl_names, ctrl = probe.samples("controller")
     _, pstate = probe.samples("plant")
     if ctrl_names is not None and ctrl_names != names:

@@ -1,6 +1,6 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The ESC-VS law (one scalar estimate ``uhat``, one dither), ROS-free.
+"""The ESC-VS law (one scalar estimate ``uhat``, one dither; optionally one per channel), ROS-free.
 
 Continuous law (paper, eqs. control, law_hat, adaptive_control_estimate_hpf)::
 
@@ -425,24 +425,72 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
 
 @njit(cache=True, nogil=True)
 def law_resume(state: np.ndarray, t: float, j: float, e: float) -> None:
-    """Restart the J hold at ``t`` [s] after an input gap (see :meth:`EscVsLaw.resume`)."""
+    """Restart the J hold at ``t`` [s] after an input gap (see :meth:`EscVsLaw.resume`), in
+    every channel's block of ``state``."""
     if state[S_INIT] == 0.0:
         return
-    state[S_TPREV] = t
-    if math.isfinite(j):
-        state[S_JPREV] = j
-        if e > 0.0:
-            state[S_H] = j / e
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_TPREV] = t
+        if math.isfinite(j):
+            state[b + S_JPREV] = j
+            if e > 0.0:
+                state[b + S_H] = j / e
 
 
 @njit(cache=True, nogil=True)
-def hold_estimate_output(uhat: float, C: np.ndarray, scale: np.ndarray, command_limit: np.ndarray,
+def law_step_channels(state: np.ndarray, t: float, j: float, k: float, omegas: np.ndarray, e: float,
+                      uhat_limit: float, cs: np.ndarray, as_: np.ndarray, scale: np.ndarray,
+                      cmd_limit: np.ndarray, hold: float, opts: np.ndarray, biases: np.ndarray,
+                      chan: np.ndarray, u_out: np.ndarray, cmd_out: np.ndarray, u_tmp: np.ndarray,
+                      cmd_tmp: np.ndarray) -> int:
+    """One step of the law with one estimate and one dither frequency per channel.
+
+    Channel g owns the entries i with ``chan[i] == g``; its row of ``cs`` / ``as_`` /
+    ``biases`` holds C, A and bias on those entries and 0 elsewhere, and its state is the block
+    ``state[g * STATE_SIZE:(g + 1) * STATE_SIZE]``. Each channel is the law of
+    :func:`law_step_opts` with its own dither frequency ``omegas[g]`` and estimate, driven by
+    the same J::
+
+        u_i     = C_i (uhat_g + kp z_g) + A_i omega_g cos(omega_g t) + bias_i,   g = chan[i]
+        uhat_g' = k (J - e h) omega_g cos(omega_g t + demod_phase) - leak uhat_g
+
+    With one channel this is :func:`law_step_opts` itself (the same call, bit for bit). With
+    several, the flags are OR-ed over the channels and block 0's counters count steps (a step
+    with two channels saturated counts once); ``u_tmp`` / ``cmd_tmp`` are scratch (length n).
+    """
+    m = omegas.shape[0]
+    if m == 1:
+        return law_step_opts(state, t, j, k, omegas[0], e, uhat_limit, cs[0], as_[0], scale, cmd_limit, hold,
+                             opts, biases[0], u_out, cmd_out)
+    flags = 0
+    f0 = 0
+    n = u_out.shape[0]
+    for g in range(m):
+        f = law_step_opts(state[g * STATE_SIZE:(g + 1) * STATE_SIZE], t, j, k, omegas[g], e, uhat_limit, cs[g],
+                          as_[g], scale, cmd_limit, hold, opts, biases[g], u_tmp, cmd_tmp)
+        if g == 0:
+            f0 = f
+        flags |= f
+        for i in range(n):
+            if chan[i] == g:
+                u_out[i] = u_tmp[i]
+                cmd_out[i] = cmd_tmp[i]
+    if (flags & FLAG_UHAT_CLAMPED) and not (f0 & FLAG_UHAT_CLAMPED):
+        state[S_N_CLAMP] += 1.0
+    if (flags & FLAG_SATURATED) and not (f0 & FLAG_SATURATED):
+        state[S_N_SAT] += 1.0
+    return flags
+
+
+@njit(cache=True, nogil=True)
+def hold_estimate_output(uhat_axis: np.ndarray, C: np.ndarray, scale: np.ndarray, command_limit: np.ndarray,
                          u_out: np.ndarray, cmd_out: np.ndarray) -> bool:
-    """The ``hold_estimate`` safe output: ``u = C * uhat`` (no dither), ``cmd = clip(scale * u,
+    """The ``hold_estimate`` safe output: ``u_i = C_i * uhat_axis_i`` (no dither; ``uhat_axis_i``
+    the estimate that drives entry i, see :attr:`EscVsLaw.uhat_axis`), ``cmd = clip(scale * u,
     +-command_limit)``, 0 on an axis where either is non-finite; True if a command saturated."""
     sat = False
     for i in range(C.shape[0]):
-        u = C[i] * uhat
+        u = C[i] * uhat_axis[i]
         c = scale[i] * u
         if not (math.isfinite(u) and math.isfinite(c)):
             u = 0.0
@@ -465,6 +513,70 @@ def _vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"{name} = {arr.tolist()} contains NaN or inf", parameter=name)
     return arr
+
+
+#: Relative margin of the channel frequencies' resonance checks (:func:`_channels`). It catches
+#: (near-)exact resonances only: a near-resonance leaves a beat at the frequency difference, which
+#: averages out only if it is well above the loop's bandwidth (a property of the plant, not
+#: checked here).
+CHANNEL_RESONANCE_MARGIN = 0.01
+
+
+def _channels(channels: Any, ratios: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validated ``(channel of each entry (int64), dither ratio of each channel)``."""
+    raw = [] if channels is None else list(np.asarray(channels).reshape(-1).tolist())
+    if not raw:
+        chan = np.zeros(n, dtype=np.int64)
+    else:
+        if len(raw) != n:
+            raise ConfigError(f"channels has length {len(raw)}, expected {n} (one channel per axis of C/A) "
+                              "or empty", parameter="channels")
+        if any(isinstance(g, bool) or not float(g).is_integer() or g < 0 for g in raw):
+            raise ConfigError(f"channels = {raw}: entries must be integers >= 0", parameter="channels")
+        chan = np.asarray([int(g) for g in raw], dtype=np.int64)
+        used = set(chan.tolist())
+        if used != set(range(len(used))):
+            raise ConfigError(f"channels = {raw}: the channels must be numbered 0..m-1 with each used "
+                              f"(missing: {sorted(set(range(max(used) + 1)) - used)})", parameter="channels")
+    m = int(chan.max()) + 1
+    rr = [] if ratios is None else list(np.asarray(ratios, dtype=np.float64).reshape(-1).tolist())
+    if not rr:
+        if m > 1:
+            raise ConfigError(f"channel_ratios is empty but channels = {chan.tolist()} has {m} channels: "
+                              f"give one dither ratio per channel (omega_g = omega * ratio_g)",
+                              parameter="channel_ratios")
+        rr = [1.0]
+    if len(rr) != m:
+        raise ConfigError(f"channel_ratios has length {len(rr)}, expected {m} (one per channel of "
+                          f"channels = {chan.tolist()})", parameter="channel_ratios")
+    r = np.asarray(rr, dtype=np.float64)
+    if not np.all(np.isfinite(r)) or np.any(r <= 0.0):
+        raise ConfigError(f"channel_ratios = {rr}: entries must be finite and > 0", parameter="channel_ratios")
+    tol = CHANNEL_RESONANCE_MARGIN
+    for a in range(m):
+        for b in range(m):
+            if a == b:
+                continue
+            if abs(r[a] - r[b]) <= tol * max(r[a], r[b]):
+                raise ConfigError(f"channel_ratios = {rr}: channels {b} and {a} share a dither frequency "
+                                  f"(ratios within {tol:.0%}); each channel needs its own",
+                                  parameter="channel_ratios")
+            if abs(r[a] - 2.0 * r[b]) <= tol * r[a]:
+                raise ConfigError(f"channel_ratios = {rr}: ratio {r[a]:g} (channel {a}) is twice ratio "
+                                  f"{r[b]:g} (channel {b}) within {tol:.0%}: J's second harmonic of channel "
+                                  f"{b} would demodulate into channel {a}", parameter="channel_ratios")
+            for c in range(b + 1, m):
+                if c == a:
+                    continue
+                if abs(r[a] - r[b] - r[c]) <= tol * r[a]:
+                    raise ConfigError(f"channel_ratios = {rr}: ratio {r[a]:g} (channel {a}) is the sum of "
+                                      f"channels {b} and {c} within {tol:.0%}: their product in J would "
+                                      f"demodulate into channel {a}", parameter="channel_ratios")
+                if abs(2.0 * r[a] - r[b] - r[c]) <= tol * 2.0 * r[a]:
+                    raise ConfigError(f"channel_ratios = {rr}: twice ratio {r[a]:g} (channel {a}) is the sum "
+                                      f"of channels {b} and {c} within {tol:.0%}: a third-order product in J "
+                                      f"would demodulate into channel {a}", parameter="channel_ratios")
+    return chan, r
 
 
 @dataclass(frozen=True)
@@ -520,6 +632,31 @@ class EscVsParams:
         delay_comp_hessian: Delay predictor: Hessian estimate H_hat [1/s^2] (finite; used
             when delay_comp_s > 0; 0 leaves only the delayed carrier).
         options: The options packed for the kernel (layout ``O_*``), read-only.
+
+    Channels (one estimate and one dither frequency per group of entries,
+    :func:`law_step_channels`)::
+
+        u_i     = C_i (uhat_g + kp z_g) + A_i omega_g cos(omega_g t) + bias_i,   g = channels[i]
+        uhat_g' = k (J - e h) omega_g cos(omega_g t + demod_phase) - leak uhat_g,   omega_g = omega r_g
+
+    Every option applies to each channel. Averaged, channel g follows the gradient along its own
+    entries, ``uhat_g' = -(k/2) grad J . A_g``, so the equilibria are the isolated stationary
+    points of J instead of the (n_free - 1)-dimensional set ``grad J . A = 0`` of the single
+    estimate. The averaging needs the frequencies free of the low-order resonances of J
+    (Ariyur and Krstic's conditions for multi-parameter extremum seeking): ``r_a != r_b``,
+    ``r_a != 2 r_b``, ``r_a != r_b + r_c`` and ``2 r_a != r_b + r_c``, each checked with a
+    1 % margin (:data:`CHANNEL_RESONANCE_MARGIN`).
+
+    Attributes:
+        channels: Channel of each entry, length n, integers 0..m-1 each used; None or empty:
+            all 0, the paper's single estimate.
+        channel_ratios: Dither frequency of each channel as a multiple of ``omega``, length m
+            (> 0); None or empty: [1.0] (one channel only).
+        n_channels: Number of channels m.
+        omegas: Dither frequency of each channel, ``omega * channel_ratios`` [rad/s].
+        channel_C, channel_A, channel_bias: (m, n) arrays, row g = C, A, bias on the entries
+            of channel g and 0 elsewhere (the kernel's layout).
+        channel_index: ``channels`` as an int64 array.
     """
 
     C: np.ndarray
@@ -541,8 +678,16 @@ class EscVsParams:
     bias: np.ndarray | None = None
     delay_comp_s: float = 0.0
     delay_comp_hessian: float = 0.0
+    channels: Any = None
+    channel_ratios: Any = None
     n: int = field(init=False)
     options: np.ndarray = field(init=False, repr=False)
+    n_channels: int = field(init=False)
+    omegas: np.ndarray = field(init=False, repr=False)
+    channel_C: np.ndarray = field(init=False, repr=False)
+    channel_A: np.ndarray = field(init=False, repr=False)
+    channel_bias: np.ndarray = field(init=False, repr=False)
+    channel_index: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         c = _vector("C", self.C)
@@ -631,6 +776,28 @@ class EscVsParams:
                           ("demod_phase", ph), ("bias", bias), ("delay_comp_s", dc),
                           ("delay_comp_hessian", dh), ("options", opts)):
             object.__setattr__(self, name, val)
+        chan, ratios = _channels(self.channels, self.channel_ratios, n)
+        m = ratios.size
+        omegas = float(self.omega) * ratios
+        cc = np.zeros((m, n))
+        ca = np.zeros((m, n))
+        cb = np.zeros((m, n))
+        for i in range(n):
+            cc[chan[i], i] = c[i]
+            ca[chan[i], i] = a[i]
+            cb[chan[i], i] = bias[i]
+        for arr in (omegas, cc, ca, cb, chan):
+            arr.setflags(write=False)
+        object.__setattr__(self, "channels", tuple(int(g) for g in chan))
+        object.__setattr__(self, "channel_ratios", tuple(float(r) for r in ratios))
+        for name, val in (("n_channels", m), ("omegas", omegas), ("channel_C", cc), ("channel_A", ca),
+                          ("channel_bias", cb), ("channel_index", chan)):
+            object.__setattr__(self, name, val)
+
+    @property
+    def omega_max(self) -> float:
+        """Highest dither frequency over the channels [rad/s]."""
+        return float(np.max(self.omegas))
 
     @property
     def robust(self) -> bool:
@@ -655,9 +822,11 @@ class EscVsLaw:
 
     def __init__(self, params: EscVsParams) -> None:
         self._params = params
-        self._state = np.zeros(STATE_SIZE)
+        self._state = np.zeros(STATE_SIZE * params.n_channels)
         self._u = np.zeros(params.n)
         self._cmd = np.zeros(params.n)
+        self._u_tmp = np.zeros(params.n)
+        self._cmd_tmp = np.zeros(params.n)
         self.last_flags = 0
         self.reset()
 
@@ -671,30 +840,36 @@ class EscVsLaw:
         if params.n != self._params.n:
             raise ConfigError(f"cannot change the number of axes at run time ({self._params.n} -> {params.n})",
                               parameter="C")
+        if params.channels != self._params.channels or params.channel_ratios != self._params.channel_ratios:
+            raise ConfigError(f"cannot change the channels at run time ({list(self._params.channels)} ratios "
+                              f"{list(self._params.channel_ratios)} -> {list(params.channels)} ratios "
+                              f"{list(params.channel_ratios)})", parameter="channels")
         old = self._params
         self._params = params
         lim = params.uhat_limit
-        self._state[S_UHAT] = min(max(self._state[S_UHAT], -lim), lim)
-        if params.kp == 0.0 or old.kp == 0.0 or params.lpf_stages != old.lpf_stages:
-            # the low-pass chain only runs while kp > 0: restart it from zero when the path is
-            # switched on (no stale filter state from an earlier episode) or re-shaped
-            self._state[S_Z:S_Z + MAX_LPF_STAGES] = 0.0
-        if params.delay_comp_s != old.delay_comp_s:
-            # the predictor's window integral: seeded at its steady state D_hat * (uhat + kp z_n)
-            # when switched on (no stale window), rescaled to the new window when D_hat changes
-            if old.delay_comp_s == 0.0:
-                ue = self._state[S_UHAT]
-                if params.kp != 0.0:
-                    ue += params.kp * self._state[S_Z + params.lpf_stages - 1]
-                self._state[S_W] = params.delay_comp_s * ue
-            else:
-                self._state[S_W] *= params.delay_comp_s / old.delay_comp_s
+        for b in range(0, self._state.size, STATE_SIZE):
+            st = self._state[b:b + STATE_SIZE]
+            st[S_UHAT] = min(max(st[S_UHAT], -lim), lim)
+            if params.kp == 0.0 or old.kp == 0.0 or params.lpf_stages != old.lpf_stages:
+                # the low-pass chain only runs while kp > 0: restart it from zero when the path is
+                # switched on (no stale filter state from an earlier episode) or re-shaped
+                st[S_Z:S_Z + MAX_LPF_STAGES] = 0.0
+            if params.delay_comp_s != old.delay_comp_s:
+                # the predictor's window integral: seeded at its steady state D_hat * (uhat + kp z_n)
+                # when switched on (no stale window), rescaled to the new window when D_hat changes
+                if old.delay_comp_s == 0.0:
+                    ue = st[S_UHAT]
+                    if params.kp != 0.0:
+                        ue += params.kp * st[S_Z + params.lpf_stages - 1]
+                    st[S_W] = params.delay_comp_s * ue
+                else:
+                    st[S_W] *= params.delay_comp_s / old.delay_comp_s
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""
         self._state[:] = 0.0
-        self._state[S_UHAT] = self._params.uhat0
-        self._state[S_H] = self._params.h0
+        self._state[S_UHAT::STATE_SIZE] = self._params.uhat0
+        self._state[S_H::STATE_SIZE] = self._params.h0
         self._u[:] = 0.0
         self._cmd[:] = 0.0
         self.last_flags = 0
@@ -721,9 +896,11 @@ class EscVsLaw:
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""
         p = self._params
-        self.last_flags = int(law_step_opts(self._state, float(t_s), float(J), p.k, p.omega, p.e,
-                                            p.uhat_limit, p.C, p.A, p.scale, p.command_limit,
-                                            p.hold_s, p.options, p.bias, self._u, self._cmd))
+        self.last_flags = int(law_step_channels(self._state, float(t_s), float(J), p.k, p.omegas, p.e,
+                                                p.uhat_limit, p.channel_C, p.channel_A, p.scale,
+                                                p.command_limit, p.hold_s, p.options, p.channel_bias,
+                                                p.channel_index, self._u, self._cmd, self._u_tmp,
+                                                self._cmd_tmp))
         return self._u.copy()
 
     @property
@@ -738,12 +915,22 @@ class EscVsLaw:
 
     @property
     def uhat(self) -> float:
-        """Control estimate."""
+        """Control estimate (channel 0's with several channels)."""
         return float(self._state[S_UHAT])
 
     @property
+    def uhat_channels(self) -> np.ndarray:
+        """Control estimate of each channel (length n_channels)."""
+        return self._state[S_UHAT::STATE_SIZE].copy()
+
+    @property
+    def uhat_axis(self) -> np.ndarray:
+        """For each entry, the estimate of its channel (what multiplies C_i)."""
+        return self._state[S_UHAT + STATE_SIZE * self._params.channel_index]
+
+    @property
     def z(self) -> float:
-        """Output z_n of the proportional path's low-pass chain (0 while kp = 0)."""
+        """Output z_n of the proportional path's low-pass chain (0 while kp = 0; channel 0's)."""
         p = self._params
         return float(self._state[S_Z + p.lpf_stages - 1]) if p.kp != 0.0 else 0.0
 
@@ -764,7 +951,7 @@ class EscVsLaw:
 
     @property
     def phase_rad(self) -> float:
-        """Dither phase of the last output, wrapped to [0, 2 pi)."""
+        """Dither phase of the last output, wrapped to [0, 2 pi) (channel 0's)."""
         return float(self._state[S_PHASE])
 
     @property
@@ -779,7 +966,7 @@ class EscVsLaw:
 
     @property
     def counters(self) -> dict[str, int]:
-        """Event counters since the last reset."""
+        """Event counters since the last reset (steps, over all channels)."""
         s = self._state
         return {"nonfinite_j": int(s[S_N_NONFINITE]), "uhat_clamped": int(s[S_N_CLAMP]),
                 "saturated": int(s[S_N_SAT]), "time_backwards": int(s[S_N_BACKWARD])}

@@ -297,12 +297,13 @@ class InputGuard:
             self.events.append(GuardEvent(EV_STALE, now_ns, ns_to_s(self._age_ns), never=never))
 
 
-def safe_output(action: str, params: EscVsParams, uhat: float, u_out: np.ndarray,
+def safe_output(action: str, params: EscVsParams, uhat: float | np.ndarray, u_out: np.ndarray,
                 cmd_out: np.ndarray) -> bool:
     """Write the safe output into ``u_out`` / ``cmd_out``; returns True if it was saturated.
 
     ``zero``: all zeros. ``hold_estimate``: ``u = C * uhat`` (no dither) and
     ``cmd = clip(B * u, +-command_limit)``; a non-finite product gives 0 on that axis.
+    ``uhat`` is the estimate per entry (:attr:`EscVsLaw.uhat_axis`), or one value for all.
     """
     if action == "zero":
         u_out[:] = 0.0
@@ -311,7 +312,8 @@ def safe_output(action: str, params: EscVsParams, uhat: float, u_out: np.ndarray
     if action != "hold_estimate":
         raise ConfigError(f"timeout_action = {action!r}: allowed {', '.join(TIMEOUT_ACTIONS)}",
                           parameter="timeout_action")
-    return bool(hold_estimate_output(float(uhat), np.ascontiguousarray(params.C, dtype=np.float64),
+    uhat_axis = np.ascontiguousarray(np.broadcast_to(np.asarray(uhat, dtype=np.float64), (params.n,)))
+    return bool(hold_estimate_output(uhat_axis, np.ascontiguousarray(params.C, dtype=np.float64),
                                      np.ascontiguousarray(params.scale, dtype=np.float64),
                                      np.ascontiguousarray(params.command_limit, dtype=np.float64),
                                      u_out, cmd_out))
@@ -416,7 +418,7 @@ class GuardedLaw:
             self.cmd[:] = 0.0
             flags = FLAG_NOT_STARTED | (FLAG_STALE if g.stale else 0)
         else:
-            sat = safe_output(self.timeout_action, law.params, law.uhat, self.u, self.cmd)
+            sat = safe_output(self.timeout_action, law.params, law.uhat_axis, self.u, self.cmd)
             flags = FLAG_STALE | (FLAG_SATURATED if sat else 0)
         if g.received and not math.isfinite(g.latest):
             flags |= FLAG_NONFINITE_J      # the latest J is non-finite (held, or stale output)

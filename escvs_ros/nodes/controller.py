@@ -30,7 +30,7 @@ Topics and services (relative names, remappable)
         ==================== ==========================================================
         ``J_used``           J sample the law used (a non-finite J is replaced by the last good one)
         ``J_filtered``       high-pass filtered J, ``J_used - e*h`` (= J_used when e = 0)
-        ``uhat``             control estimate uhat
+        ``uhat``             control estimate uhat (channel 0's with several ``channels``)
         ``h``                high-pass filter state h
         ``phase``            dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]
         ``flags``            bit flags of the output (float): 1 non-finite J rejected, 2 uhat
@@ -47,6 +47,7 @@ Topics and services (relative names, remappable)
         ``n_saturated``      steps so far with a saturated command
         ``n_time_backwards`` steps so far at a node-clock time before the law's last step
         ``n_stale``          steps so far with the safe output because J was stale
+        ``uhat.<g>``         only with several ``channels``: estimate of channel g = 1..m-1
         ==================== ==========================================================
 
         ``<label>`` is the entry's axis name (``torque.x`` ...), or its index (``2``) for an
@@ -117,8 +118,8 @@ Run-time parameters
     hold horizon; ``h0``/``uhat0`` apply at the next reset; switching ``kp`` on restarts the
     proportional path's low-pass from zero; switching the delay predictor on seeds its
     window integral at its steady state. Structural parameters (``axes``, ``lpf_stages``,
-    topics, ``trigger``, ``command_type``, ``omega``, ``input_scale``, ``frame_id``,
-    ``start_enabled``) are refused with a reason.
+    topics, ``trigger``, ``command_type``, ``omega``, ``channels``, ``channel_ratios``,
+    ``input_scale``, ``frame_id``, ``start_enabled``) are refused with a reason.
 
 Shutdown
     One zero command (stamped now), waiting up to 0.5 s for it to be acknowledged, exactly
@@ -183,10 +184,11 @@ BATCH_MAX_AGE_S = 0.1
 BATCH_IDLE_S = 0.01
 
 
-def state_names(axes: Sequence[str]) -> list[str]:
-    """``name[]`` of the ``~/state`` JointState for a controller with these axes."""
+def state_names(axes: Sequence[str], n_channels: int = 1) -> list[str]:
+    """``name[]`` of the ``~/state`` JointState for a controller with these axes and channels."""
     labels = [a if a != "none" else str(i) for i, a in enumerate(axes)]
-    return [*STATE_HEAD, *(f"u.{lb}" for lb in labels), *(f"cmd.{lb}" for lb in labels), *STATE_TAIL]
+    return [*STATE_HEAD, *(f"u.{lb}" for lb in labels), *(f"cmd.{lb}" for lb in labels), *STATE_TAIL,
+            *(f"uhat.{g}" for g in range(1, n_channels))]
 
 
 def _fmt(v) -> str:
@@ -251,7 +253,7 @@ class ControllerNode(Node):
         self._cmd_pub = self.create_publisher(type(self._cmd_msg), cfg.command_topic, COMMAND_PUB_QOS)
 
         self._state_msg = JointState()
-        self._state_msg.name = state_names(cfg.axes)
+        self._state_msg.name = state_names(cfg.axes, cfg.law.n_channels)
         self._state_msg.header.frame_id = cfg.frame_id
         self._state_pub = self.create_publisher(JointState, "~/state", STATE_QOS)
         #: In-process consumer of every output's ``~/state`` values: ``on_state(stamp_ns, values)``
@@ -456,10 +458,13 @@ class ControllerNode(Node):
         core, law = self.core, self.law
         tot = self.health.totals
         g = core.guard
-        return [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, float(flags),
-                *core.u.tolist(), *cmd,
-                1.0 if g.stale else 0.0, g.age_s, 1.0 if core.enabled else 0.0,
-                *(float(tot[c]) for c in _TAIL_COUNTERS)]
+        values = [law.j_used, law.j_filtered, law.uhat, law.h, law.phase_rad, float(flags),
+                  *core.u.tolist(), *cmd,
+                  1.0 if g.stale else 0.0, g.age_s, 1.0 if core.enabled else 0.0,
+                  *(float(tot[c]) for c in _TAIL_COUNTERS)]
+        if law.params.n_channels > 1:
+            values.extend(law.uhat_channels[1:].tolist())
+        return values
 
     # ------------------------------------------------------------------ services
     def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:

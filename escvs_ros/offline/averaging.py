@@ -100,46 +100,64 @@ def averaged_rhs(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff:
 
 
 @njit(cache=True, nogil=True)
-def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff: np.ndarray, k: float,
+def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray, aeffs: np.ndarray, k: float,
                       opt: np.ndarray, beff: np.ndarray, nst: int, out: np.ndarray, tmp: np.ndarray,
                       base: np.ndarray) -> None:
-    """Averaged field with the robust options at z = [g, qd, uhat, z_1..z_nst (, w)].
+    """Averaged field with the robust options and m channels at
+    z = [g, qd, uhat_0..uhat_{m-1}, z chain of channel 0 (nst), ..., (w_0..w_{m-1})].
 
+    ``ceffs`` / ``aeffs`` (m, nq): each channel's effective gains (:func:`channel_effective_gains`);
     ``opt`` = (kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat); ``beff`` the
-    effective bias; ``nst`` the number of filter stages carried (0 when kp = 0); the delay
-    predictor's window integral w is the last entry when D_hat > 0. With every option off this
-    is :func:`averaged_rhs`.
+    effective bias; ``nst`` the number of filter stages carried per channel (0 when kp = 0); the
+    delay predictor's window integrals w_g come last when D_hat > 0. Channels at distinct,
+    non-resonant frequencies average separately: each adds ``C_g (uhat_g + kp z_g) + M22_g A_g / 4``
+    to qd' (cross-channel products average out) and follows its own gradient
+    ``-(k/2) grad_q J . A_g``. With one channel and every option off this is :func:`averaged_rhs`.
     """
+    m = ceffs.shape[0]
     dcomp = opt[4]
     nw = 1 if dcomp > 0.0 else 0
-    n1 = z.shape[0] - nst - nw
-    nx = n1 - 1
+    nx = z.shape[0] - m * (1 + nst + nw)
     ng = pk.config_size(pid)
-    averaged_rhs(pid, z[:n1], p, ceff, aeff, k, base, tmp)
-    for i in range(n1):
-        out[i] = base[i]
     kp = opt[0]
     wl = opt[1]
     leak = opt[2]
     cphi = opt[3]
-    zn = z[n1 + nst - 1] if nst > 0 else 0.0
-    for i in range(nx - ng):
-        out[ng + i] += ceff[i] * kp * zn + beff[i]
-    grad = cphi * base[nx]
-    if nw:
-        grad += opt[5] * z[n1 + nst]
-        out[n1 + nst] = 2.0 * ((z[nx] + kp * zn) - z[n1 + nst] / dcomp)
-    out[nx] = grad - leak * z[nx]
-    prev = grad
-    for i in range(nst):
-        out[n1 + i] = wl * (prev - z[n1 + i])
-        prev = z[n1 + i]
+    zz = np.empty(nx + 1)
+    for i in range(nx):
+        zz[i] = z[i]
+    fx = np.empty(nx)
+    if m > 1:
+        pk.drift(pid, z[:nx], p, fx)
+    for g in range(m):
+        zz[nx] = z[nx + g]
+        averaged_rhs(pid, zz, p, ceffs[g], aeffs[g], k, base, tmp)
+        if g == 0:
+            for i in range(nx):
+                out[i] = base[i]
+        else:
+            for i in range(ng, nx):
+                out[i] += base[i] - fx[i - ng]
+        zb = nx + m + g * nst
+        zn = z[zb + nst - 1] if nst > 0 else 0.0
+        for i in range(nx - ng):
+            out[ng + i] += ceffs[g, i] * kp * zn + (beff[i] if g == 0 else 0.0)
+        grad = cphi * base[nx]
+        if nw:
+            wi = nx + m + m * nst + g
+            grad += opt[5] * z[wi]
+            out[wi] = 2.0 * ((z[nx + g] + kp * zn) - z[wi] / dcomp)
+        out[nx + g] = grad - leak * z[nx + g]
+        prev = grad
+        for i in range(nst):
+            out[zb + i] = wl * (prev - z[zb + i])
+            prev = z[zb + i]
 
 
 @njit(cache=True, nogil=True)
 def _integrate(pid, z, p, ceff, aeff, k, opt, beff, nst, dt, n_steps, record_every, rec):
     nz = z.shape[0]
-    nx = nz - 1 - nst - (1 if opt[4] > 0.0 else 0)
+    nx = nz - ceff.shape[0] * (1 + nst + (1 if opt[4] > 0.0 else 0))
     k1 = np.zeros(nz)
     k2 = np.zeros(nz)
     k3 = np.zeros(nz)
@@ -187,17 +205,25 @@ depend_on(_integrate, pk)
 
 def effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     """(C_eff, A_eff): generalized gains G (B * C) and G (B * A) the plant actually receives."""
+    ceffs, aeffs = channel_effective_gains(exp)
+    return ceffs.sum(axis=0), aeffs.sum(axis=0)
+
+
+def channel_effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """(m, nq) arrays: row g = G (B * C) and G (B * A) over the entries of channel g only."""
     plant = exp.plant()
-    cfg = exp.controller
+    lp = exp.controller.law
     G = plant.input_matrix()
     idx = exp.input_map
-    sc = np.zeros(len(idx))
-    sa = np.zeros(len(idx))
+    m = lp.n_channels
+    sc = np.zeros((m, len(idx)))
+    sa = np.zeros((m, len(idx)))
     for j, i in enumerate(idx):
         if i >= 0:
-            sc[j] = np.asarray(cfg.law.scale)[i] * cfg.law.C[i]
-            sa[j] = np.asarray(cfg.law.scale)[i] * cfg.law.A[i]
-    return G @ sc, G @ sa
+            g = int(lp.channel_index[i])
+            sc[g, j] = np.asarray(lp.scale)[i] * lp.C[i]
+            sa[g, j] = np.asarray(lp.scale)[i] * lp.A[i]
+    return sc @ G.T, sa @ G.T
 
 
 def _effective_bias(exp: Experiment) -> np.ndarray:
@@ -219,9 +245,10 @@ def _option_vector(lp: Any) -> np.ndarray:
 
 
 def initial_averaged_state(exp: Experiment) -> np.ndarray:
-    """z(0) = [x(0), uhat(0)] (same initial condition as the full system)."""
+    """z(0) = [x(0), uhat_g(0) for each channel] (same initial condition as the full system)."""
     plant = exp.plant()
-    return np.concatenate([plant.x0, [exp.controller.law.uhat0]])
+    lp = exp.controller.law
+    return np.concatenate([plant.x0, np.full(lp.n_channels, lp.uhat0)])
 
 
 def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s: float = 1e-3,
@@ -232,7 +259,7 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     interpolated at those times.
     """
     plant = exp.plant()
-    ceff, aeff = effective_gains(exp)
+    ceff, aeff = channel_effective_gains(exp)
     dur = exp.duration_s if duration_s is None else float(duration_s)
     if t_eval is not None and len(t_eval):
         dur = max(dur, float(np.max(t_eval)))
@@ -240,7 +267,8 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     lp = exp.controller.law
     nst = lp.lpf_stages if lp.kp != 0.0 else 0
     opt = _option_vector(lp)
-    z = np.concatenate([initial_averaged_state(exp), np.zeros(nst), [0.0] if lp.delay_comp_s > 0 else []])
+    m = lp.n_channels
+    z = np.concatenate([initial_averaged_state(exp), np.zeros(m * nst), np.zeros(m) if lp.delay_comp_s > 0 else []])
     rec = np.full((n_steps + 1, z.size), np.nan)
     nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, lp.k, opt, _effective_bias(exp), nst, dt_s,
                     n_steps, 1, rec)
@@ -253,6 +281,8 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     for i, name in enumerate(plant.STATE_NAMES):
         cols[name] = rec[:, i]
     cols["uhat"] = rec[:, nx]
+    for g in range(1, m):
+        cols[f"uhat.{g}"] = rec[:, nx + g]
     cols["J"] = J
     if t_eval is not None:
         te = np.asarray(t_eval, dtype=np.float64)
@@ -295,12 +325,12 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     asymptotically stable, and J need not converge to its minimum.
     """
     plant = exp.plant()
-    ceff, aeff = effective_gains(exp)
+    ceffs, aeffs = channel_effective_gains(exp)
     lp = exp.controller.law
-    k = lp.k
     beff = _effective_bias(exp)
+    m = lp.n_channels
     nz = lp.lpf_stages if lp.kp != 0.0 else 0
-    cphi = math.cos(lp.demod_phase - lp.omega * lp.delay_comp_s)
+    opt = _option_vector(lp)
     nw = 1 if lp.delay_comp_s > 0 else 0
     pid = plant.PLANT_ID
     ng = plant.n_config
@@ -309,41 +339,23 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     zc0 = plant.to_chart(gstar)
     nc = zc0.size
     nq = nx - ng
+    nlaw = m * (1 + nz + nw)
 
     def field(w: np.ndarray) -> np.ndarray:
         g = plant.from_chart(w[:nc])
-        uh = w[nc + nq]
-        zs = w[nc + nq + 1:nc + nq + 1 + nz]
-        win = w[nc + nq + 1 + nz:]
-        z = np.concatenate([g, w[nc:nc + nq], [uh]])
+        z = np.concatenate([g, w[nc:]])
         out = np.zeros(z.size)
         tmp = np.zeros((4, z.size))
-        averaged_rhs(pid, z, plant.p, ceff, aeff, k, out, tmp)
+        averaged_rhs_opts(pid, z, plant.p, ceffs, aeffs, lp.k, opt, beff, nz, out, tmp, np.zeros(nx + 1))
         gdot = out[:ng]
         h = 1e-7
         cdot = (plant.to_chart(g + h * gdot) - plant.to_chart(g - h * gdot)) / (2 * h)
-        acc = out[ng:nx].copy()
-        grad = out[nx]
-        if nz:
-            acc += ceff * lp.kp * zs[-1]
-        acc += beff
-        gp = cphi * grad
-        wdot = np.zeros(nw)
-        if nw:
-            gp += lp.delay_comp_hessian * win[0]
-            wdot[0] = 2.0 * ((uh + (lp.kp * zs[-1] if nz else 0.0)) - win[0] / lp.delay_comp_s)
-        udot = gp - lp.leak * uh
-        zdot = np.zeros(nz)
-        prev = gp
-        for i in range(nz):
-            zdot[i] = lp.lpf_cutoff * (prev - zs[i])
-            prev = zs[i]
-        return np.concatenate([cdot, acc, [udot], zdot, wdot])
+        return np.concatenate([cdot, out[ng:]])
 
     v0 = np.zeros(nq) if qd0 is None else np.asarray(qd0, dtype=np.float64)
     if v0.shape != (nq,):
         raise ValueError(f"qd0 has shape {v0.shape}: the {plant.NAME} has {nq} generalized velocities")
-    w0 = np.concatenate([zc0, v0, [0.0], np.zeros(nz), np.zeros(nw)])
+    w0 = np.concatenate([zc0, v0, np.zeros(nlaw)])
     f0 = field(w0)
     n = w0.size
     Jm = np.zeros((n, n))
@@ -355,8 +367,9 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     names = [f"chart{i}" for i in range(nc)] if nc != ng else list(plant.STATE_NAMES[:ng])
     if plant.NAME == "satellite":
         names = ["Q1", "Q2", "Q3"]
-    coords = (names + list(plant.STATE_NAMES[ng:]) + ["uhat"] + [f"z{i + 1}" for i in range(nz)]
-              + ["w"] * nw)
+    sfx = [""] if m == 1 else [f".{g}" for g in range(m)]
+    coords = (names + list(plant.STATE_NAMES[ng:]) + [f"uhat{x}" for x in sfx]
+              + [f"z{i + 1}{x}" for x in sfx for i in range(nz)] + [f"w{x}" for x in sfx] * nw)
     scale = max(1.0, float(np.max(np.abs(ev))))
     return Linearisation(system=plant.NAME, coordinates=coords, jacobian=Jm, eigenvalues=ev,
                          residual=float(np.linalg.norm(f0)),
@@ -381,6 +394,9 @@ def predictor_hessian(exp: Experiment) -> float:
     Raises:
         ValueError: F is singular (no quasi-static velocity: an undamped plant).
     """
+    if exp.controller.law.n_channels > 1:
+        raise ValueError("predictor_hessian is defined for the single estimate (one channel); "
+                         f"this config has {exp.controller.law.n_channels} channels")
     lin = linearise_at_optimum(exp.with_overrides(controller={"kp": 0.0, "leak": 0.0, "demod_phase": 0.0,
                                                               "delay_comp_s": 0.0}))
     plant = exp.plant()

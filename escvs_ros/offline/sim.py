@@ -180,8 +180,8 @@ class Experiment:
 
 
 @njit(cache=True, nogil=True)
-def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, a, scale, cmd_limit,
-                 hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
+def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
+                 hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
                  noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
     """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps.
 
@@ -189,13 +189,17 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
     only going forward; :class:`escvs_ros.core.safety.GuardedLaw`): the J age is the time since
     the last finite J (since 0 before one); above ``j_timeout_ns`` the controller is stale and
     the law is not stepped, the output is the safe output (zero, or with ``safe_hold`` the held
-    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`)."""
+    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`).
+    The law is :func:`escvs_ros.core.law.law_step_channels` (one channel: the paper's layout)."""
     nx = x.shape[0]
     n = c.shape[0]
     nu = in_index.shape[0]
     work = np.zeros((5, nx))
     u = np.zeros(n)
     cmd = np.zeros(n)
+    u_tmp = np.zeros(n)
+    cmd_tmp = np.zeros(n)
+    uhat_axis = np.zeros(n)
     tau = np.zeros(nu)
     dt = dt_ns / 1e9
     has_noise = noise.shape[0] > 0
@@ -226,10 +230,12 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
             if resume:
                 lawmod.law_resume(lstate, t, jm, e)
                 resume = False
-            lawmod.law_step_opts(lstate, t, jm, k, omega, e, uhat_limit, c, a, scale, cmd_limit, hold, opts,
-                                 bias, u, cmd)
+            lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
+                                     opts, biases, chan, u, cmd, u_tmp, cmd_tmp)
         elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
-            lawmod.hold_estimate_output(lstate[lawmod.S_UHAT], c, scale, cmd_limit, u, cmd)
+            for i in range(n):
+                uhat_axis[i] = lstate[chan[i] * lawmod.STATE_SIZE + lawmod.S_UHAT]
+            lawmod.hold_estimate_output(uhat_axis, c, scale, cmd_limit, u, cmd)
         else:
             u[:] = 0.0
             cmd[:] = 0.0
@@ -253,8 +259,8 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omega, e, uhat_limit, c, 
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_limit, c, a, scale,
-                       cmd_limit, hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dcap, noise,
+def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_limit, cs, as_, scale,
+                       cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dcap, noise,
                        noise_period, record_every, rec_j, status_out):
     """Batch of independent runs (one per noise row), parallel over runs; records J only."""
     runs = noise.shape[0]
@@ -272,9 +278,9 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omega, e, uhat_li
         rx = np.zeros((nrec, x0.shape[0]))
         rc = np.zeros((nrec, c.shape[0]))
         rj = np.zeros(nrec)
-        st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omega, e, uhat_limit, c, a, scale,
-                                  cmd_limit, hold, opts, bias, j_timeout_ns, safe_hold, in_index, delay_s, dbt, dbv,
-                                  dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc)
+        st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omegas, e, uhat_limit, cs, as_, scale,
+                                  cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s,
+                                  dbt, dbv, dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc)
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
         status_out[rr] = st
@@ -348,9 +354,11 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             f"parameter '{CONTROLLER_NODE}.rate_hz' = {cfg.rate_hz!r}: offline and in lockstep the "
             f"controller steps once per plant step, so rate_hz must be 1/dt = {1.0 / dt_s!r}",
             parameter="rate_hz")
-    return (lp.k, lp.omega, lp.e, lp.uhat_limit, np.ascontiguousarray(lp.C), np.ascontiguousarray(lp.A),
-            np.ascontiguousarray(lp.scale), np.ascontiguousarray(lp.command_limit), lp.hold_s,
-            np.ascontiguousarray(lp.options), np.ascontiguousarray(lp.bias),
+    return (lp.k, np.ascontiguousarray(lp.omegas), lp.e, lp.uhat_limit, np.ascontiguousarray(lp.channel_C),
+            np.ascontiguousarray(lp.channel_A), np.ascontiguousarray(lp.scale),
+            np.ascontiguousarray(lp.command_limit), lp.hold_s, np.ascontiguousarray(lp.options),
+            np.ascontiguousarray(lp.channel_bias), np.ascontiguousarray(lp.channel_index),
+            np.ascontiguousarray(lp.C),
             # the input guard: j_timeout_s on the same integer-ns grid as the node's InputGuard
             np.int64(guard_timeout_ns(cfg.j_timeout_s)), cfg.timeout_action == "hold_estimate")
 

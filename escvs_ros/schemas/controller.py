@@ -142,6 +142,16 @@ CONTROLLER_SCHEMA = Schema(
                   "delay predictor: Hessian estimate H_hat [1/s^2] (negative for a minimum: "
                   "-(k/2) A' hess(J) (-df/dqd)^-1 C, see README 'Delay predictor'); used when "
                   "delay_comp_s > 0", min=-1.0e9, max=1.0e9, dynamic=True),
+        ParamSpec("channels", "integer_array", [],
+                  "channel of each entry of C/A (0..m-1, each used): each channel has its own "
+                  "estimate uhat_g and dither frequency omega*channel_ratios[g]; entries driven by one "
+                  "actuator share a channel; empty = one channel, the paper's single estimate",
+                  allow_empty=True),
+        ParamSpec("channel_ratios", "double_array", [],
+                  "dither frequency of each channel as a multiple of omega (> 0, distinct, no ratio "
+                  "twice another or the sum of two others, no two ratios summing to twice a third; "
+                  "1 % margin); empty = [1.0] (one channel)",
+                  allow_empty=True),
         # ---- safety (escvs_ros/core/safety.py)
         ParamSpec("j_timeout_s", "double", 0.5,
                   "input timeout [s, node clock]: after this long without a good (finite, in-order) "
@@ -265,12 +275,16 @@ class ControllerConfig:
             raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: only used with command_type "
                               f"'float64_multi_array' (command_type is {v['command_type']!r})",
                               parameter="joints")
-        samples = v["rate_hz"] * 2.0 * math.pi / v["omega"]
+        omega_max = v["omega"] * max([1.0] if not v["channel_ratios"] else
+                                     [r for r in v["channel_ratios"] if math.isfinite(r)] or [1.0])
+        samples = v["rate_hz"] * 2.0 * math.pi / omega_max
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:
+            which = (f"omega = {v['omega']!r} rad/s" if omega_max == v["omega"] else
+                     f"highest channel frequency omega * max(channel_ratios) = {omega_max!r} rad/s")
             raise ConfigError(
                 f"parameter '{NODE_NAME}.rate_hz' = {v['rate_hz']!r}: {samples:.1f} samples per dither "
-                f"period (omega = {v['omega']!r} rad/s); at least {MIN_SAMPLES_PER_DITHER_PERIOD} are "
-                f"required, i.e. rate_hz >= {MIN_SAMPLES_PER_DITHER_PERIOD * v['omega'] / (2 * math.pi):.1f}",
+                f"period ({which}); at least {MIN_SAMPLES_PER_DITHER_PERIOD} are "
+                f"required, i.e. rate_hz >= {MIN_SAMPLES_PER_DITHER_PERIOD * omega_max / (2 * math.pi):.1f}",
                 parameter="rate_hz")
         if v["j_timeout_s"] < 2.0 / v["rate_hz"]:
             raise ConfigError(
@@ -296,7 +310,8 @@ class ControllerConfig:
                           hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0,
                           kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
                           leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]),
-                          delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"])
+                          delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"],
+                          channels=v["channels"], channel_ratios=v["channel_ratios"])
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],

@@ -23,6 +23,8 @@ from escvs_ros.schemas.files import load_params_files
 from escvs_ros.tuning.scenarios import write_scenario_file
 from escvs_ros.tuning.study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
 
+#: Label of the input config's own values in the report (the paper's values when the config is the paper's).
+CONFIG_LABEL = "config"
 #: Keys of escvs-sim's metrics.json that the report quotes (and the tests compare exactly).
 SIM_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
 
@@ -243,8 +245,8 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     bpath = write_best_yaml(out / ("best.yaml" if feasible else "closest_infeasible.yaml"), settings.configs,
                             controller, header)
     written.append(bpath)
-    # rerun the best set from best.yaml + scenario files (what escvs-sim runs) and the paper's values
-    sets: dict[str, Mapping[str, Any]] = {"config (paper)": {}, "tuned": controller}
+    # rerun the best set from best.yaml + scenario files (what escvs-sim runs) and the config's own values
+    sets: dict[str, Mapping[str, Any]] = {CONFIG_LABEL: {}, "tuned": controller}
     for name, ctl in (variants or {}).items():
         sets[name] = ctl
     per_set: dict[str, list[dict[str, Any]]] = {}
@@ -253,7 +255,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
         for _sc, sf in zip(problem.scenarios, sfiles):
             files = [str(bpath), str(sf)] if label == "tuned" else [*settings.configs, str(sf)]
             exp = Experiment.from_files(files)
-            if label not in ("tuned", "config (paper)"):
+            if label not in ("tuned", CONFIG_LABEL):
                 exp = exp.with_overrides(controller=ctl)
             r = simulate(exp, record_every=settings.record_every)
             m = r.metrics()

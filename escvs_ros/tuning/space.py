@@ -42,6 +42,9 @@ from escvs_ros.schemas.files import read_yaml
 NOT_TUNABLE = frozenset({
     "axes", "input_scale", "rate_hz", "trigger", "command_type", "frame_id", "j_topic", "command_topic",
     "j_timeout_s", "timeout_action", "start_enabled", "diagnostics_period_s", "h0", "uhat0",
+    # the law's structure: which entries share an estimate, and the channels' frequency ratios
+    # (omega scales them all; a common factor of the ratios would be omega again)
+    "channels", "channel_ratios",
 }) | frozenset(n for n in CONTROLLER_SCHEMA.names if n.startswith("diag_"))
 
 _KEYS = {"low", "high", "log", "relative", "choices", "zero_below", "off"}
@@ -177,14 +180,17 @@ def _spec_or_error(name: str, where: str):
         tunable = ", ".join(n for n in CONTROLLER_SCHEMA.names if n not in NOT_TUNABLE)
         raise ConfigError(f"{where}: unknown controller parameter '{name}' (tunable: {tunable})", parameter=name)
     if name in NOT_TUNABLE:
-        raise ConfigError(f"{where}: parameter '{name}' is not tunable (wiring, safety or initial state)",
+        raise ConfigError(f"{where}: parameter '{name}' is not tunable (wiring, safety, initial state or "
+                          "the law's channel structure)",
                           parameter=name)
     return CONTROLLER_SCHEMA.spec(name)
 
 
 def _omega_max(base: Mapping[str, Any]) -> float:
-    rate = float(CONTROLLER_SCHEMA.resolve(base)["rate_hz"])
-    return 2.0 * math.pi * rate / MIN_SAMPLES_PER_DITHER_PERIOD
+    """Highest omega the controller accepts: its highest channel frequency at the sampling limit."""
+    v = CONTROLLER_SCHEMA.resolve(base)
+    top_ratio = max([float(r) for r in v["channel_ratios"]] or [1.0])
+    return 2.0 * math.pi * float(v["rate_hz"]) / MIN_SAMPLES_PER_DITHER_PERIOD / top_ratio
 
 
 def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any], *, where: str) -> Dimension:
@@ -261,7 +267,8 @@ def make_dimension(name: str, entry: Mapping[str, Any], base: Mapping[str, Any],
         wmax = _omega_max(base)
         if top > wmax * (1 + 1e-12):
             raise ConfigError(f"{where}: parameter 'omega': high = {top:g} rad/s exceeds "
-                              f"2*pi*rate_hz/{MIN_SAMPLES_PER_DITHER_PERIOD} = {wmax:g} rad/s", parameter=name)
+                              f"2*pi*rate_hz/{MIN_SAMPLES_PER_DITHER_PERIOD}/max(channel_ratios) = {wmax:g} rad/s",
+                              parameter=name)
     return Dimension(name, kind, low, high, log, zero_below=None if zb is None else float(zb),
                      off=_off_value(spec, entry, where))
 
@@ -299,6 +306,10 @@ def default_space(base: Mapping[str, Any], *, paper_law: bool = False) -> Search
     """The default space for controller values ``base``: every :data:`DEFAULT_RULES` entry
     whose parameter the schema declares (only :data:`PAPER_LAW` with ``paper_law``)."""
     resolved = CONTROLLER_SCHEMA.resolve(base)
+    if paper_law and len(set(resolved["channels"])) > 1:
+        raise ConfigError(f"--paper-law: the config has channels = {resolved['channels']} (one estimate per "
+                          "channel); the paper's law has one estimate: use a config without 'channels'",
+                          parameter="channels")
     dims = []
     for name, rule in DEFAULT_RULES.items():
         if name not in CONTROLLER_SCHEMA.names:
