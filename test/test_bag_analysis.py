@@ -235,3 +235,11 @@ def test_loop_latency_matches_each_output_to_the_plant_sample_whose_j_it_used():
     assert sorted(round(x * 1e6) for x in [lat2["p50_s"]]) == [1300]
     # lockstep: outputs stamped with their J's own step -> 0
     assert loop_latency(plant_ns, plant_j, plant_ns, plant_j)["max_s"] == 0.0
+    # a controller whose first J arrived late: its outputs before it (flag 16, J_used the law's
+    # placeholder 0.0) used no J; left out with the flags, counted as unmatched without them
+    late_ns = np.concatenate([plant_ns[:6] + 100_000, plant_ns[6:] + 300_000])
+    late_j = np.concatenate([np.zeros(6), plant_j[6:]])
+    flags = np.array([16.0] * 6 + [0.0] * 4)
+    assert loop_latency(plant_ns, plant_j, late_ns, late_j)["unmatched"] == 5     # 1 in the settling window
+    lat3 = loop_latency(plant_ns, plant_j, late_ns, late_j, flags)
+    assert (lat3["matched"], lat3["unmatched"], lat3["no_j"], lat3["outputs"]) == (4, 0, 6, 4)

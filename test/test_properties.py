@@ -185,6 +185,12 @@ def _invalid_for(name: str):
         return st.one_of(st.just(["torque.x", "torque.y"]), st.just(["torque.x", "torque.y", "torque.w"]),
                          st.just(["torque.x", "torque.x", "torque.z"]), st.just(["none", "none", "none"]),
                          st.just("torque.x"))
+    if name == "channels":     # 3 entries here: wrong length, a gap in the numbering, negative, not a list
+        return st.one_of(st.lists(st.just(0), min_size=1, max_size=2), st.just([0, 2, 2]),
+                         st.just([0, -1, 0]), st.just("x"))
+    if name == "channel_ratios":   # one channel here: more ratios than channels, not > 0, not a list
+        return st.one_of(st.just([1.0, 1.3]), st.sampled_from([[0.0], [-1.0], [math.nan], [math.inf]]),
+                         st.just("x"))
     if name == "joints":       # command_type wrench here: any joint list is refused, as is a non-list
         return st.one_of(st.just(["j1", "j2", "j3"]), st.just(["j1"]), st.just("j1"), st.just([1, 2, 3]))
     if k == "double":

@@ -160,16 +160,13 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
-    # real loop latency (plant J stamp -> the command that used it): positive, and almost every
-    # output that used a J is matched (no injector: the controller uses the plant's own floats).
-    # Before the realtime start gate, a few outputs under a CPU hog (8 of 2542 once, 5 of 2433
-    # once) matched no plant sample: most likely J published before the recorder's subscription
-    # matched, used by the controller past the analysis's settling window. Now the plant holds
-    # its first sample until the recorder's J and ~/state readers match: 0 unmatched in 11 of 11
-    # runs of this test, against 1 run of 8 with one unmatched output without the gate. The
-    # bound stays until more runs confirm the cause
+    # real loop latency (plant J stamp -> the command that used it): positive, and every output
+    # that used a J is matched (no injector: the controller uses the plant's own floats). The
+    # outputs before the controller's first J (flag 16) used none and are left out: under a CPU
+    # hog that first J once arrived 38 ms after the plant's first sample, and 31 of those outputs'
+    # placeholder J_used (0.0) were counted as unmatched before the analysis read the flags
     lat = m["loop_latency"]
-    assert lat["matched"] > 100 and lat["unmatched"] <= 0.01 * lat["matched"], lat
+    assert lat["matched"] > 100 and lat["unmatched"] == 0, lat
     assert 0.0 < lat["p50_s"] <= lat["p99_s"] <= lat["max_s"], lat
 
 

@@ -193,6 +193,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     axes: list[str] = []
     ctrl_ns = np.zeros(0, np.int64)
     ctrl_j_used = np.zeros(0)
+    ctrl_flags: np.ndarray | None = None
     if roles.controller_state:
         cs = topics[roles.controller_state]
         ctrl_ns, idx = _by_stamp(cs)
@@ -204,7 +205,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
         if "position.h" in cs.cols:
             cols["h"] = _hold(ctrl_ns, cs.cols["position.h"][idx], j_ns)
         if "position.flags" in cs.cols:
-            fl = cs.cols["position.flags"][idx]
+            ctrl_flags = fl = cs.cols["position.flags"][idx]
             fl = np.where(np.isfinite(fl), fl, 0).astype(np.int64)
             counters = {k: int(np.count_nonzero(fl & b)) for k, b in FLAG_BITS.items()}
         if "position.J_used" in cs.cols:
@@ -347,7 +348,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
             px = np.column_stack([ps.cols[f"position.{n}"][pidx] for n in plant_cls.STATE_NAMES])
             pp = exp.plant()
             pj = np.array([pp.objective(np.ascontiguousarray(row)) for row in px])
-            latency = loop_latency(pst, pj, ctrl_ns, ctrl_j_used)
+            latency = loop_latency(pst, pj, ctrl_ns, ctrl_j_used, ctrl_flags)
     m["loop_latency"] = latency
     m["loop_latency_p50_s"] = latency["p50_s"]
     m["loop_latency_p99_s"] = latency["p99_s"]

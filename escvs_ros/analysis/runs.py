@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.analysis.bags import STATE_BATCH_TYPE, BagError, BagReader, TopicData, TopicInfo, read_topics
+from escvs_ros.core.safety import FLAG_DISABLED, FLAG_NOT_STARTED, FLAG_STALE
 from escvs_ros.schemas.recorder import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
 
 
@@ -211,8 +212,13 @@ def estimate_delay(t_ns: np.ndarray, clean: np.ndarray, meas_t_ns: np.ndarray, m
             "max_lag_s": max_lag * dt_ns / 1e9}
 
 
+#: ``~/state`` flag bits of an output that used no J (not started, stale safe output, disabled):
+#: its ``J_used`` is the law's placeholder, not a sample.
+NO_J_FLAGS = FLAG_NOT_STARTED | FLAG_STALE | FLAG_DISABLED
+
+
 def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
-                 ctrl_j: np.ndarray) -> dict[str, Any]:
+                 ctrl_j: np.ndarray, ctrl_flags: np.ndarray | None = None) -> dict[str, Any]:
     """Age of the J each controller output used [s]: the output's stamp minus the stamp of the
     plant sample whose J it used.
 
@@ -226,9 +232,19 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
     ``unmatched`` counts the outputs that used a finite J but match no plant sample, among those
     stamped at least the largest matched age after the plant's first recorded sample (earlier
     outputs may use a J sent before the recorder subscribed): without injectors it is 0.
+    With ``ctrl_flags`` (the outputs' ``flags``), the outputs that used no J (:data:`NO_J_FLAGS`:
+    before the first J, the stale safe output, disabled) are left out and counted in ``no_j``:
+    under load a controller's first J can arrive after the plant's first recorded sample, and
+    the placeholder ``J_used`` of the outputs before it matches nothing.
     """
+    no_j = 0
+    if ctrl_flags is not None:
+        fl = np.where(np.isfinite(ctrl_flags), ctrl_flags, 0).astype(np.int64)
+        used = (fl & NO_J_FLAGS) == 0
+        no_j = int(np.count_nonzero(~used))
+        ctrl_ns, ctrl_j = ctrl_ns[used], ctrl_j[used]
     empty = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0, "outputs": int(ctrl_ns.size),
-             "unmatched": None}
+             "unmatched": None, "no_j": no_j}
     if plant_ns.size == 0 or ctrl_ns.size == 0:
         return empty
     po = np.argsort(plant_ns, kind="stable")
@@ -253,7 +269,7 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
     settled = int(p_ns[0]) + int(max(ages))
     return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
             "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size),
-            "unmatched": sum(1 for c in unmatched_at if c >= settled)}
+            "unmatched": sum(1 for c in unmatched_at if c >= settled), "no_j": no_j}
 
 
 def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any] | None:

@@ -275,8 +275,10 @@ class ControllerConfig:
             raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: only used with command_type "
                               f"'float64_multi_array' (command_type is {v['command_type']!r})",
                               parameter="joints")
-        omega_max = v["omega"] * max([1.0] if not v["channel_ratios"] else
-                                     [r for r in v["channel_ratios"] if math.isfinite(r)] or [1.0])
+        ratios = v["channel_ratios"]
+        # bad ratios are refused by the law below, naming channel_ratios; the rate check uses valid ones
+        top_ratio = max(ratios) if ratios and all(math.isfinite(r) and r > 0 for r in ratios) else 1.0
+        omega_max = v["omega"] * top_ratio
         samples = v["rate_hz"] * 2.0 * math.pi / omega_max
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:
             which = (f"omega = {v['omega']!r} rad/s" if omega_max == v["omega"] else
