@@ -2,7 +2,7 @@
 # estimate and one dither frequency per body axis. The channels' beat frequencies
 # omega * |r_g - r_h| (0.18 omega and more with the ratios [1, 1.18, 1.73]) must stay well above
 # the loop's bandwidth, so omega reaches the sampling limit (362 rad/s at 1 kHz for the top
-# channel); A is a factor of the config's A (Table 2), up to x300 (a dither of at most 2 deg).
+# channel); A is a factor of the config's A (Table 2), up to x300 (a dither A / omega of at most 1 deg).
 params:
   k:          {low: 0.01, high: 10.0, log: true}
   omega:      {low: 20.0, high: 362.0, log: true}
