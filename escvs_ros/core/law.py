@@ -483,6 +483,13 @@ def law_step_channels(state: np.ndarray, t: float, j: float, k: float, omegas: n
 
 
 @njit(cache=True, nogil=True)
+def entry_estimates(state: np.ndarray, chan: np.ndarray, out: np.ndarray) -> None:
+    """Write into ``out[i]`` the estimate that drives entry i: uhat of channel ``chan[i]``."""
+    for i in range(chan.shape[0]):
+        out[i] = state[chan[i] * STATE_SIZE + S_UHAT]
+
+
+@njit(cache=True, nogil=True)
 def hold_estimate_output(uhat_axis: np.ndarray, C: np.ndarray, scale: np.ndarray, command_limit: np.ndarray,
                          u_out: np.ndarray, cmd_out: np.ndarray) -> bool:
     """The ``hold_estimate`` safe output: ``u_i = C_i * uhat_axis_i`` (no dither; ``uhat_axis_i``
@@ -925,8 +932,10 @@ class EscVsLaw:
 
     @property
     def uhat_axis(self) -> np.ndarray:
-        """For each entry, the estimate of its channel (what multiplies C_i)."""
-        return self._state[S_UHAT + STATE_SIZE * self._params.channel_index]
+        """For each entry, the estimate of its channel (what multiplies C_i; :func:`entry_estimates`)."""
+        out = np.empty(self._params.n)
+        entry_estimates(self._state, self._params.channel_index, out)
+        return out
 
     @property
     def z(self) -> float:

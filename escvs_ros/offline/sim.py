@@ -233,8 +233,7 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs
             lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
                                      opts, biases, chan, u, cmd, u_tmp, cmd_tmp)
         elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
-            for i in range(n):
-                uhat_axis[i] = lstate[chan[i] * lawmod.STATE_SIZE + lawmod.S_UHAT]
+            lawmod.entry_estimates(lstate, chan, uhat_axis)
             lawmod.hold_estimate_output(uhat_axis, c, scale, cmd_limit, u, cmd)
         else:
             u[:] = 0.0
