@@ -99,6 +99,10 @@ def averaged_rhs(pid: int, z: np.ndarray, p: np.ndarray, ceff: np.ndarray, aeff:
     out[nx] = -0.5 * k * (jp - jm) / (2.0 * _FD_H)
 
 
+#: Rows of the scratch array :func:`averaged_rhs_opts` takes (4 for :func:`averaged_rhs`, 2 its own).
+RHS_SCRATCH_ROWS = 6
+
+
 @njit(cache=True, nogil=True)
 def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray, aeffs: np.ndarray, k: float,
                       opt: np.ndarray, beff: np.ndarray, nst: int, out: np.ndarray, tmp: np.ndarray,
@@ -108,7 +112,8 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray,
 
     ``ceffs`` / ``aeffs`` (m, nq): each channel's effective gains (:func:`channel_effective_gains`);
     ``opt`` = (kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat); ``beff`` the
-    effective bias; ``nst`` the number of filter stages carried per channel (0 when kp = 0); the
+    effective bias; ``tmp`` scratch of at least :data:`RHS_SCRATCH_ROWS` rows of len(z), ``base``
+    of len(x) + 1; ``nst`` the number of filter stages carried per channel (0 when kp = 0); the
     delay predictor's window integrals w_g come last when D_hat > 0. Channels at distinct,
     non-resonant frequencies average separately: each adds ``C_g (uhat_g + kp z_g) + M22_g A_g / 4``
     to qd' (cross-channel products average out) and follows its own gradient
@@ -123,10 +128,10 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray,
     wl = opt[1]
     leak = opt[2]
     cphi = opt[3]
-    zz = np.empty(nx + 1)
+    zz = tmp[4, :nx + 1]        # [x, uhat_g] for averaged_rhs (which uses rows 0-3)
     for i in range(nx):
         zz[i] = z[i]
-    fx = np.empty(nx)
+    fx = tmp[5, :nx]            # the drift alone (m > 1)
     if m > 1:
         pk.drift(pid, z[:nx], p, fx)
     for g in range(m):
@@ -163,7 +168,7 @@ def _integrate(pid, z, p, ceff, aeff, k, opt, beff, nst, dt, n_steps, record_eve
     k3 = np.zeros(nz)
     k4 = np.zeros(nz)
     zs = np.zeros(nz)
-    tmp = np.zeros((4, nz))
+    tmp = np.zeros((RHS_SCRATCH_ROWS, nz))
     base = np.zeros(nx + 1)
     r = 0
     for kk in range(n_steps + 1):
@@ -345,7 +350,7 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
         g = plant.from_chart(w[:nc])
         z = np.concatenate([g, w[nc:]])
         out = np.zeros(z.size)
-        tmp = np.zeros((4, z.size))
+        tmp = np.zeros((RHS_SCRATCH_ROWS, z.size))
         averaged_rhs_opts(pid, z, plant.p, ceffs, aeffs, lp.k, opt, beff, nz, out, tmp, np.zeros(nx + 1))
         gdot = out[:ng]
         h = 1e-7
