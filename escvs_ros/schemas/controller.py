@@ -275,10 +275,17 @@ class ControllerConfig:
             raise ConfigError(f"parameter '{NODE_NAME}.joints' = {joints}: only used with command_type "
                               f"'float64_multi_array' (command_type is {v['command_type']!r})",
                               parameter="joints")
-        ratios = v["channel_ratios"]
-        # bad ratios are refused by the law below, naming channel_ratios; the rate check uses valid ones
-        top_ratio = max(ratios) if ratios and all(math.isfinite(r) and r > 0 for r in ratios) else 1.0
-        omega_max = v["omega"] * top_ratio
+        # the law validates its own parameters (channels and their ratios among them) first; the
+        # sampling check then takes its highest dither frequency
+        law = EscVsParams(C=np.array(v["C"]), A=np.array(v["A"]), k=v["k"], omega=v["omega"],
+                          e=v["e"], h0=v["h0"], uhat0=v["uhat0"], scale=np.array(scale),
+                          uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
+                          hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0,
+                          kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
+                          leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]),
+                          delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"],
+                          channels=v["channels"], channel_ratios=v["channel_ratios"])
+        omega_max = law.omega_max
         samples = v["rate_hz"] * 2.0 * math.pi / omega_max
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:
             which = (f"omega = {v['omega']!r} rad/s" if omega_max == v["omega"] else
@@ -306,14 +313,6 @@ class ControllerConfig:
             rate_warn_fraction=v["diag_rate_warn_fraction"], rate_error_fraction=v["diag_rate_error_fraction"],
             jitter_warn_s=v["diag_jitter_warn_s"], jitter_error_s=v["diag_jitter_error_s"],
             j_age_warn_s=v["diag_j_age_warn_s"], saturation_warn_fraction=v["diag_saturation_warn_fraction"])
-        law = EscVsParams(C=np.array(v["C"]), A=np.array(v["A"]), k=v["k"], omega=v["omega"],
-                          e=v["e"], h0=v["h0"], uhat0=v["uhat0"], scale=np.array(scale),
-                          uhat_limit=v["uhat_limit"], command_limit=np.array(lim),
-                          hold_s=(1.0 / v["rate_hz"]) if v["hold_compensation"] else 0.0,
-                          kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
-                          leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]),
-                          delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"],
-                          channels=v["channels"], channel_ratios=v["channel_ratios"])
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
