@@ -271,7 +271,9 @@ def test_measurement_trigger_bad_j_gets_one_output_each_and_no_watchdog_output(s
     """Measurement trigger, J arriving but non-finite for longer than j_timeout_s: every bad J
     gets its own safe output and the watchdog adds none (in lockstep an extra output would let
     the plant advance before J_k went through the chain). Expectation from the feed itself: no
-    more outputs than J sent in the window, all zero, and the state stale."""
+    more outputs whose latest J is non-finite (flag 1, which the watchdog's outputs carry too)
+    than NaN J sent, zero once stale, and the state stale. Outputs answering the good feed's last
+    J (queued under load, stamped after the bad feed began) carry no flag 1 and are not counted."""
     p = spawn.node(CONTROLLER, "--params-file",
                    str(params_file(NODE, {**QUAD, "trigger": "measurement", "rate_hz": 1000.0,
                                           "j_timeout_s": 0.3})))
@@ -289,7 +291,9 @@ def test_measurement_trigger_bad_j_gets_one_output_each_and_no_watchdog_output(s
     t1 = time.time_ns()
     ros_probe.spin_for(0.15)                 # outputs of the last NaN (within j_timeout_s of it)
     window = [m for m in cmd.msgs if t0 <= stamp_to_ns(m.header.stamp) <= t1 + 150_000_000]
-    assert bad.sent >= 15 and 0 < len(window) <= bad.sent, (len(window), bad.sent)
+    nan_outputs = [st for st in (sd(m) for m in state.msgs if t0 <= stamp_to_ns(m.header.stamp) <= t1 + 150_000_000)
+                   if int(st["flags"]) & 1]
+    assert bad.sent >= 15 and 0 < len(nan_outputs) <= bad.sent, (len(nan_outputs), len(window), bad.sent)
     late = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t0 + 500_000_000
             and stamp_to_ns(m.header.stamp) <= t1]
     assert late and all(st["stale"] == 1.0 for st in late), late[:2]
