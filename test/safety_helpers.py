@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from escvs_ros.ros.clock import stamp_to_ns
-from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS, TELEMETRY_QOS
+from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.wrench import AxisReader
 
 CONTROLLER = "escvs_ros.nodes.controller"
@@ -148,5 +148,5 @@ def subscribe_controller(probe):
     """(command, state) collectors of the controller in the probe's namespace."""
     from geometry_msgs.msg import WrenchStamped
 
-    return (probe.subscribe(WrenchStamped, "command", COMMAND_QOS),
+    return (probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS),
             probe.subscribe(JointState, f"{NODE}/state", STATE_QOS))

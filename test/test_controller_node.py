@@ -20,7 +20,7 @@ from escvs_ros.core.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.core.safety import FLAG_STALE
 from escvs_ros.nodes.controller import state_names
 from escvs_ros.ros.clock import stamp_to_ns
-from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
+from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
 
 MODULE = "escvs_ros.nodes.controller"
@@ -59,7 +59,7 @@ def connect(probe, jpub, out, *, value: float = 1.0, done=None) -> None:
 def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_file):
     pf = params_file(NODE, {**QUAD, "rate_hz": 1000.0, "frame_id": "body"})
     p = spawn.node(MODULE, "--params-file", str(pf))
-    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
     assert ros_probe.spin_until(lambda: len(cmd) >= 5), spawn.stderr(p)
     reader = AxisReader(AXES)
 
@@ -162,7 +162,7 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     pf = params_file(NODE, {**QUAD, "trigger": "measurement", "command_type": "vector3",
                             "command_topic": "torque_cmd"})
     p = spawn.node(MODULE, "--params-file", str(pf))
-    cmd = ros_probe.subscribe(Vector3Stamped, "torque_cmd", COMMAND_QOS)
+    cmd = ros_probe.subscribe(Vector3Stamped, "torque_cmd", COMMAND_MONITOR_QOS)
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
@@ -198,7 +198,7 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
                             "command_type": "float64_multi_array", "joints": ["rotor_a", "rotor_b"],
                             "command_topic": "effort_controller/commands"})
     p = spawn.node(MODULE, "--params-file", str(pf))
-    cmd = ros_probe.subscribe(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+    cmd = ros_probe.subscribe(Float64MultiArray, "effort_controller/commands", COMMAND_MONITOR_QOS)
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
@@ -244,7 +244,7 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     # the node, from that very file (absolute command topic: outside the test namespace)
     pf = spawn.ns_params(path)
     p = spawn.node(MODULE, "--params-file", str(pf), "-p", "trigger:=measurement")
-    cmd = ros_probe.subscribe(Float64MultiArray, "/wheel_effort_controller/commands", COMMAND_QOS)
+    cmd = ros_probe.subscribe(Float64MultiArray, "/wheel_effort_controller/commands", COMMAND_MONITOR_QOS)
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
@@ -340,7 +340,7 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     command of that step; a partly filled batch arrives (after 0.1 s) without more J."""
     pf = params_file(NODE, {**QUAD, "trigger": "measurement", "state_batch": 7})
     p = spawn.node(MODULE, "--params-file", str(pf))
-    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
     batch = ros_probe.subscribe(Float64MultiArray, f"{NODE}/state_batch", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, batch), spawn.stderr(p)

@@ -106,6 +106,10 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     t_zero = stamp_to_ns(cmd.msgs[i_zero].header.stamp)
     i_s = next(i for i, m in enumerate(state.msgs) if stamp_to_ns(m.header.stamp) == t_zero)
     st, prev = sd(state.msgs[i_s]), sd(state.msgs[i_s - 1])
+    # the probe saw every tick around it (deep readers on both streams): the command before the
+    # first zero one is the previous state's tick, else the comparison below is not one tick
+    assert stamp_to_ns(cmd.msgs[i_zero - 1].header.stamp) == stamp_to_ns(state.msgs[i_s - 1].header.stamp), \
+        "the probe lost a command or a state near the timeout"
     assert st["stale"] == 1.0 and st["j_age_s"] > TIMEOUT, st
     assert prev["stale"] == 0.0 and prev["j_age_s"] <= TIMEOUT, prev
 

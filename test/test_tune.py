@@ -23,7 +23,7 @@ from std_msgs.msg import Float64
 
 from escvs_ros.cli import sim as sim_cli
 from escvs_ros.cli import tune
-from escvs_ros.ros.qos import COMMAND_QOS, STATE_QOS
+from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, STATE_QOS
 from escvs_ros.tuning.report import SIM_KEYS
 
 REPO = Path(__file__).resolve().parent.parent
@@ -214,7 +214,7 @@ def test_best_yaml_reproduces_its_metrics_in_escvs_sim_exactly(tuned, tmp_path):
 def test_best_yaml_loads_in_the_controller_node(tuned, spawn, ros_probe):
     doc = json.loads((tuned / "best_metrics.json").read_text())
     p = spawn.node("escvs_ros.nodes.controller", "--params-file", str(spawn.ns_params(tuned / "best.yaml")))
-    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_QOS)
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
     state = ros_probe.subscribe(JointState, "escvs_controller/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.spin_until(lambda: len(cmd) >= 5), spawn.stderr(p)

@@ -57,6 +57,10 @@ COMMAND_QOS = reliable_volatile()
 #: Controller command, writer side: a deep *writer* history, so a reader that stalls (a recorder)
 #: recovers every command of the last DEEP steps; the readers' depth (COMMAND_QOS) is unchanged.
 COMMAND_PUB_QOS = reliable_volatile(DEEP)
+#: Controller command, monitor side: a reader that must see every command (a test probe, a
+#: logger, a monitor) and may fall behind for a while. Its *reader* history is deep too: with
+#: COMMAND_QOS, a monitor that stalls for more than DEPTH periods loses the oldest commands.
+COMMAND_MONITOR_QOS = reliable_volatile(DEEP)
 #: Controller state ``~/state`` (sensor_msgs/JointState).
 STATE_QOS = reliable_volatile(DEEP)
 #: Other telemetry (plant state, diagnostics).
