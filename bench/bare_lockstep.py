@@ -40,7 +40,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from escvs_ros.ros.qos import COMMAND_QOS, J_QOS
+from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS
 from escvs_ros.ros.spin import run_nodes
 
 DT_NS = 1_000_000
@@ -122,7 +122,7 @@ class BareController(Node):
     def __init__(self) -> None:
         super().__init__("bare_controller", parameter_overrides=[Parameter("use_sim_time", value=True)])
         self._clock = self.get_clock()
-        self._pub = self.create_publisher(WrenchStamped, "command", COMMAND_QOS)
+        self._pub = self.create_publisher(WrenchStamped, "command", COMMAND_PUB_QOS)
         self.create_subscription(Float64, "J", self._on_j, J_QOS, raw=True)
 
     def _on_j(self, raw: bytes) -> None:

@@ -15,7 +15,7 @@ import sys
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
-from escvs_ros.ros.qos import COMMAND_QOS
+from escvs_ros.ros.qos import COMMAND_PUB_QOS
 from escvs_ros.ros.spin import run_node
 
 
@@ -24,7 +24,7 @@ class BareTimer(Node):
 
     def __init__(self, rate_hz: float, topic: str) -> None:
         super().__init__("bare_timer")
-        self._pub = self.create_publisher(WrenchStamped, topic, COMMAND_QOS)
+        self._pub = self.create_publisher(WrenchStamped, topic, COMMAND_PUB_QOS)
         self._msg = WrenchStamped()
         self.create_timer(1.0 / rate_hz, self._tick)
 

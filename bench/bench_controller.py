@@ -64,7 +64,7 @@ def main() -> int:
     from rclpy.experimental import EventsExecutor
     from std_msgs.msg import Float64
 
-    from escvs_ros.ros.qos import COMMAND_QOS, J_QOS
+    from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, J_QOS
 
     rclpy.init()
     node = rclpy.create_node("bench_probe")
@@ -75,10 +75,10 @@ def main() -> int:
     recv_wall: list[int] = []
     node.create_subscription(WrenchStamped, "command",
                              lambda m: (got["ctrl"].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-                                        recv_wall.append(time.monotonic_ns())), COMMAND_QOS)
+                                        recv_wall.append(time.monotonic_ns())), COMMAND_MONITOR_QOS)
     node.create_subscription(WrenchStamped, "bare_command",
                              lambda m: got["bare"].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-                             COMMAND_QOS)
+                             COMMAND_MONITOR_QOS)
     py = sys.executable
 
     def spin_for(seconds: float, j_rate: float = 1000.0) -> None:

@@ -29,6 +29,7 @@ from escvs_ros.offline.sim import Experiment, simulate
 
 REPO = Path(__file__).resolve().parent.parent
 QUAD = REPO / "config" / "quad.yaml"
+SATELLITE = REPO / "config" / "satellite.yaml"
 RECORDER = "escvs_ros.nodes.recorder"
 
 
@@ -38,9 +39,10 @@ def _one_bag(d: Path) -> Path:
     return bags[0]
 
 
-def _escvs_run(spawn, ros_ns, tmp_path: Path, name: str, *extra: str, timeout: float = 300.0) -> Path:
+def _escvs_run(spawn, ros_ns, tmp_path: Path, name: str, *extra: str, timeout: float = 300.0,
+               config: Path = QUAD) -> Path:
     rec = tmp_path / f"{name}_bags"
-    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(QUAD), "--record", str(rec),
+    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(config), "--record", str(rec),
                "--namespace", ros_ns, "--out", str(tmp_path / f"{name}_run"), "--quiet", *extra], name=name)
     rc = p.wait(timeout=timeout)
     assert rc == 0, f"escvs-run exit {rc}:\n{spawn.stderr(p)[-3000:]}"
@@ -143,17 +145,23 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     """Real time, 1 kHz, a busy loop holding a core: the bag has every sample the plant and the
     controller published on J, command and both ~/state topics. Expectation from the publishers
     themselves: their publication sequence numbers have no gap in the bag (recorder_lost), so the
-    per-topic missing count (realtime: from those numbers) is 0."""
+    per-topic missing count (realtime: from those numbers) is 0.
+
+    The satellite, not the quadcopter: this test is about the recording, and a real-time run of
+    the paper's quadcopter law on an overloaded machine can end early at the Euler singularity
+    (a fresh-clone suite run with a second busy loop: theta reached 90 deg at 2.2 s), which is
+    the loop's delay at work, not the recorder's. The satellite's quaternion has no singular
+    attitude, so the run always completes and every sample is accounted for."""
     import subprocess
 
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        bag = _escvs_run(spawn, ros_ns, tmp_path, "rt", "--realtime", "--duration", "3")
+        bag = _escvs_run(spawn, ros_ns, tmp_path, "rt", "--realtime", "--duration", "3", config=SATELLITE)
     finally:
         hog.kill()
         hog.wait()
     m = ba.analyze_bag(bag).metrics
-    key = [f"{ros_ns}/{t}" for t in ("J", "command", "escvs_controller/state", "quadcopter_sim/state")]
+    key = [f"{ros_ns}/{t}" for t in ("J", "command", "escvs_controller/state", "satellite_sim/state")]
     counts = {t: m["bag"]["topics"][t]["count"] for t in key}
     assert all(n > 100 for n in counts.values()), counts           # it did record the run
     lost = m["recorder_lost"]
