@@ -3,12 +3,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Controller timing in real time, against a bare rclpy timer in the same run.
 
-For each rate (1 kHz, 2 kHz) the controller (config/quad.yaml, trigger=timer) and a bare timer
-node (bench/bare_timer.py, same executor) run as separate processes while a probe in this
-process publishes J at 1 kHz and records both command streams for --window seconds. Printed:
-achieved rate, period p50/p99 and CPU of each, and the controller/bare ratios (goal: rate
->= 97 %, CPU <= 1.3x). Then the J -> command latency between processes with
-trigger=measurement (probe publishes J, the controller answers each one): p50/p99.
+For each rate (1 kHz, 2 kHz) the controller (config/quad.yaml, trigger=timer), a bare timer
+node (bench/bare_timer.py, same executor) and two bare timers that also receive J (the
+controller's shape with no work: a raw J subscription whose executor callback stores the value,
+and one taken at each tick from a subscription no executor spins) run as separate processes
+while a probe in this process publishes J at 1 kHz and records the four command streams for
+--window seconds. Printed: achieved rate, period p50/p99 and CPU of each, and the controller's
+ratios to each (goal against the bare timer: rate >= 97 %, CPU <= 1.3x; the bare timers with J
+separate the cost of receiving J at all from the controller's own work). Then the J -> command
+latency between processes with trigger=measurement (probe publishes J, the controller answers
+each one): p50/p99.
 
 Usage: python bench/bench_controller.py [--window 8] [--domain-id 88]
 DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST is forced).
@@ -23,7 +27,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -71,14 +77,19 @@ def main() -> int:
     ex = EventsExecutor()
     ex.add_node(node)
     jpub = node.create_publisher(Float64, "J", J_QOS)
-    got: dict[str, list[int]] = {"ctrl": [], "bare": []}
+    got: dict[str, list[int]] = {"ctrl": [], "bare": [], "bare_j": [], "bare_take": []}
     recv_wall: list[int] = []
-    node.create_subscription(WrenchStamped, "command",
-                             lambda m: (got["ctrl"].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-                                        recv_wall.append(time.monotonic_ns())), COMMAND_MONITOR_QOS)
-    node.create_subscription(WrenchStamped, "bare_command",
-                             lambda m: got["bare"].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-                             COMMAND_MONITOR_QOS)
+
+    def stamp_into(key: str) -> Callable[[Any], None]:
+        def on_command(m: Any) -> None:
+            got[key].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+            if key == "ctrl":
+                recv_wall.append(time.monotonic_ns())
+        return on_command
+
+    for key, topic in (("ctrl", "command"), ("bare", "bare_command"), ("bare_j", "bare_j_command"),
+                       ("bare_take", "bare_take_command")):
+        node.create_subscription(WrenchStamped, topic, stamp_into(key), COMMAND_MONITOR_QOS)
     py = sys.executable
 
     def spin_for(seconds: float, j_rate: float = 1000.0) -> None:
@@ -102,7 +113,11 @@ def main() -> int:
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             bare = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_command"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            procs = [ctrl, bare]
+            bare_j = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_j_command", "J"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            bare_take = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_take_command",
+                                          "J", "take"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            procs = [ctrl, bare, bare_j, bare_take]
             spin_for(4.0)                               # start-up, discovery, numba cache load
             for v in got.values():
                 v.clear()
@@ -112,15 +127,18 @@ def main() -> int:
             dt = time.monotonic() - t0
             c1 = {p.pid: cpu_seconds(p.pid) for p in procs}
             res = {}
-            for key, p in (("ctrl", ctrl), ("bare", bare)):
+            labels = {"ctrl": "controller", "bare": "bare timer", "bare_j": "bare+J cb", "bare_take": "bare+J take"}
+            for key, p in (("ctrl", ctrl), ("bare", bare), ("bare_j", bare_j), ("bare_take", bare_take)):
                 s = stats(got[key], dt)
                 s["cpu_pct"] = 100.0 * (c1[p.pid] - c0[p.pid]) / dt
                 res[key] = s
-                print(f"{rate:6.0f} {'controller' if key == 'ctrl' else 'bare timer':<11} {s['rate_hz']:11.1f} "
+                print(f"{rate:6.0f} {labels[key]:<11} {s['rate_hz']:11.1f} "
                       f"{s['p50_ms']:13.3f} {s['p99_ms']:8.3f} {s['cpu_pct']:6.1f}")
-            print(f"{rate:6.0f} ratio controller/bare: rate {res['ctrl']['rate_hz'] / res['bare']['rate_hz']:.3f}, "
-                  f"p99 {res['ctrl']['p99_ms'] / res['bare']['p99_ms']:.2f}, "
-                  f"CPU {res['ctrl']['cpu_pct'] / max(res['bare']['cpu_pct'], 1e-9):.2f}")
+            for ref in ("bare", "bare_j", "bare_take"):
+                print(f"{rate:6.0f} ratio controller/{labels[ref]}: "
+                      f"rate {res['ctrl']['rate_hz'] / res[ref]['rate_hz']:.3f}, "
+                      f"p99 {res['ctrl']['p99_ms'] / res[ref]['p99_ms']:.2f}, "
+                      f"CPU {res['ctrl']['cpu_pct'] / max(res[ref]['cpu_pct'], 1e-9):.2f}")
             for p in procs:
                 p.send_signal(signal.SIGINT)
             for p in procs:
