@@ -14,7 +14,7 @@ separate the cost of receiving J at all from the controller's own work). Then th
 latency between processes with trigger=measurement (probe publishes J, the controller answers
 each one): p50/p99.
 
-Usage: python bench/bench_controller.py [--window 8] [--domain-id 88]
+Usage: python bench/bench_controller.py [--window 8] [--domain-id 88] [--rates 1000,2000] [--refs bare,bare_j,bare_take]
 DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST is forced).
 """
 
@@ -33,6 +33,10 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: Reference nodes (bench/bare_timer.py arguments after RATE_HZ TOPIC): none receives J; J by an
+#: executor callback; J taken at each tick.
+REF_ARGS: dict[str, tuple[str, ...]] = {"bare": (), "bare_j": ("J",), "bare_take": ("J", "take")}
+LABELS = {"ctrl": "controller", "bare": "bare timer", "bare_j": "bare+J cb", "bare_take": "bare+J take"}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -55,7 +59,13 @@ def main() -> int:
     ap.add_argument("--window", type=float, default=8.0)
     ap.add_argument("--domain-id", type=int, default=88)
     ap.add_argument("--rates", default="1000,2000")
+    ap.add_argument("--refs", default=",".join(REF_ARGS),
+                    help=f"reference nodes run beside the controller, from {list(REF_ARGS)} (default: all; "
+                         "'bare' alone is the issue's two-node set-up)")
     a = ap.parse_args()
+    refs = [r for r in a.refs.split(",") if r]
+    if not refs or any(r not in REF_ARGS for r in refs):
+        ap.error(f"--refs {a.refs!r}: a comma list from {list(REF_ARGS)}")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="escvs_bench_log"))
@@ -77,7 +87,7 @@ def main() -> int:
     ex = EventsExecutor()
     ex.add_node(node)
     jpub = node.create_publisher(Float64, "J", J_QOS)
-    got: dict[str, list[int]] = {"ctrl": [], "bare": [], "bare_j": [], "bare_take": []}
+    got: dict[str, list[int]] = {"ctrl": [], **{k: [] for k in REF_ARGS}}
     recv_wall: list[int] = []
 
     def stamp_into(key: str) -> Callable[[Any], None]:
@@ -87,9 +97,9 @@ def main() -> int:
                 recv_wall.append(time.monotonic_ns())
         return on_command
 
-    for key, topic in (("ctrl", "command"), ("bare", "bare_command"), ("bare_j", "bare_j_command"),
-                       ("bare_take", "bare_take_command")):
-        node.create_subscription(WrenchStamped, topic, stamp_into(key), COMMAND_MONITOR_QOS)
+    node.create_subscription(WrenchStamped, "command", stamp_into("ctrl"), COMMAND_MONITOR_QOS)
+    for key in REF_ARGS:
+        node.create_subscription(WrenchStamped, f"{key}_command", stamp_into(key), COMMAND_MONITOR_QOS)
     py = sys.executable
 
     def spin_for(seconds: float, j_rate: float = 1000.0) -> None:
@@ -111,13 +121,12 @@ def main() -> int:
             ctrl = subprocess.Popen([py, "-m", "escvs_ros.nodes.controller", "--ros-args", "--params-file",
                                      str(REPO / "config" / "quad.yaml"), "-p", f"rate_hz:={rate}"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            bare = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_command"],
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            bare_j = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_j_command", "J"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            bare_take = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate), "bare_take_command",
-                                          "J", "take"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            procs = [ctrl, bare, bare_j, bare_take]
+            nodes = {"ctrl": ctrl}
+            for key in refs:
+                nodes[key] = subprocess.Popen([py, str(REPO / "bench" / "bare_timer.py"), str(rate),
+                                               f"{key}_command", *REF_ARGS[key]],
+                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            procs = list(nodes.values())
             spin_for(4.0)                               # start-up, discovery, numba cache load
             for v in got.values():
                 v.clear()
@@ -127,15 +136,14 @@ def main() -> int:
             dt = time.monotonic() - t0
             c1 = {p.pid: cpu_seconds(p.pid) for p in procs}
             res = {}
-            labels = {"ctrl": "controller", "bare": "bare timer", "bare_j": "bare+J cb", "bare_take": "bare+J take"}
-            for key, p in (("ctrl", ctrl), ("bare", bare), ("bare_j", bare_j), ("bare_take", bare_take)):
+            for key, p in nodes.items():
                 s = stats(got[key], dt)
                 s["cpu_pct"] = 100.0 * (c1[p.pid] - c0[p.pid]) / dt
                 res[key] = s
-                print(f"{rate:6.0f} {labels[key]:<11} {s['rate_hz']:11.1f} "
+                print(f"{rate:6.0f} {LABELS[key]:<11} {s['rate_hz']:11.1f} "
                       f"{s['p50_ms']:13.3f} {s['p99_ms']:8.3f} {s['cpu_pct']:6.1f}")
-            for ref in ("bare", "bare_j", "bare_take"):
-                print(f"{rate:6.0f} ratio controller/{labels[ref]}: "
+            for ref in refs:
+                print(f"{rate:6.0f} ratio controller/{LABELS[ref]}: "
                       f"rate {res['ctrl']['rate_hz'] / res[ref]['rate_hz']:.3f}, "
                       f"p99 {res['ctrl']['p99_ms'] / res[ref]['p99_ms']:.2f}, "
                       f"CPU {res['ctrl']['cpu_pct'] / max(res[ref]['cpu_pct'], 1e-9):.2f}")
