@@ -55,6 +55,9 @@ setup: $(STAMP) register
 # as REAL directories holding one symlink per source file (ros2 launch's package lookup walks
 # the share directory with os.walk, which does not enter symlinked directories), and
 # lib/escvs_ros/<executable> -> ../../bin/<executable>. Links of deleted files are removed.
+# The install ends by compiling every numba kernel into NUMBA_CACHE_DIR (escvs_ros.cli.precompile,
+# about 15-30 s): otherwise the first start of each node compiles its own kernels (4-8 s per
+# process on 2 loaded cores), in the first run or the first tests.
 SHARE      := $(VENV)/share/$(PKG)
 SHARE_DATA := $(wildcard config/*.yaml config/*.xml launch/*.launch.py) \
               $(patsubst plant_sims/%,%,$(wildcard plant_sims/models/*.xml))
@@ -63,6 +66,7 @@ $(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON_BOOTSTRAP) -m venv $(VENV)
 	$(PIP) install -r requirements-dev.txt
 	$(PIP) install --no-deps --use-pep517 -e .
+	$(PY) -m escvs_ros.cli.precompile
 	@touch $@
 
 register: $(STAMP)

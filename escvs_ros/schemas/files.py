@@ -102,7 +102,7 @@ def find_config(name: str) -> Path:
     if p.exists():
         return p
     fname = name if name.endswith(".yaml") else f"{name}.yaml"
-    candidates = [Path(__file__).resolve().parent.parent / "config" / fname]
+    candidates = [Path(__file__).resolve().parents[2] / "config" / fname]    # the source tree
     try:
         from ament_index_python.packages import get_package_share_directory
 

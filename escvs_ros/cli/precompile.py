@@ -1,0 +1,101 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""``python -m escvs_ros.cli.precompile [CONFIG ...]``: fill numba's on-disk cache at set-up.
+
+Every compiled kernel (the law, the plants' RK4 step and objective, the delay and noise models,
+the offline closed loop and its parallel batch) is compiled at its first call and cached on
+disk (``NUMBA_CACHE_DIR``, else ``__pycache__``). Without this step the first start of each
+node after a fresh install compiles the kernels it uses itself: measured here, about 3.6 s for
+the law and 1.6 s for a plant on an idle 2-core machine, twice that with a busy core. That
+delays the first run's start and the first tests. ``make setup`` runs it once per install;
+a later source change recompiles only what changed, at its next call.
+
+The kernels dispatch on the plant and the law options at run time, so one config per plant
+compiles every signature the nodes, ``escvs-sim``, ``escvs-run`` and ``escvs-tune`` use.
+Exit codes: 0 done, 2 a config error (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from escvs_ros.errors import ConfigError
+
+#: Configs compiled by default (one per plant), found by :func:`escvs_ros.schemas.files.find_config`.
+DEFAULT_CONFIGS = ("quad", "satellite", "unicycle")
+
+
+def default_configs() -> list[Path]:
+    """The shipped configs of :data:`DEFAULT_CONFIGS` (installed share or source tree)."""
+    from escvs_ros.schemas.files import find_config
+
+    return [find_config(name) for name in DEFAULT_CONFIGS]
+
+
+def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
+    """Call every compiled kernel once per config; returns (what, seconds) per stage.
+
+    Raises:
+        ConfigError: a config does not load.
+    """
+    from escvs_ros.core.law import EscVsLaw
+    from escvs_ros.core.measurement import DelayLine, NoiseModel
+    from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
+
+    timings: list[tuple[str, float]] = []
+
+    def stage(what: str, t0: float) -> float:
+        t1 = time.perf_counter()
+        timings.append((what, t1 - t0))
+        return t1
+
+    t = time.perf_counter()
+    for cfg in configs:
+        exp = Experiment.from_files(cfg, duration_s=0.01)
+        name = Path(cfg).name
+        # the node paths: the controller's law, the plant node's step and objective
+        law = EscVsLaw(exp.controller.law)
+        law.step(0.0, 1.0)
+        law.step(1e-3, 1.0)
+        plant = exp.plant()
+        plant.step(np.zeros(plant.n_inputs))
+        plant.objective()
+        t = stage(f"{name}: law and plant", t)
+        # the offline paths (escvs-sim, escvs-run's comparison, escvs-tune's batches)
+        simulate(exp.with_overrides(delay_s=0.002, noise_std=1e-4, seed=1))
+        simulate_batch(exp, [0, 1])
+        t = stage(f"{name}: offline loop and batch", t)
+    # the injectors' models
+    DelayLine(0.01)(0.0, 1.0)
+    noise = NoiseModel(0.1, seed=0)
+    noise.value_at_index(noise.index(0.0))
+    stage("delay and noise models", t)
+    return timings
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: precompile the given configs (default: one per shipped plant)."""
+    ap = argparse.ArgumentParser(prog="python -m escvs_ros.cli.precompile",
+                                 description=__doc__.splitlines()[0] if __doc__ else None)
+    ap.add_argument("configs", nargs="*", type=Path, help="params files (default: one per shipped plant)")
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    try:
+        timings = precompile(a.configs or default_configs())
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for what, s in timings:
+        print(f"precompile: {what}: {s:.2f} s")
+    print(f"precompile: done in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
