@@ -24,6 +24,7 @@ NODE_PATHS = """
 import numpy as np
 from escvs_ros.core.law import EscVsLaw
 from escvs_ros.core.measurement import DelayLine, NoiseModel
+from escvs_ros.offline.averaging import simulate_averaged
 from escvs_ros.offline.sim import Experiment, simulate
 for name in ("quad", "satellite", "unicycle", "satellite_channels"):
     exp = Experiment.from_files(f"config/{name}.yaml", duration_s=0.01)
@@ -34,6 +35,7 @@ for name in ("quad", "satellite", "unicycle", "satellite_channels"):
     plant.step(np.zeros(plant.n_inputs))
     plant.objective()
     simulate(exp.with_overrides(delay_s=0.003, noise_std=1e-3, seed=4))
+    simulate_averaged(exp)
 DelayLine(0.02)(0.0, 2.0)
 n = NoiseModel(0.2, seed=3)
 n.value_at_index(n.index(0.0))
@@ -54,7 +56,7 @@ def test_precompiled_cache_serves_every_node_path(tmp_path):
     before = _cache_files(cache)
     # the kernels the nodes and the offline loop call are there
     for kernel in ("law_step_channels", "rk4_step", "objective", "delay_push", "delay_query",
-                   "noise_index", "_closed_loop", "_closed_loop_batch"):
+                   "noise_index", "_closed_loop", "_closed_loop_batch", "averaged_rhs_opts", "_integrate"):
         assert any(f".{kernel}-" in f and f.endswith(".nbi") for f in before), (kernel, sorted(before))
     # a fresh process running the node paths (other configs, other values) compiles nothing new
     r = subprocess.run([sys.executable, "-c", NODE_PATHS], cwd=REPO, env=env, capture_output=True,

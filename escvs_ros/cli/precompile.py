@@ -3,7 +3,7 @@
 """``python -m escvs_ros.cli.precompile [CONFIG ...]``: fill numba's on-disk cache at set-up.
 
 Every compiled kernel (the law, the plants' RK4 step and objective, the delay and noise models,
-the offline closed loop and its parallel batch) is compiled at its first call and cached on
+the offline closed loop and its parallel batch, the averaged system) is compiled at its first call and cached on
 disk (``NUMBA_CACHE_DIR``, else ``__pycache__``). Without this step the first start of each
 node after a fresh install compiles the kernels it uses itself: measured here, about 3.6 s for
 the law and 1.6 s for a plant on an idle 2-core machine, twice that with a busy core. That
@@ -46,6 +46,7 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
     """
     from escvs_ros.core.law import EscVsLaw
     from escvs_ros.core.measurement import DelayLine, NoiseModel
+    from escvs_ros.offline.averaging import simulate_averaged
     from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
 
     timings: list[tuple[str, float]] = []
@@ -70,7 +71,8 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         # the offline paths (escvs-sim, escvs-run's comparison, escvs-tune's batches)
         simulate(exp.with_overrides(delay_s=0.002, noise_std=1e-4, seed=1))
         simulate_batch(exp, [0, 1])
-        t = stage(f"{name}: offline loop and batch", t)
+        simulate_averaged(exp)            # escvs-tune's report, escvs-sim's averaged prediction
+        t = stage(f"{name}: offline loop, batch and averaged system", t)
     # the injectors' models
     DelayLine(0.01)(0.0, 1.0)
     noise = NoiseModel(0.1, seed=0)
