@@ -22,15 +22,13 @@ REPO = Path(__file__).resolve().parent.parent
 #: escvs-sim's loop: run in a fresh process against the precompiled cache.
 NODE_PATHS = """
 import numpy as np
-from escvs_ros.core.law import EscVsLaw
+from escvs_ros.core.law import warm_up
 from escvs_ros.core.measurement import DelayLine, NoiseModel
 from escvs_ros.offline.averaging import simulate_averaged
 from escvs_ros.offline.sim import Experiment, simulate
 for name in ("quad", "satellite", "unicycle", "satellite_channels"):
     exp = Experiment.from_files(f"config/{name}.yaml", duration_s=0.01)
-    law = EscVsLaw(exp.controller.law)
-    law.step(0.0, 1.0)
-    law.step(1e-3, 1.0)
+    warm_up(exp.controller.law)           # what the controller node runs at start
     plant = exp.plant()
     plant.step(np.zeros(plant.n_inputs))
     plant.objective()

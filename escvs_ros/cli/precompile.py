@@ -3,12 +3,12 @@
 """``python -m escvs_ros.cli.precompile [CONFIG ...]``: fill numba's on-disk cache at set-up.
 
 Every compiled kernel (the law, the plants' RK4 step and objective, the delay and noise models,
-the offline closed loop and its parallel batch, the averaged system) is compiled at its first call and cached on
-disk (``NUMBA_CACHE_DIR``, else ``__pycache__``). Without this step the first start of each
-node after a fresh install compiles the kernels it uses itself: measured here, about 3.6 s for
-the law and 1.6 s for a plant on an idle 2-core machine, twice that with a busy core. That
-delays the first run's start and the first tests. ``make setup`` runs it once per install;
-a later source change recompiles only what changed, at its next call.
+the offline closed loop and its parallel batch, the averaged system) is compiled at its first
+call and cached on disk (``NUMBA_CACHE_DIR``, else ``__pycache__``). Without this step the first
+start of each node after a fresh install compiles the kernels it uses itself: measured here,
+about 3.6 s for the law and 1.6 s for a plant on an idle 2-core machine, twice that with a busy
+core. That delays the first run's start and the first tests. ``make setup`` runs it once per
+install; a later source change recompiles only what changed, at its next call.
 
 The kernels dispatch on the plant and the law options at run time, so one config per plant
 compiles every signature the nodes, ``escvs-sim``, ``escvs-run`` and ``escvs-tune`` use.
@@ -44,7 +44,7 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
     Raises:
         ConfigError: a config does not load.
     """
-    from escvs_ros.core.law import EscVsLaw
+    from escvs_ros.core.law import warm_up
     from escvs_ros.core.measurement import DelayLine, NoiseModel
     from escvs_ros.offline.averaging import simulate_averaged
     from escvs_ros.offline.sim import Experiment, simulate, simulate_batch
@@ -61,9 +61,7 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         exp = Experiment.from_files(cfg, duration_s=0.01)
         name = Path(cfg).name
         # the node paths: the controller's law, the plant node's step and objective
-        law = EscVsLaw(exp.controller.law)
-        law.step(0.0, 1.0)
-        law.step(1e-3, 1.0)
+        warm_up(exp.controller.law)
         plant = exp.plant()
         plant.step(np.zeros(plant.n_inputs))
         plant.objective()

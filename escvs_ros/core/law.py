@@ -986,3 +986,16 @@ class EscVsLaw:
         v = self._state.view()
         v.setflags(write=False)
         return v
+
+
+def warm_up(params: EscVsParams) -> None:
+    """Step a throw-away law twice, so that numba loads the law's compiled kernels from its
+    cache (or compiles them) now.
+
+    The controller node calls it at start, so that the load does not come at its first J, where
+    the delay would look like a J gap to the input guard; ``escvs_ros.cli.precompile`` calls it
+    at set-up to fill the cache.
+    """
+    law = EscVsLaw(params)
+    law.step(0.0, 1.0)
+    law.step(1e-3, 1.0)

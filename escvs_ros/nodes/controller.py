@@ -146,7 +146,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from escvs_ros.core.health import LEVEL_NAMES, HealthMonitor, evaluate
-from escvs_ros.core.law import EscVsLaw
+from escvs_ros.core.law import warm_up
 from escvs_ros.core.safety import (
     EV_CLOCK_RESET,
     EV_FIRST,
@@ -221,11 +221,8 @@ class ControllerNode(Node):
         self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
                                enabled=cfg.start_enabled, now_ns=now)
         self.law = self.core.law
-        # load the compiled law kernel now (numba cache: ~0.1-1 s), not at the first J, where
-        # the delay would look like a J gap to the input guard
-        warm = EscVsLaw(cfg.law)
-        warm.step(0.0, 1.0)
-        warm.step(1e-3, 1.0)
+        # load the compiled law kernel now (numba cache: ~0.1-1 s), not at the first J
+        warm_up(cfg.law)
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
         self._log_last: dict[str, int] = {}
