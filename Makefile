@@ -34,7 +34,6 @@ export ROS_LOG_DIR
 export AMENT_PREFIX_PATH := $(VENV)
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/config/fastdds_profile.xml
 export PYTHONUNBUFFERED := 1
-export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 
 PYTEST_ARGS ?=
 DEMO_CONFIG ?= config/quad.yaml
@@ -55,9 +54,11 @@ setup: $(STAMP) register
 # as REAL directories holding one symlink per source file (ros2 launch's package lookup walks
 # the share directory with os.walk, which does not enter symlinked directories), and
 # lib/escvs_ros/<executable> -> ../../bin/<executable>. Links of deleted files are removed.
-# The install ends by compiling every numba kernel into NUMBA_CACHE_DIR (escvs_ros.cli.precompile,
-# about 15-30 s): otherwise the first start of each node compiles its own kernels (4-8 s per
-# process on 2 loaded cores), in the first run or the first tests.
+# The install ends by compiling every numba kernel (escvs_ros.cli.precompile, about 30-60 s) into
+# numba's default cache, the __pycache__ folders beside the sources, which every later process
+# finds however it is started (make, a console script, ros2 run, python -m): otherwise the first
+# start of each node compiles its own kernels (4-8 s per process on 2 loaded cores). No
+# NUMBA_CACHE_DIR is set here, so that runs outside make use the same cache.
 SHARE      := $(VENV)/share/$(PKG)
 SHARE_DATA := $(wildcard config/*.yaml config/*.xml launch/*.launch.py) \
               $(patsubst plant_sims/%,%,$(wildcard plant_sims/models/*.xml))

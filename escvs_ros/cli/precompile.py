@@ -4,14 +4,23 @@
 
 Every compiled kernel (the law, the plants' RK4 step and objective, the delay and noise models,
 the offline closed loop and its parallel batch, the averaged system) is compiled at its first
-call and cached on disk (``NUMBA_CACHE_DIR``, else ``__pycache__``). Without this step the first
-start of each node after a fresh install compiles the kernels it uses itself: measured here,
-about 3.6 s for the law and 1.6 s for a plant on an idle 2-core machine, twice that with a busy
-core. That delays the first run's start and the first tests. ``make setup`` runs it once per
-install; a later source change recompiles only what changed, at its next call.
+call and cached on disk. Without this step the first start of each node after a fresh install
+compiles the kernels it uses itself: measured here, about 3.6 s for the law and 1.6 s for a plant
+on an idle 2-core machine, twice that with a busy core. That delays the first run's start and
+the first tests. ``make setup`` runs it once per install; a later source change recompiles only
+what changed, at its next call.
 
-The kernels dispatch on the plant and the law options at run time, so one config per plant
-compiles every signature the nodes, ``escvs-sim``, ``escvs-run`` and ``escvs-tune`` use.
+Where the cache is: numba's default, the ``__pycache__`` folders beside the package's sources
+(or, where those are read-only, numba's per-user cache), unless ``NUMBA_CACHE_DIR`` is set.
+Nothing in this project sets ``NUMBA_CACHE_DIR``, so the cache that set-up fills is the one
+every later process finds however it is started: a console script, ``ros2 run``, ``python -m``,
+a launch file, from ``make`` or not. Run it in the environment the tools will run in (a colcon
+install: after ``source install/setup.bash``).
+
+By default every shipped config in ``config/`` is compiled (the kernels dispatch on the plant
+and the law options at run time, so this covers every signature the nodes, ``escvs-sim``,
+``escvs-run``, ``escvs-tune`` and ``escvs-verify`` use with them; configs of plants without a
+compiled kernel, the MuJoCo ones, compile the law only).
 Exit codes: 0 done, 2 a config error (one line on stderr).
 """
 
@@ -27,15 +36,31 @@ import numpy as np
 
 from escvs_ros.errors import ConfigError
 
-#: Configs compiled by default (one per plant), found by :func:`escvs_ros.schemas.files.find_config`.
+#: One config per plant with a compiled kernel; :func:`default_configs` adds every other
+#: shipped config found beside them (installed share or source tree).
 DEFAULT_CONFIGS = ("quad", "satellite", "unicycle")
 
 
 def default_configs() -> list[Path]:
-    """The shipped configs of :data:`DEFAULT_CONFIGS` (installed share or source tree)."""
-    from escvs_ros.schemas.files import find_config
+    """Every shipped experiment config: :data:`DEFAULT_CONFIGS` first, then the other params
+    files of the same ``config/`` folder that hold a controller and one plant section."""
+    from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
+    from escvs_ros.schemas.files import find_config, load_params_files
+    from plant_sims import plant_class_for_sections
 
-    return [find_config(name) for name in DEFAULT_CONFIGS]
+    first = [find_config(name) for name in DEFAULT_CONFIGS]
+    others = []
+    for p in sorted(first[0].parent.glob("*.yaml")):
+        if p.name in {f.name for f in first}:
+            continue
+        try:
+            sections = load_params_files([p])
+            plant_class_for_sections(sections)
+        except ConfigError:
+            continue                    # not an experiment (e.g. the ros2_control example)
+        if CONTROLLER_NODE in sections:
+            others.append(p)
+    return first + others
 
 
 def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
@@ -56,6 +81,8 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         timings.append((what, t1 - t0))
         return t1
 
+    from plant_sims import kernels as pk
+
     t = time.perf_counter()
     for cfg in configs:
         exp = Experiment.from_files(cfg, duration_s=0.01)
@@ -63,6 +90,9 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         # the node paths: the controller's law, the plant node's step and objective
         warm_up(exp.controller.law)
         plant = exp.plant()
+        if plant.PLANT_ID not in pk.DIMS:       # MuJoCo: no compiled plant, no offline loop
+            t = stage(f"{name}: law", t)
+            continue
         plant.step(np.zeros(plant.n_inputs))
         plant.objective()
         t = stage(f"{name}: law and plant", t)
@@ -80,10 +110,10 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: precompile the given configs (default: one per shipped plant)."""
+    """Command line: precompile the given configs (default: every shipped config)."""
     ap = argparse.ArgumentParser(prog="python -m escvs_ros.cli.precompile",
                                  description=__doc__.splitlines()[0] if __doc__ else None)
-    ap.add_argument("configs", nargs="*", type=Path, help="params files (default: one per shipped plant)")
+    ap.add_argument("configs", nargs="*", type=Path, help="params files (default: every shipped config)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     try:
