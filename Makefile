@@ -22,7 +22,7 @@ PKG     := escvs_ros
 # Console scripts declared in setup.py (kept in sync by test/test_packaging.py).
 EXECUTABLES := controller delay_injector noise_injector recorder \
                satellite_sim quadcopter_sim unicycle_sim mujoco_sim \
-               escvs-sim escvs-run escvs-analyze escvs-sweep escvs-tune
+               escvs-sim escvs-run escvs-analyze escvs-sweep escvs-tune escvs-verify
 
 # ---- ROS environment for every ROS process started from here ------------------------------
 # Discovery stays on loopback; each run gets its own domain (override: make test ROS_DOMAIN_ID=n).

@@ -30,6 +30,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config',
          sorted(glob('config/*.yaml') + glob('config/*.xml'))),
+        ('share/' + package_name + '/config/regions', sorted(glob('config/regions/*.yaml'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
         ('share/' + package_name + '/models', sorted(glob('plant_sims/models/*.xml'))),
     ],
@@ -59,6 +60,7 @@ setup(
             'escvs-analyze = escvs_ros.cli.analyze:main',
             'escvs-sweep = escvs_ros.cli.sweep:main',
             'escvs-tune = escvs_ros.cli.tune:main',
+            'escvs-verify = escvs_ros.cli.verify:main',
         ],
     },
 )

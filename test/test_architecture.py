@@ -25,7 +25,7 @@ WINGS: list[tuple[str, tuple[str, ...]]] = [
     ("schemas", ("escvs_ros.schemas",)),
     ("plants", ("plant_sims",)),
     ("offline", ("escvs_ros.offline",)),
-    ("analysis", ("escvs_ros.analysis", "escvs_ros.tuning")),
+    ("analysis", ("escvs_ros.analysis", "escvs_ros.tuning", "escvs_ros.verify")),
     ("ros", ("escvs_ros.ros",)),
     ("nodes", ("escvs_ros.nodes", "plant_sims.nodes")),
     ("cli", ("escvs_ros.cli",)),

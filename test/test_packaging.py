@@ -43,6 +43,7 @@ CONSOLE_SCRIPTS = {
     'escvs-analyze': 'escvs_ros.cli.analyze:main',
     'escvs-sweep': 'escvs_ros.cli.sweep:main',
     'escvs-tune': 'escvs_ros.cli.tune:main',
+    'escvs-verify': 'escvs_ros.cli.verify:main',
 }
 
 # What the colcon workspace gets: the package source as it would be checked out in src/.
@@ -66,6 +67,7 @@ def _ros_env(**extra):
 def _source_data_files():
     """Files setup.py must install under share/escvs_ros (relative to that folder)."""
     files = sorted(ROOT.glob('config/*.yaml')) + sorted(ROOT.glob('config/*.xml'))
+    files += sorted(ROOT.glob('config/regions/*.yaml'))
     files += sorted(ROOT.glob('launch/*.launch.py'))
     return [p.relative_to(ROOT) for p in files]
 

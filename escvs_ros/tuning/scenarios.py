@@ -19,9 +19,19 @@ A scenario file (``--scenarios FILE``, YAML; every key optional)::
       inertia: 0.3                # an array parameter gets its own factor in [1 - w, 1 + w]
       damping: 0.3
 
-By default every plant parameter named in :data:`DEFAULT_PERTURBED` that the plant has is
-perturbed by +-30 %. Each scenario is written as a params file (:func:`scenario_params`), so
-``escvs-sim best.yaml scenario.yaml`` reruns it exactly.
+    region:                       # plant parameters (initial states included) drawn over a
+      euler0:                     # region instead of scaled (:mod:`escvs_ros.tuning.region`):
+        range: [[-2.6, 2.6], [-1.3, 1.3], [-2.6, 2.6]]   # uniform per element
+      omega0: {ball: 0.5}         # uniform in the ball of radius 0.5
+      q0: {rotation: uniform}     # unit quaternion uniform over all rotations
+      position0: {annulus: [0.5, 10.0], about: target}   # uniform in area, around the target
+
+By default every plant parameter named in :data:`DEFAULT_PERTURBED` that the plant has (and
+``region`` does not draw) is perturbed by +-30 %. With ``region``, a scenario's noise std is
+relative to its own J0 (J at its drawn initial state). Each scenario is written as a params
+file (:func:`scenario_params`), so ``escvs-sim best.yaml scenario.yaml`` reruns it exactly.
+The keys of :data:`VERIFY_KEYS` (pass criteria of ``escvs-verify``) may be in the same file;
+the batch ignores them (:mod:`escvs_ros.verify.region` checks them).
 """
 
 from __future__ import annotations
@@ -38,12 +48,15 @@ import yaml
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.files import read_yaml
 from escvs_ros.schemas.injector import DELAY_NODE, NOISE_NODE
+from escvs_ros.tuning.region import RegionEntry, check_region_entries, parse_region, region_columns, sample_region
 
 #: Plant parameters perturbed by default (inertia, mass, damping of the three plants).
 DEFAULT_PERTURBED = ("inertia", "wheel_inertia", "mass", "damping", "k_r", "d_omega", "d_v")
 
 _KEYS = {"count", "method", "seed", "include_nominal", "delay_s", "noise_std_rel", "noise_distribution", "perturb",
-         "common_factor"}
+         "common_factor", "region"}
+#: Keys of a region file read by ``escvs-verify`` only (the batch ignores them).
+VERIFY_KEYS = {"criteria", "target_pass_rate", "duration_s"}
 
 
 @dataclass(frozen=True)
@@ -59,13 +72,17 @@ class ScenarioSpec:
     noise_distribution: str = "uniform"
     perturb: Mapping[str, float] | None = None      # None: DEFAULT_PERTURBED at 0.3
     common_factor: bool = False                     # one factor per parameter, not per element
+    region: tuple[RegionEntry, ...] = ()            # parameters drawn over a region
 
     def describe(self) -> dict[str, Any]:
-        return {"count": self.count, "method": self.method, "seed": self.seed,
-                "include_nominal": self.include_nominal, "delay_s": list(self.delay_s),
-                "noise_std_rel": list(self.noise_std_rel), "noise_distribution": self.noise_distribution,
-                "perturb": None if self.perturb is None else dict(self.perturb),
-                "common_factor": self.common_factor}
+        out = {"count": self.count, "method": self.method, "seed": self.seed,
+               "include_nominal": self.include_nominal, "delay_s": list(self.delay_s),
+               "noise_std_rel": list(self.noise_std_rel), "noise_distribution": self.noise_distribution,
+               "perturb": None if self.perturb is None else dict(self.perturb),
+               "common_factor": self.common_factor}
+        if self.region:     # only when set: a batch without one keeps its old description
+            out["region"] = {e.name: e.describe() for e in self.region}
+        return out
 
 
 @dataclass(frozen=True)
@@ -79,10 +96,14 @@ class Scenario:
     seed: int
     plant: Mapping[str, Any] = field(default_factory=dict)    # perturbed plant values
     factors: Mapping[str, Any] = field(default_factory=dict)  # the factors applied
+    region: Mapping[str, Any] = field(default_factory=dict)   # the values drawn over the region
+    J0: float | None = None   # J at the scenario's initial state (the noise reference)
 
     def label(self) -> str:
         f = ", ".join(f"{k} x[{', '.join(f'{x:.3f}' for x in np.atleast_1d(v))}]" for k, v in self.factors.items())
-        return f"delay {self.delay_s * 1e3:.2f} ms, noise {self.noise_std_rel * 100:.3f} % J0" + (f", {f}" if f else "")
+        r = ", ".join(f"{k} = [{', '.join(f'{x:.4f}' for x in np.atleast_1d(v))}]" for k, v in self.region.items())
+        return (f"delay {self.delay_s * 1e3:.2f} ms, noise {self.noise_std_rel * 100:.3f} % J0"
+                + (f", {r}" if r else "") + (f", {f}" if f else ""))
 
 
 def _pair(v: Any, key: str, where: str) -> tuple[float, float]:
@@ -99,7 +120,7 @@ def spec_from_mapping(doc: Mapping[str, Any], *, where: str = "scenarios") -> Sc
     """Check a scenario description and build the spec."""
     if not isinstance(doc, Mapping):
         raise ConfigError(f"{where}: expected a mapping of {', '.join(sorted(_KEYS))}")
-    bad = sorted(set(doc) - _KEYS)
+    bad = sorted(set(doc) - _KEYS - VERIFY_KEYS)
     if bad:
         raise ConfigError(f"{where}: unknown key(s) {', '.join(map(str, bad))} (allowed: {', '.join(sorted(_KEYS))})",
                           parameter=str(bad[0]))
@@ -142,6 +163,15 @@ def spec_from_mapping(doc: Mapping[str, Any], *, where: str = "scenarios") -> Sc
             if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= float(w) < 1.0:
                 raise ConfigError(f"{where}: perturb '{k}' = {w!r}: must be a number in [0, 1)", parameter=str(k))
         kw["perturb"] = {str(k): float(w) for k, w in pert.items()}
+    if "region" in doc:
+        kw["region"] = parse_region(doc["region"], where)
+        both = sorted(set(kw.get("perturb") or {}) & {e.name for e in kw["region"]})
+        if both:
+            raise ConfigError(f"{where}: '{both[0]}' is both in perturb and in region (one of them)",
+                              parameter=both[0])
+        if kw.get("method") == "grid" and any(e.kind != "range" for e in kw["region"]):
+            raise ConfigError(f"{where}: method 'grid' draws only 'range' region entries "
+                              "(rotation, annulus and ball need lhs or random)", parameter="method")
     return ScenarioSpec(**kw)
 
 
@@ -174,8 +204,10 @@ def build_scenarios(spec: ScenarioSpec, plant_cls: type, plant_values: Mapping[s
         ConfigError: if ``perturb`` names a parameter the plant does not have or is not numeric.
     """
     resolved = plant_cls.SCHEMA.resolve(plant_values)
+    drawn = {e.name for e in spec.region}
+    check_region_entries(spec.region, plant_cls, resolved)
     if spec.perturb is None:
-        pert = {n: 0.3 for n in DEFAULT_PERTURBED if n in resolved}
+        pert = {n: 0.3 for n in DEFAULT_PERTURBED if n in resolved and n not in drawn}
     else:
         pert = dict(spec.perturb)
         for name in pert:
@@ -189,6 +221,8 @@ def build_scenarios(spec: ScenarioSpec, plant_cls: type, plant_values: Mapping[s
     # columns of the sample drawn per parameter: one per element, or one for all (common_factor)
     ncols = {n: 1 if spec.common_factor else max(1, s) for n, s in sizes.items()}
     ndim = 2 + sum(ncols.values())
+    rcols = region_columns(spec.region, resolved)
+    ndim += rcols
     n_rand = spec.count - (1 if spec.include_nominal else 0)
     rng = np.random.default_rng(spec.seed)
     u = _unit_samples(spec.method, n_rand, ndim, rng)
@@ -215,7 +249,14 @@ def build_scenarios(spec: ScenarioSpec, plant_cls: type, plant_values: Mapping[s
             else:
                 plant[name] = float(resolved[name]) * float(f[0])
                 factors[name] = float(f[0])
-        out.append(Scenario(i, float(d), float(nr) * abs(J0), float(nr), 1000 * spec.seed + i, plant, factors))
+        if not spec.region:
+            out.append(Scenario(i, float(d), float(nr) * abs(J0), float(nr), 1000 * spec.seed + i, plant, factors))
+            continue
+        drawn_values = sample_region(spec.region, row[col:col + rcols], {**resolved, **plant})
+        plant.update(drawn_values)
+        j0 = float(plant_cls({**dict(plant_values), **plant}).objective())
+        out.append(Scenario(i, float(d), float(nr) * abs(j0), float(nr), 1000 * spec.seed + i, plant, factors,
+                            drawn_values, j0))
     return out
 
 
@@ -229,8 +270,9 @@ def scenario_params(sc: Scenario, plant_node: str, duration_s: float, noise_dist
     }
 
 
-def write_scenario_file(path: Path, sc: Scenario, plant_node: str, duration_s: float, noise_distribution: str) -> Path:
-    """Write :func:`scenario_params` with a comment line."""
+def write_scenario_file(path: Path, sc: Scenario, plant_node: str, duration_s: float, noise_distribution: str,
+                        *, tool: str = "escvs-tune") -> Path:
+    """Write :func:`scenario_params` with a comment line (``tool`` names the writer)."""
     doc = scenario_params(sc, plant_node, duration_s, noise_distribution)
-    path.write_text(f"# escvs-tune scenario {sc.index}: {sc.label()}\n" + yaml.safe_dump(doc, sort_keys=False))
+    path.write_text(f"# {tool} scenario {sc.index}: {sc.label()}\n" + yaml.safe_dump(doc, sort_keys=False))
     return path

@@ -1,0 +1,175 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""escvs-verify: a real verification (short runs) that is interrupted by SIGINT and resumed,
+worst cases that rerun bit for bit in escvs-sim, verdicts, intervals and refused inputs."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from scipy import stats
+
+from escvs_ros.cli import sim as sim_cli
+from escvs_ros.cli import verify
+from escvs_ros.verify.region import Criteria
+from escvs_ros.verify.runs import verdict
+from escvs_ros.verify.stats import clopper_pearson_interval, quantiles, wilson_interval
+
+REPO = Path(__file__).resolve().parent.parent
+SAT = str(REPO / "config" / "satellite.yaml")
+QUAD = str(REPO / "config" / "quad.yaml")
+
+#: A small satellite region: every rotation, short runs, a lax level so that some runs pass.
+REGION = {"count": 6, "method": "random", "seed": 4, "include_nominal": False,
+          "region": {"q0": {"rotation": "uniform"}, "omega0": {"ball": 0.05}},
+          "duration_s": 6.0, "criteria": {"below": 0.3, "within_s": 6.0, "stay_to_end": False},
+          "target_pass_rate": 0.5}
+
+
+def _region(tmp_path: Path, doc: dict = REGION, name: str = "region.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+def _lines(path: Path) -> int:
+    return len(path.read_text().splitlines()) if path.exists() else 0
+
+
+def _cli(args: list[str]) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen([sys.executable, "-m", "escvs_ros.cli.verify", *args, "--no-progress", "--no-plots"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_interrupted_verification_resumes_to_the_same_results(tmp_path):
+    region = _region(tmp_path)
+    args = [SAT, "--region", str(region)]
+    # the uninterrupted reference
+    ref = tmp_path / "ref"
+    assert verify.main([*args, "--out", str(ref), "--no-progress"]) in (0, 1)
+    # interrupted by SIGINT once the first run is stored
+    out = tmp_path / "out"
+    p = _cli([*args, "--out", str(out)])
+    deadline = time.monotonic() + 120
+    while _lines(out / "results.jsonl") < 1 and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    kept = _lines(out / "results.jsonl")
+    assert p.returncode == 130, err
+    assert "interrupted" in err and 1 <= kept < REGION["count"]
+    assert not (out / "results.json").exists()
+    # a torn last line (a write cut short) is dropped, not fatal
+    with open(out / "results.jsonl", "a") as f:
+        f.write('{"index": 5, "kind": "pa')
+    # same arguments: the stored runs are skipped, the rest run (in two worker processes)
+    p = _cli([*args, "--out", str(out), "--jobs", "2"])
+    stdout, err = p.communicate(timeout=300)
+    assert p.returncode in (0, 1), err
+    assert f"{kept} done before, {REGION['count'] - kept} to run" in stdout
+    assert _lines(out / "results.jsonl") == REGION["count"]
+    assert json.loads((out / "results.json").read_text()) == json.loads((ref / "results.json").read_text())
+    # other arguments in the same directory: refused with one line
+    p = _cli([*args, "--out", str(out), "--seed", "9"])
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and len(err.strip().splitlines()) == 1 and "other region" in err, err
+
+
+def test_worst_case_reruns_bit_for_bit_in_escvs_sim(tmp_path):
+    out = tmp_path / "v"
+    assert verify.main([SAT, "--region", str(_region(tmp_path)), "--out", str(out), "--no-progress"]) in (0, 1)
+    res = json.loads((out / "results.json").read_text())
+    runs = {r["index"]: r for r in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
+    assert len(res["worst"]) == 5 and (out / "basin.png").stat().st_size and (out / "worst_J.png").stat().st_size
+    assert "![basin](basin.png)" in (out / "report.md").read_text()
+    for w in res["worst"][:2]:
+        sim_out = tmp_path / f"sim{w['index']}"
+        assert sim_cli.main([SAT, str(out / w["file"]), "--out", str(sim_out), "--no-plots"]) == 0
+        m = json.loads((sim_out / "metrics.json").read_text())
+        r = runs[w["index"]]
+        for key in ("J0", "J_tail_mean", "J_tail_max", "J_final", "t_1pct_s", "uhat_peak"):
+            assert m[key] == r[key], key          # exact: the same run, not a similar one
+        assert m["samples"] == r["samples"]
+
+
+def test_verdicts_name_the_failure():
+    c = Criteria(below=0.01, within_s=5.0, stay_to_end=True, max_wheel_speed=600.0)
+    ok = {"error": None, "finite": True, "diverged": False, "wheel_speed_peak": 10.0, "command_peak_max": 1.0,
+          "t_settle_s": 4.0, "t_below_s": 3.0}
+    assert verdict(ok, c, 60.0) == "pass"
+    assert verdict({**ok, "t_settle_s": 6.0}, c, 60.0) == "not_settled"
+    assert verdict({**ok, "t_settle_s": None}, c, 60.0) == "not_settled"
+    assert verdict({**ok, "wheel_speed_peak": 601.0}, c, 60.0) == "wheel_limit"
+    assert verdict({**ok, "diverged": True}, c, 60.0) == "diverged"
+    assert verdict({**ok, "finite": False, "diverged": True}, c, 60.0) == "nonfinite"
+    assert verdict({**ok, "error": "singular"}, c, 60.0) == "plant_error"
+    loose = Criteria(below_abs=0.01, within_s=5.0, stay_to_end=False)
+    assert verdict({**ok, "t_settle_s": None}, loose, 60.0) == "pass"
+    assert verdict({**ok, "t_below_s": 5.5}, loose, 60.0) == "not_reached"
+
+
+def test_plant_error_is_a_named_failure_and_the_exit_code_tells_the_target(tmp_path):
+    # the quadcopter started at pitch 89.5 deg, pitching up: the Euler singularity at once
+    doc = {"count": 2, "method": "random", "include_nominal": False, "duration_s": 2.0,
+           "region": {"euler0": {"range": [[0.0, 0.1], [1.562, 1.5625], [0.0, 0.1]]},
+                      "omega0": {"range": [[0.0, 0.0], [2.0, 2.5], [0.0, 0.0]]}},
+           "criteria": {"below": 0.5}, "target_pass_rate": 0.5}
+    out = tmp_path / "q"
+    assert verify.main([QUAD, "--region", str(_region(tmp_path, doc)), "--out", str(out), "--no-progress",
+                        "--no-plots"]) == verify.EXIT_TARGET_MISSED
+    res = json.loads((out / "results.json").read_text())
+    assert res["kinds"]["plant_error"] == 2 and res["passed"] == 0 and not res["target_met"]
+    assert "singularity" in res["worst"][0]["error"]
+    # a lax criterion that the paper's satellite meets from every start: target met, exit 0
+    lax = {**REGION, "count": 2, "duration_s": 3.0, "criteria": {"below": 5.0}, "target_pass_rate": 1.0}
+    assert verify.main([SAT, "--region", str(_region(tmp_path, lax, "lax.yaml")), "--out", str(tmp_path / "s"),
+                        "--no-progress", "--no-plots"]) == verify.EXIT_OK
+
+
+@pytest.mark.parametrize("n", [1, 7, 20, 200])
+def test_intervals_match_scipy(n):
+    for k in sorted({0, 1, n // 2, n - 1, n}):
+        ref = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
+        assert wilson_interval(k, n) == pytest.approx((ref.low, ref.high), abs=1e-12)
+        ref = stats.binomtest(k, n).proportion_ci(0.95, method="exact")
+        assert clopper_pearson_interval(k, n) == pytest.approx((ref.low, ref.high), abs=1e-12)
+
+
+def test_quantiles_count_missing_values_as_never():
+    q = quantiles([1.0, 2.0, None, 3.0], (0.5, 1.0))
+    assert q["p50"] == pytest.approx(2.5) and q["max"] is None
+
+
+BAD = [
+    ({**REGION, "criteria": {"below": 0.01, "below_abs": 0.1}}, "below"),
+    ({**REGION, "criteria": {"within_s": 3.0}}, "below"),
+    ({**REGION, "criteria": {"below": 0.01, "settle": 1}}, "settle"),
+    ({**REGION, "criteria": {"below": -1}}, "below"),
+    ({**REGION, "criteria": {"below": 0.01, "within_s": 50.0}}, "within_s"),
+    ({k: v for k, v in REGION.items() if k != "criteria"}, "criteria"),
+    ({**REGION, "target_pass_rate": 1.5}, "target_pass_rate"),
+    ({**REGION, "region": {"q0": {"rotation": "gaussian"}}}, "q0"),
+    ({**REGION, "regoin": {}}, "regoin"),
+]
+
+
+@pytest.mark.parametrize("doc,key", BAD)
+def test_bad_region_files_are_refused_with_one_line(tmp_path, capsys, doc, key):
+    rc = verify.main([SAT, "--region", str(_region(tmp_path, doc)), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == verify.EXIT_CONFIG
+    assert len(err.strip().splitlines()) == 1 and key in err, err
+
+
+def test_ros_mode_is_refused_until_implemented(tmp_path, capsys):
+    rc = verify.main([SAT, "--region", str(_region(tmp_path)), "--out", str(tmp_path / "o"), "--ros"])
+    assert rc == verify.EXIT_CONFIG and "not implemented yet" in capsys.readouterr().err
