@@ -170,6 +170,28 @@ def test_bad_region_files_are_refused_with_one_line(tmp_path, capsys, doc, key):
     assert len(err.strip().splitlines()) == 1 and key in err, err
 
 
-def test_ros_mode_is_refused_until_implemented(tmp_path, capsys):
-    rc = verify.main([SAT, "--region", str(_region(tmp_path)), "--out", str(tmp_path / "o"), "--ros"])
-    assert rc == verify.EXIT_CONFIG and "not implemented yet" in capsys.readouterr().err
+def test_ros_mode_runs_each_scenario_in_real_time_over_dds(tmp_path):
+    # two quadcopter starts near the paper's, 2 s each, real time over DDS (escvs-run's nodes)
+    doc = {"count": 2, "method": "random", "seed": 1, "include_nominal": False, "duration_s": 2.0,
+           "delay_s": [0.0, 0.0], "noise_std_rel": [0.0, 0.0], "perturb": {},
+           "region": {"euler0": {"range": [-0.2, 0.2]}}, "criteria": {"below": 0.5}, "target_pass_rate": 0.5}
+    region = _region(tmp_path, doc)
+    out = tmp_path / "ros"
+    p = _cli([QUAD, "--region", str(region), "--out", str(out), "--ros"])
+    stdout, err = p.communicate(timeout=300)
+    assert p.returncode in (0, 1), err
+    assert "real-time runs over DDS" in stdout
+    assert json.loads((out / "verify.json").read_text())["mode"] == "ros"
+    runs = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
+    assert len(runs) == 2 and all(r["kind"] != "run_error" for r in runs), runs
+    for r in runs:
+        assert r["samples"] > 1000 and r["J0"] > 0          # 2 s of the 1 kHz plant's states
+        assert (out / "ros" / f"s{r['index']:04d}" / "params.yaml").is_file()
+    assert json.loads((out / "results.json").read_text())["mode"] == "ros"
+    # the offline verification of the same scenarios is another store: refused in this one
+    p = _cli([QUAD, "--region", str(region), "--out", str(out)])
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "other mode" in err, err
+    p = _cli([QUAD, "--region", str(region), "--out", str(tmp_path / "x"), "--ros", "--jobs", "2"])
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "--jobs" in err, err

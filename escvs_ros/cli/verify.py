@@ -4,7 +4,11 @@
 plant perturbations, delay and noise (offline, the simulator of escvs-sim).
 
     escvs-verify CONFIG.yaml [CONFIG2.yaml ...] --region FILE --out DIR [--count N] [--jobs J]
-                 [--seed S] [--duration S] [--no-plots] [--no-progress]
+                 [--seed S] [--duration S] [--ros] [--no-plots] [--no-progress]
+
+With ``--ros`` each scenario is a real-time run over DDS instead (:mod:`escvs_ros.cli.verify_ros`:
+escvs-run's nodes, one run at a time), so offline and real-time pass rates can be compared on
+the same scenarios (same --seed and --count; another --out directory).
 
 The region file is a scenario file (:mod:`escvs_ros.tuning.scenarios`, with ``region``) plus
 pass criteria and a target pass rate (:mod:`escvs_ros.verify.region`); shipped ones are in
@@ -49,7 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, metavar="S", help="sampling seed (default: the region file's seed)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="run length [s] (default: the region file's duration_s, else the config's)")
-    p.add_argument("--ros", action="store_true", help="run each scenario in real time over DDS (not implemented)")
+    p.add_argument("--ros", action="store_true",
+                   help="run each scenario in real time over DDS (escvs-run's nodes; one at a time; slower: "
+                   "use a smaller --count)")
     p.add_argument("--no-plots", action="store_true", help="do not write the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -61,15 +67,15 @@ def _plan(args: argparse.Namespace) -> Plan:
     from escvs_ros.verify.region import load_region
     from escvs_ros.verify.runs import Plan
 
-    if args.ros:
-        raise ConfigError("--ros: real-time verification over DDS is not implemented yet; "
-                          "run without --ros (offline)", parameter="ros")
     if args.jobs < 1:
         raise ConfigError(f"--jobs = {args.jobs}: must be >= 1", parameter="jobs")
+    if args.ros and args.jobs != 1:
+        raise ConfigError(f"--jobs = {args.jobs} with --ros: real-time runs go one at a time (they must not "
+                          "compete for the cores)", parameter="jobs")
     configs = [str(find_config(c)) for c in args.configs]
     region = load_region(find_config(args.region)).with_overrides(count=args.count, seed=args.seed,
                                                                   duration_s=args.duration)
-    return Plan.build(configs, region)
+    return Plan.build(configs, region, mode="ros" if args.ros else "offline")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -94,7 +100,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_CONFIG
     todo = [sc.index for sc in plan.scenarios if sc.index not in done]
     n = len(plan.scenarios)
-    print(f"{PROG}: {plan.base.system}, {n} runs of {plan.duration_s:g} s over {args.region} "
+    print(f"{PROG}: {plan.base.system}, {n} {'real-time runs over DDS' if args.ros else 'runs'} of "
+          f"{plan.duration_s:g} s over {args.region} "
           f"({len(done)} done before, {len(todo)} to run, {args.jobs} job(s))", flush=True)
 
     from tqdm import tqdm
@@ -110,9 +117,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         bar.update(1)
         bar.set_postfix_str(f"pass {passed[0]}/{len(done)}")
 
+    runner = None
+    if args.ros:
+        from escvs_ros.cli.verify_ros import ros_runner
+
+        runner = ros_runner(out)
     t0 = time.perf_counter()
     try:
-        run_all(plan, todo, args.jobs, on_result)
+        run_all(plan, todo, args.jobs, on_result, runner=runner)
     except KeyboardInterrupt:
         bar.close()
         print(f"{PROG}: interrupted: {len(done)} of {n} runs kept in {store.path}; run the same command to "

@@ -24,13 +24,14 @@ from escvs_ros.verify.stats import clopper_pearson_interval, quantiles, wilson_i
 QS = (0.5, 0.9, 0.95, 0.99, 1.0)
 N_WORST = 5
 _SEVERITY = {"pass": 0, "not_reached": 3, "not_settled": 3, "wheel_limit": 4, "command_limit": 4, "diverged": 5,
-             "nonfinite": 6, "plant_error": 7}
+             "nonfinite": 6, "plant_error": 7, "run_error": 8}
 #: (coordinate, bin edges) of the pass-rate table per system.
 _BINS = {"satellite": ("angle_deg", (0.0, 45.0, 90.0, 135.0, 180.0)),
          "unicycle": ("distance", (0.0, 2.5, 5.0, 7.5, 10.0)),
          "quadcopter": ("max_angle_deg", (0.0, 37.5, 75.0, 112.5, 150.0))}
 _COLORS = {"pass": "tab:green", "not_reached": "tab:orange", "not_settled": "tab:orange", "wheel_limit": "tab:purple",
-           "command_limit": "tab:purple", "diverged": "tab:red", "nonfinite": "black", "plant_error": "tab:brown"}
+           "command_limit": "tab:purple", "diverged": "tab:red", "nonfinite": "black", "plant_error": "tab:brown",
+           "run_error": "tab:gray"}
 
 
 def _badness(r: Mapping[str, Any]) -> float:
@@ -98,6 +99,9 @@ def summarize(plan: Plan, done: Mapping[int, Mapping[str, Any]]) -> dict[str, An
                       for name in ("t_settle_s", "t_below_s", "tail_over_J0", "J_tail_mean", "J_tail_max",
                                    "uhat_peak", "command_peak_max", "wheel_speed_peak")
                       if any(name in r for r in runs)},
+        "quantiles_passed": {name: quantiles([r.get(name) for r in runs if r["passed"]], QS)
+                             for name in ("t_settle_s", "t_below_s", "tail_over_J0")},
+        "mode": plan.mode,
         "pass_by_bin": pass_by_bin(plan.base.system, runs),
         "worst": [{"index": r["index"], "kind": r["kind"], "label": r["label"], "file": f"worst/{_worst_name(r)}",
                    "J0": r["J0"], "t_settle_s": r["t_settle_s"], "tail_over_J0": r["tail_over_J0"],
@@ -156,7 +160,8 @@ def report_md(s: Mapping[str, Any], command: str) -> str:
     """report.md."""
     lines = [f"# escvs-verify: {s['system']}, {', '.join(Path(c).name for c in s['configs'])}", "",
              f"Command: `{command}`", "",
-             f"Region: `{s['region_file']}`; {s['count']} runs of {s['duration_s']:g} s; "
+             f"Region: `{s['region_file']}`; {s['count']} runs of {s['duration_s']:g} s "
+             f"({'real time over DDS' if s['mode'] == 'ros' else 'offline simulator'}); "
              f"pass: {s['criteria_text']}.", "",
              f"**{headline(s)}**", ""]
     if not s["complete"]:
@@ -167,6 +172,8 @@ def report_md(s: Mapping[str, Any], command: str) -> str:
               "|---|" + "---|" * len(QS)]
     for name, qv in s["quantiles"].items():
         lines.append(f"| {name} | " + " | ".join(_fmt(v, none="none") for v in qv.values()) + " |")
+    for name, qv in s["quantiles_passed"].items():
+        lines.append(f"| {name} (passed runs) | " + " | ".join(_fmt(v, none="none") for v in qv.values()) + " |")
     if s["pass_by_bin"]:
         lines += ["", "## Pass rate by initial state", "", "| " + s["pass_by_bin"][0]["coordinate"]
                   + " | runs | passed | rate | 95 % Wilson |", "|---|---|---|---|---|"]

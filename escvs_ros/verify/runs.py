@@ -8,6 +8,7 @@ Every run is :func:`escvs_ros.offline.sim.simulate` of
 scenario.yaml`` builds from the scenario's params file), so a run's metrics are those
 ``escvs-sim`` reports for the same files. Verdicts (``kind``), the first that applies:
 
+* ``run_error`` (``--ros`` only): a node failed or the run timed out (``error`` says which);
 * ``plant_error``: the plant stopped (e.g. the quadcopter's Euler singularity);
 * ``nonfinite``: J, the state, uhat or the command went NaN or infinite;
 * ``diverged``: J_final > 10 J0 (:func:`escvs_ros.analysis.results.flag_divergence`);
@@ -36,7 +37,7 @@ import numpy as np
 
 from escvs_ros.analysis.results import flag_divergence, to_jsonable
 from escvs_ros.errors import ConfigError
-from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.offline.sim import Experiment, SimResult, simulate
 from escvs_ros.tuning.objective import experiment_for, settle_time
 from escvs_ros.tuning.scenarios import Scenario, build_scenarios
 from escvs_ros.verify.region import Criteria, Region
@@ -44,7 +45,9 @@ from escvs_ros.verify.region import Criteria, Region
 #: Points of the J/J0 envelope kept per run (for the worst-runs figure).
 ENVELOPE_POINTS = 400
 KINDS = ("pass", "not_reached", "not_settled", "wheel_limit", "command_limit", "diverged", "nonfinite",
-         "plant_error")
+         "plant_error", "run_error")
+#: How the runs are made: offline (escvs-sim's simulator) or ros (real time over DDS, escvs-run's nodes).
+MODES = ("offline", "ros")
 STORE_VERSION = 1
 
 
@@ -57,9 +60,10 @@ class Plan:
     base: Experiment
     scenarios: list[Scenario]
     duration_s: float
+    mode: str = "offline"
 
     @classmethod
-    def build(cls, configs: Sequence[str], region: Region) -> Plan:
+    def build(cls, configs: Sequence[str], region: Region, mode: str = "offline") -> Plan:
         """Read the configs and draw the scenarios."""
         base = Experiment.from_files(list(configs))
         duration = region.duration_s if region.duration_s is not None else base.duration_s
@@ -69,7 +73,7 @@ class Plan:
                               parameter="within_s")
         J0 = float(base.plant().objective())
         scs = build_scenarios(region.spec, base.plant_cls, base.plant_values, J0)
-        return cls(tuple(str(c) for c in configs), region, base, scs, float(duration))
+        return cls(tuple(str(c) for c in configs), region, base, scs, float(duration), mode)
 
     @property
     def noise_distribution(self) -> str:
@@ -86,7 +90,7 @@ class Plan:
         return json.loads(json.dumps(to_jsonable({
             "version": STORE_VERSION, "configs": [Path(c).name for c in self.configs],
             "config_sha256": config_digest(self.configs), "region": self.region.describe(),
-            "duration_s": self.duration_s})))
+            "duration_s": self.duration_s, "mode": self.mode})))
 
 
 # ----------------------------------------------------------------------------- coordinates
@@ -140,6 +144,8 @@ def _envelope(t: np.ndarray, y: np.ndarray, n: int = ENVELOPE_POINTS) -> tuple[l
 
 def verdict(m: Mapping[str, Any], c: Criteria, duration_s: float) -> str:
     """The kind of a run from its metrics (see the module docstring)."""
+    if m.get("run_error"):
+        return "run_error"
     if m["error"]:
         return "plant_error"
     if not m["finite"]:
@@ -163,7 +169,13 @@ def run_one(plan: Plan, sc: Scenario) -> dict[str, Any]:
     exp = plan.experiment(sc)
     t0 = time.perf_counter()
     r = simulate(exp)
-    wall = time.perf_counter() - t0
+    return record(plan, sc, exp, r, time.perf_counter() - t0)
+
+
+def record(plan: Plan, sc: Scenario, exp: Experiment, r: SimResult, wall: float,
+           run_error: str | None = None) -> dict[str, Any]:
+    """The stored record of one run of ``sc`` (``r``: its result, offline or over DDS;
+    ``run_error``: why the run itself failed, e.g. a node that died)."""
     m = r.metrics()
     J = r.J
     finite = bool(J.size and np.all(np.isfinite(J)) and np.all(np.isfinite(r.x)) and np.all(np.isfinite(r.uhat))
@@ -179,7 +191,8 @@ def run_one(plan: Plan, sc: Scenario) -> dict[str, Any]:
         "t_1pct_s": m["t_1pct_s"], "J_tail_mean": m["J_tail_mean"], "J_tail_max": m["J_tail_max"],
         "J_final": m["J_final"], "uhat_peak": m["uhat_peak"],
         "command_peak_max": max(m["command_peak"].values()) if m["command_peak"] else 0.0,
-        "error": r.error, "finite": finite, "diverged": flag_divergence(dict(m), J=J),
+        "error": r.error or run_error, "run_error": run_error, "finite": finite,
+        "diverged": flag_divergence(dict(m), J=J),
         "samples": int(r.t.size), "wall_s": wall,
     }
     # a stopped run has no tail (its record ends early): None, counted as never in the quantiles
@@ -274,13 +287,15 @@ def _work(index: int) -> dict[str, Any]:
     return run_one(_PLAN, _PLAN.scenarios[index])
 
 
-def run_all(plan: Plan, todo: Sequence[int], jobs: int, on_result: Callable[[dict[str, Any]], None]) -> None:
+def run_all(plan: Plan, todo: Sequence[int], jobs: int, on_result: Callable[[dict[str, Any]], None],
+            runner: Callable[[Plan, Scenario], dict[str, Any]] | None = None) -> None:
     """Run the scenarios ``todo`` (indices), ``jobs`` at a time (1: in this process; else spawned
     worker processes, each rebuilding the plan from the files), calling ``on_result`` as each
-    finishes (in completion order)."""
-    if jobs <= 1:
+    finishes (in completion order). ``runner`` (in this process, one at a time) replaces
+    :func:`run_one` (the ``--ros`` runs)."""
+    if jobs <= 1 or runner is not None:
         for i in todo:
-            on_result(run_one(plan, plan.scenarios[i]))
+            on_result((runner or run_one)(plan, plan.scenarios[i]))
         return
     import multiprocessing as mp
 
