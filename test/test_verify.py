@@ -17,10 +17,11 @@ import pytest
 import yaml
 from scipy import stats
 
+from escvs_ros.analysis.results import read_timeseries_csv
 from escvs_ros.cli import sim as sim_cli
 from escvs_ros.cli import verify
 from escvs_ros.verify.region import Criteria
-from escvs_ros.verify.runs import verdict
+from escvs_ros.verify.runs import envelope, verdict
 from escvs_ros.verify.stats import clopper_pearson_interval, quantiles, wilson_interval
 
 REPO = Path(__file__).resolve().parent.parent
@@ -99,6 +100,11 @@ def test_worst_case_reruns_bit_for_bit_in_escvs_sim(tmp_path):
         for key in ("J0", "J_tail_mean", "J_tail_max", "J_final", "t_1pct_s", "uhat_peak"):
             assert m[key] == r[key], key          # exact: the same run, not a similar one
         assert m["samples"] == r["samples"]
+        # the J series too (at the CSV's 10 digits): the stored envelope of escvs-sim's J/J0
+        cols = read_timeseries_csv(sim_out / "timeseries.csv")
+        t_env, y_env = envelope(cols["t"], cols["J"] / r["J0"])
+        assert t_env == pytest.approx(r["envelope"]["t"], abs=1e-9)
+        assert y_env == pytest.approx(r["envelope"]["J_over_J0"], rel=1e-8)
 
 
 def test_verdicts_name_the_failure():

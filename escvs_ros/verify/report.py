@@ -67,7 +67,7 @@ def pass_by_bin(system: str, runs: Sequence[Mapping[str, Any]]) -> list[dict[str
     for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
         last = i == len(edges) - 2
         sel = [r for r in runs if (v := _bin_coord(system, r.get("coords") or {})) is not None
-               and lo <= v and (v < hi or (last and True))]
+               and lo <= v and (v < hi or last)]
         k = sum(1 for r in sel if r["passed"])
         out.append({"coordinate": name, "from": lo, "to": hi if not last else None, "runs": len(sel), "passed": k,
                     "pass_rate": k / len(sel) if sel else None,

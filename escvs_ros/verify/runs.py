@@ -132,7 +132,7 @@ def coordinates(system: str, plant: Mapping[str, Any]) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------------------- one run
-def _envelope(t: np.ndarray, y: np.ndarray, n: int = ENVELOPE_POINTS) -> tuple[list[float], list[float]]:
+def envelope(t: np.ndarray, y: np.ndarray, n: int = ENVELOPE_POINTS) -> tuple[list[float], list[float]]:
     """Maximum of ``y`` over ``n`` equal pieces of the record (the J envelope, ripple included)."""
     if y.size == 0:
         return [], []
@@ -204,9 +204,8 @@ def record(plan: Plan, sc: Scenario, exp: Experiment, r: SimResult, wall: float,
         out["wheel_speed_peak"] = float(np.max(np.abs(r.x[:, idx]))) if finite else None
     out["kind"] = verdict(out, plan.region.criteria, plan.duration_s)
     out["passed"] = out["kind"] == "pass"
-    values = {**dict(exp.plant_cls.SCHEMA.resolve(exp.plant_values))}
-    out["coords"] = coordinates(exp.system, values)
-    te, ye = _envelope(r.t, J / j0 if j0 else J)
+    out["coords"] = coordinates(exp.system, exp.plant_cls.SCHEMA.resolve(exp.plant_values))
+    te, ye = envelope(r.t, J / j0 if j0 else J)
     out["envelope"] = {"t": te, "J_over_J0": ye}
     return to_jsonable(out)
 
