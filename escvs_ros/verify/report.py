@@ -234,7 +234,7 @@ def plot_basin(s: Mapping[str, Any], path: Path) -> Path | None:
 
             h = np.radians([r["coords"]["heading_deg"] for r in runs])
             ax.quiver([r["coords"]["dx"] for r in runs], [r["coords"]["dy"] for r in runs], np.cos(h), np.sin(h),
-                      color=[_COLORS[r["kind"]] for r in runs], width=0.003, scale=40, alpha=0.6)
+                      color=[_COLORS[r["kind"]] for r in runs], width=0.004, scale=25, alpha=0.5)
             ax.plot([0.0], [0.0], "k*", ms=10)
             ax.set_aspect("equal")
         ax.set_xlabel(xk)
