@@ -243,3 +243,60 @@ def test_loop_latency_matches_each_output_to_the_plant_sample_whose_j_it_used():
     assert loop_latency(plant_ns, plant_j, late_ns, late_j)["unmatched"] == 5     # 1 in the settling window
     lat3 = loop_latency(plant_ns, plant_j, late_ns, late_j, flags)
     assert (lat3["matched"], lat3["unmatched"], lat3["no_j"], lat3["outputs"]) == (4, 0, 6, 4)
+
+
+def test_analyze_averaged_overlay_failure_is_an_error_with_its_cause(tmp_path, quad_run, monkeypatch, capsys):
+    """escvs-analyze's averaged overlay raising: an error line with the cause and exit 4, the
+    metrics and summary still written (it was swallowed into a note before)."""
+    import escvs_ros.offline.averaging as averaging
+    from escvs_ros.cli.analyze import EXIT_OUTPUT, main
+
+    def broken(exp, t_eval):
+        raise RuntimeError("planted failure of the averaged system")
+
+    monkeypatch.setattr(averaging, "simulate_averaged", broken)
+    exp, res = quad_run
+    bag = write_bag(tmp_path / "bags" / "avg", run_streams(res), run_info=run_info_of(exp, [QUAD]))
+    out = tmp_path / "out"
+    assert main([str(bag), "--out", str(out), "--quiet"]) == EXIT_OUTPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"escvs-analyze: error: {bag}: averaged prediction failed: RuntimeError: "
+                   "planted failure of the averaged system"], err
+    m = json.loads((out / "avg" / "metrics.json").read_text())
+    assert m["output_errors"] == ["averaged prediction failed: RuntimeError: planted failure of the averaged system"]
+    assert (out / "avg" / "quadcopter_J.png").exists() and (out / "summary.md").exists()
+    # without a config the overlay does not apply: a note, not an error
+    bag2 = write_bag(tmp_path / "bags2" / "noinfo", run_streams(res))
+    avg, note = ba.averaged_prediction(ba.analyze_bag(bag2))
+    assert avg is None and "config of the run unknown" in note
+
+
+def test_failed_run_bag_is_failed_and_diverged_in_every_output(tmp_path):
+    """A run its plant stopped (singularity): metrics.json and summary.md say failed and diverged,
+    with the metrics of the part before the failure (as escvs-sim's) and relative figures."""
+    from escvs_ros.cli.analyze import main
+    from escvs_ros.core.metrics import TAIL_FRACTION
+
+    cfg = tmp_path / "spin.yaml"
+    cfg.write_text(QUAD.read_text().replace("omega0: [0.0, 0.0, 0.0]", "omega0: [0.0, 20.0, 0.0]"))
+    exp = Experiment.from_files([cfg], duration_s=5.0)
+    res = simulate(exp)
+    assert not res.completed
+    bag = write_bag(tmp_path / "bags" / "spin", run_streams(res), run_info=run_info_of(exp, [cfg]))
+    (bag / "escvs_run_end.json").write_text(json.dumps({"completed": False, "plant_error": res.error}))
+    out = tmp_path / "out"
+    assert main([str(bag), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    m = json.loads((out / "spin" / "metrics.json").read_text())
+    sim = res.metrics()
+    assert m["completed"] is False and m["diverged"] is True
+    assert m["failed_at_s"] == sim["failed_at_s"] == float(res.t[-1])
+    assert m["metrics_span_s"] == sim["metrics_span_s"] == [0.0, float(res.t[-1])]
+    tail = res.J[res.t >= (1 - TAIL_FRACTION) * float(res.t[-1]) - 1e-12]
+    assert m["J_tail_mean"] == sim["J_tail_mean"] == pytest.approx(float(np.mean(tail)), rel=1e-12)
+    table = (out / "summary.md").read_text()
+    head = [c.strip() for c in table.splitlines()[2].split("|")[1:-1]]
+    row = dict(zip(head, [c.strip() for c in table.splitlines()[4].split("|")[1:-1]]))
+    assert row["diverged"] == "yes" and row["completed"] == "no"
+    assert row["metrics_span"] == f"0-{res.t[-1]:.4g} s (failed at {res.t[-1]:.4g} s)"
+    assert row["J_tail_mean/J0"] == f"{m['J_tail_mean'] / m['J0']:.4g}"
+    assert row["J_final/J0"] == f"{m['J_final'] / m['J0']:.4g}"

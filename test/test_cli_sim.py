@@ -21,7 +21,7 @@ from escvs_ros.analysis.results import (
     write_metrics_json,
     write_timeseries_csv,
 )
-from escvs_ros.cli.sim import EXIT_CONFIG, EXIT_OK, EXIT_PLANT, main
+from escvs_ros.cli.sim import EXIT_CONFIG, EXIT_OK, EXIT_OUTPUT, EXIT_PLANT, main
 from escvs_ros.offline.sim import Experiment, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,7 +32,8 @@ DURATION = 5.0
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 METRIC_KEYS = {'system', 'duration_s', 'J0', 't_10pct_s', 't_1pct_s', 'J_tail_mean', 'J_tail_max',
-               'J_final', 'uhat_peak', 'command_peak', 'final_state', 'completed', 'error', 'diverged'}
+               'J_final', 'uhat_peak', 'command_peak', 'final_state', 'completed', 'error', 'diverged',
+               'metrics_span_s', 'failed_at_s'}
 
 
 def _run(capsys, *argv):
@@ -65,8 +66,8 @@ def test_outputs_exist_and_metrics_keys(cli_runs, system):
     m = json.loads((out / 'metrics.json').read_text())
     assert METRIC_KEYS <= set(m), METRIC_KEYS - set(m)
     assert m['system'] == system
-    assert m['duration_s'] == DURATION
-    assert m['completed'] is True and m['error'] is None
+    assert m['duration_s'] == DURATION and m['metrics_span_s'] == [0.0, DURATION]
+    assert m['completed'] is True and m['error'] is None and m['failed_at_s'] is None
     assert isinstance(m['diverged'], bool)
     exp = Experiment.from_files(CONFIGS[system])
     published = [a for a in exp.controller.axes if a != 'none']
@@ -126,10 +127,46 @@ def test_csv_matches_direct_simulation(cli_runs):
 def test_summary_printed(tmp_path, capsys):
     code, out, err = _run(capsys, CONFIGS['quadcopter'], '--duration', 2, '--no-plots', '--out', tmp_path)
     assert code == EXIT_OK
-    for word in ('J0', 't_10pct', 't_1pct', 'J_tail_mean/J0', 'J_final', 'completed: yes'):
+    for word in ('J0', 't_10pct', 't_1pct', 'J_tail_mean/J0', 'J_final', 'completed: yes', 'diverged: no',
+                 'over 0-2 s'):
         assert word in out, word
+    assert 'failed' not in out.lower()
+    # J_final absolute and relative to J0, as in metrics.json
+    m = json.loads((tmp_path / 'metrics.json').read_text())
+    assert f"J_final = {m['J_final']:.4e} (J_final/J0 = {m['J_final'] / m['J0']:.3e})" in out
+    assert f"J_tail_mean/J0 = {m['J_tail_mean'] / m['J0']:.3e} over 0-2 s" in out
     assert err == ''
     assert not list(tmp_path.glob('*.png'))
+
+
+def test_help_documents_the_exit_codes(capsys):
+    assert main(['--help']) == 0
+    out = capsys.readouterr().out
+    for code in ('0 done', '2 configuration', '3 the plant stopped', '4 run done but a requested output'):
+        assert code in ' '.join(out.split()), code
+
+
+def test_non_finite_stop_is_reported_as_failed_and_diverged(tmp_path, capsys):
+    """The issue's case: the tuned satellite with a 10 ms delay goes non-finite at 43.566 s. Its
+    summary said J_tail_mean/J0 = 0 and 'diverged: no' (the tail of [160, 200] s had no sample,
+    so the last one, J = 0 of the blown-up state, stood for it)."""
+    out = tmp_path / 'sat'
+    code, stdout, err = _run(capsys, ROOT / 'config' / 'satellite_tuned.yaml', '--delay', 0.01, '--duration', 60,
+                             '--no-plots', '--out', out)
+    assert code == EXIT_PLANT
+    m = json.loads((out / 'metrics.json').read_text())
+    assert m['completed'] is False and m['diverged'] is True
+    assert m['failed_at_s'] == pytest.approx(43.566, abs=1e-9)
+    assert m['metrics_span_s'] == [0.0, m['failed_at_s']] and m['duration_s'] == 60.0
+    # the tail is the last fifth of the part before the failure, computed here from the record
+    cols = read_timeseries_csv(out / 'timeseries.csv')
+    tail = cols['J'][cols['t'] >= 0.8 * m['failed_at_s'] - 1e-12]
+    assert m['J_tail_mean'] == pytest.approx(float(np.mean(tail)), rel=1e-9)
+    assert m['J_tail_mean'] / m['J0'] > 0.1                        # not a zero that reads as success
+    assert 'diverged: YES' in stdout and 'completed: NO (FAILED at 43.566 s)' in stdout
+    assert 'over 0-43.57 s (failed at 43.57 s)' in stdout
+    assert 'last sample before the failure' in stdout
+    assert 'plant error' in err and 'non-finite' in err
 
 
 def test_bad_parameter_exits_2_naming_it(tmp_path, capsys):
@@ -177,8 +214,9 @@ def test_plant_error_exits_3(tmp_path, capsys):
     code, stdout, err = _run(capsys, cfg, '--duration', 5, '--out', out)
     assert code == EXIT_PLANT
     m = json.loads((out / 'metrics.json').read_text())
-    assert m['completed'] is False
+    assert m['completed'] is False and m['diverged'] is True
     assert 'singular' in m['error']
+    assert 0 < m['failed_at_s'] < 5 and m['metrics_span_s'] == [0.0, m['failed_at_s']]
     assert 'plant error' in err and 'Traceback' not in err
     assert 'completed: NO' in stdout
     cols = read_timeseries_csv(out / 'timeseries.csv')
@@ -219,13 +257,46 @@ def test_overrides_reach_the_experiment(tmp_path, capsys):
 
 def test_averaged_flag(tmp_path, capsys):
     out = tmp_path / 'avg'
-    code, stdout, _ = _run(capsys, CONFIGS['quadcopter'], '--duration', 2, '--averaged', '--out', out)
-    assert code == EXIT_OK
-    assert 'averaged (VOC) prediction' in stdout or '--averaged skipped' in stdout
-    if 'averaged (VOC) prediction' in stdout:
-        avg = read_timeseries_csv(out / 'averaged.csv')
-        assert 't' in avg and 'J' in avg
+    code, stdout, err = _run(capsys, CONFIGS['quadcopter'], '--duration', 2, '--averaged', '--out', out)
+    assert code == EXIT_OK, err
+    assert 'averaged (VOC) prediction' in stdout and err == ''
+    avg = read_timeseries_csv(out / 'averaged.csv')
+    assert 't' in avg and 'J' in avg and avg['t'].size > 100
     assert _png_ok(out / 'quadcopter_panels.png')
+
+
+def test_averaged_failure_is_an_error_with_its_cause(tmp_path, capsys, monkeypatch):
+    """A simulate_averaged that raises: an error line naming the cause and exit 4 (the run itself
+    is written), not 'skipped' with exit 0."""
+    import escvs_ros.offline.averaging as averaging
+
+    def broken(exp, t_eval):
+        raise RuntimeError('planted failure of the averaged system')
+
+    monkeypatch.setattr(averaging, 'simulate_averaged', broken)
+    out = tmp_path / 'avg'
+    code, stdout, err = _run(capsys, CONFIGS['quadcopter'], '--duration', 1, '--averaged', '--no-plots',
+                             '--out', out)
+    assert code == EXIT_OUTPUT
+    lines = err.strip().splitlines()
+    assert lines == ['escvs-sim: error: --averaged: simulate_averaged failed: RuntimeError: '
+                     'planted failure of the averaged system'], err
+    assert 'skipped' not in stdout and not (out / 'averaged.csv').exists()
+    assert json.loads((out / 'metrics.json').read_text())['completed'] is True
+
+
+def test_plot_failure_is_an_error_with_its_cause(tmp_path, capsys, monkeypatch):
+    import escvs_ros.analysis.plotting as plotting
+
+    def broken(*a, **k):
+        raise OSError('planted: disk full')
+
+    monkeypatch.setattr(plotting, 'plot_run', broken)
+    out = tmp_path / 'p'
+    code, _, err = _run(capsys, CONFIGS['quadcopter'], '--duration', 1, '--out', out)
+    assert code == EXIT_OUTPUT
+    assert err.strip() == 'escvs-sim: error: plots not written: OSError: planted: disk full', err
+    assert (out / 'metrics.json').exists() and not list(out.glob('*.png'))
 
 
 # ----------------------------------------------------------------------------- io
@@ -251,6 +322,8 @@ def test_metrics_json_nonfinite_and_divergence(tmp_path):
     ({'J0': 1.0, 'J_final': 0.5}, np.array([1.0, np.nan, 0.5]), True),
     ({'J0': 1.0, 'J_final': 0.5}, np.array([1.0, 0.7, 0.5]), False),
     ({'J0': None, 'J_final': None}, np.zeros(0), False),
+    ({'J0': 1.0, 'J_final': 0.0, 'failed_at_s': 43.6}, np.array([1.0, 0.5, 0.0]), True),  # plant stopped it
+    ({'J0': 1.0, 'J_final': 0.0, 'failed_at_s': None}, np.array([1.0, 0.5, 0.0]), False),
 ])
 def test_flag_divergence(metrics, J, expected):
     assert flag_divergence(metrics, J=J) is expected

@@ -48,6 +48,28 @@ def test_batch_equals_single_runs():
         np.testing.assert_array_equal(batch.J[i], single.J)
 
 
+def test_batch_metrics_equal_single_run_metrics():
+    """BatchResult.metrics has escvs-sim's J metrics for each seed, and flags a run its plant
+    stopped (the quadcopter spun through the Euler singularity) as not completed and diverged,
+    measured over the part before the failure as the single run is."""
+    exp = Experiment.from_files("config/unicycle.yaml", duration_s=3.0, noise_std=0.05)
+    batch = simulate_batch(exp, [1, 2])
+    for s, bm in zip((1, 2), batch.metrics()):
+        sm = simulate(exp.with_overrides(seed=s)).metrics()
+        for k in ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "duration_s",
+                  "metrics_span_s", "failed_at_s", "diverged", "completed"):
+            assert bm[k] == sm[k], (s, k)
+    spin = Experiment.from_files("config/quad.yaml", duration_s=3.0, plant={"omega0": [0.0, 20.0, 0.0]},
+                                 noise_std=1e-6)
+    single = simulate(spin.with_overrides(seed=5))
+    assert not single.completed
+    (bm,) = simulate_batch(spin, [5]).metrics()
+    sm = single.metrics()
+    assert bm["completed"] is False and bm["status"] != 0 and bm["diverged"] is True
+    for k in ("J0", "J_tail_mean", "J_tail_max", "J_final", "metrics_span_s", "failed_at_s"):
+        assert bm[k] == sm[k], k
+
+
 def test_delay_and_noise_enter_the_measurement_only():
     exp = Experiment.from_files("config/quad.yaml", duration_s=2.0, delay_s=0.05)
     r = simulate(exp)

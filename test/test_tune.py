@@ -29,10 +29,16 @@ from escvs_ros.tuning.report import SIM_KEYS
 REPO = Path(__file__).resolve().parent.parent
 QUAD = str(REPO / "config" / "quad.yaml")
 
-#: A narrow space around the paper's quadcopter values: short runs converge, so trials complete.
-SPACE = {"params": {"k": {"low": 3.0, "high": 5.0, "log": True}, "omega": {"low": 20.0, "high": 30.0},
-                    "A": {"low": 0.8, "high": 1.2}, "e": {"low": -1.0, "high": 6.0, "zero_below": 0.001}}}
+#: A tiny box (+-0.05 %) around the paper's quadcopter values (k 3.95, omega 25, e 4): the
+#: machinery (sampling, resuming, sharing, reports) is exercised, while every set behaves like
+#: the config's own, so the outcome is known: 3 s runs (SHORT) end at J_tail_mean/J0 = 0.14
+#: (nominal) and 0.33 (scenario 1), 4 s runs at 0.103-0.109 (nominal; the others worse), above the 0.1 of
+#: "converged" (exit 5), and 8 s nominal runs at 0.041, below it (exit 0). (J_tail_mean/J0 of the
+#: quadcopter is steep in the gains: a +-2.5 % box already spans 0.07-0.23 in 3 s nominal runs.)
+SPACE = {"params": {"k": {"low": 3.948, "high": 3.952, "log": True}, "omega": {"low": 24.99, "high": 25.01},
+                    "A": {"low": 0.9995, "high": 1.0005}, "e": {"low": 3.998, "high": 4.002}}}
 SHORT = ["--duration", "3", "--n-scenarios", "2", "--no-progress"]
+NOT_CONVERGED, INFEASIBLE = tune.EXIT_NOT_CONVERGED, tune.EXIT_INFEASIBLE
 
 
 def _space(tmp_path: Path, doc=SPACE) -> Path:
@@ -60,10 +66,10 @@ def _one_error_line(err: str) -> str:
 def test_study_resumes_and_trial_count_adds_up(tmp_path):
     out = tmp_path / "study"
     args = [QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)), *SHORT]
-    assert tune.main(args) in (0, 1)
+    assert tune.main(args) == NOT_CONVERGED
     first = _trials(out / "study.db")
     assert [n for n, _ in first] == [0, 1, 2]
-    assert tune.main(args) in (0, 1)
+    assert tune.main(args) == NOT_CONVERGED
     second = _trials(out / "study.db")
     assert [n for n, _ in second] == list(range(6))
     assert second[:3] == first                               # the earlier trials are kept as they were
@@ -84,7 +90,7 @@ def test_study_resumes_and_trial_count_adds_up(tmp_path):
 def test_changed_settings_refuse_to_continue_a_study(tmp_path, capsys):
     out = tmp_path / "study"
     base = [QUAD, "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), *SHORT]
-    assert tune.main(base) in (0, 1)
+    assert tune.main(base) == NOT_CONVERGED
     capsys.readouterr()
     assert tune.main([*base, "--quantile", "0.9"]) == 2
     line = _one_error_line(capsys.readouterr().err)
@@ -100,9 +106,9 @@ def test_edited_config_of_the_same_name_refuses_to_continue_a_study(tmp_path, ca
     cfg.write_text(text)
     out = tmp_path / "study"
     base = [str(cfg), "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), *SHORT]
-    assert tune.main(base) in (0, 1)
+    assert tune.main(base) == NOT_CONVERGED
     cfg.write_text("# a new comment\n" + text)
-    assert tune.main(base) in (0, 1)                   # same values: continued
+    assert tune.main(base) == NOT_CONVERGED            # same values: continued
     assert len(_trials(out / "study.db")) == 2
     doc = yaml.safe_load(text)
     doc["quadcopter_sim"]["ros__parameters"]["k_r"] = [0.2, 0.2, 0.2]
@@ -123,7 +129,8 @@ def test_two_processes_share_one_sqlite_study(tmp_path):
     cmd = [sys.executable, "-m", "escvs_ros.cli.tune", QUAD, "--out", str(out), "--trials", "4",
            "--space", str(space), "--storage", f"sqlite:///{db}", *SHORT]
     # create the study first (as a first machine would), then two workers at once
-    assert subprocess.run([*cmd[:-len(SHORT)], "--trials", "0", *SHORT], capture_output=True).returncode in (0, 1)
+    # (no trial finished yet: "none feasible")
+    assert subprocess.run([*cmd[:-len(SHORT)], "--trials", "0", *SHORT], capture_output=True).returncode == INFEASIBLE
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
     try:
         outs = [p.communicate(timeout=600) for p in procs]
@@ -132,7 +139,7 @@ def test_two_processes_share_one_sqlite_study(tmp_path):
             if p.poll() is None:
                 p.kill()
     for p, (_, err) in zip(procs, outs):
-        assert p.returncode in (0, 1), err.decode()
+        assert p.returncode == NOT_CONVERGED, err.decode()
     trials = _trials(db)
     assert [n for n, _ in trials] == list(range(8)), trials    # 4 + 4, no number lost or doubled
     assert all(s in ("COMPLETE", "PRUNED") for _, s in trials)
@@ -141,7 +148,7 @@ def test_two_processes_share_one_sqlite_study(tmp_path):
 def test_jobs_2_runs_worker_processes_on_one_study(tmp_path):
     out = tmp_path / "jobs"
     rc = tune.main([QUAD, "--out", str(out), "--trials", "5", "--jobs", "2", "--space", str(_space(tmp_path)), *SHORT])
-    assert rc in (0, 1)
+    assert rc == NOT_CONVERGED
     trials = _trials(out / "study.db")
     assert [n for n, _ in trials] == list(range(5))
     assert all(s in ("COMPLETE", "PRUNED") for _, s in trials)
@@ -179,7 +186,7 @@ def tuned(tmp_path_factory):
     out = tmp / "out"
     rc = tune.main([QUAD, "--out", str(out), "--trials", "4", "--space", str(_space(tmp)),
                     "--duration", "4", "--n-scenarios", "3", "--no-progress"])
-    assert rc == 0
+    assert rc == NOT_CONVERGED          # 4 s runs do not reach J_tail_mean/J0 < 0.1 (best.yaml is written)
     return out
 
 
@@ -296,7 +303,7 @@ def test_multi_objective_reports_a_pareto_front(tmp_path):
     out = tmp_path / "multi"
     rc = tune.main([QUAD, "--out", str(out), "--trials", "5", "--objective", "multi",
                     "--space", str(_space(tmp_path)), *SHORT])
-    assert rc == 0
+    assert rc == NOT_CONVERGED
     import optuna
     st = optuna.load_study(study_name="escvs-quad-multi", storage=f"sqlite:///{out / 'study.db'}")
     doc = json.loads((out / "best_metrics.json").read_text())
@@ -347,10 +354,166 @@ def test_settle_objective_counts_a_re_rise_after_the_first_crossing(tmp_path):
     # a short real study with it: the value is the worst settling time of the batch
     out = tmp_path / "settle"
     assert tune.main([QUAD, "--out", str(out), "--trials", "2", "--objective", "settle",
-                      "--space", str(_space(tmp_path)), *SHORT]) == 0
+                      "--space", str(_space(tmp_path)), *SHORT]) == NOT_CONVERGED
     import optuna
     st = optuna.load_study(study_name="escvs-quad-settle", storage=f"sqlite:///{out / 'study.db'}")
     done = [tr for tr in st.trials if tr.state == optuna.trial.TrialState.COMPLETE]
     assert done
     for tr in done:
         assert tr.value == pytest.approx(tr.user_attrs["t_settle_worst"])
+
+
+# ----------------------------------------------------------------------------- honest outputs
+def test_best_yaml_alone_runs_the_studys_length_and_reproduces_the_nominal_row(tuned, tmp_path):
+    """best.yaml carries the study's --duration (4 s), not the config's 200 s: ``escvs-sim
+    best.yaml`` alone is the nominal scenario (s00) of the report, figure for figure."""
+    doc = json.loads((tuned / "best_metrics.json").read_text())
+    plant = yaml.safe_load((tuned / "best.yaml").read_text())["quadcopter_sim"]["ros__parameters"]
+    assert plant["duration_s"] == 4.0
+    d = tmp_path / "alone"
+    assert sim_cli.main([str(tuned / "best.yaml"), "--out", str(d), "--no-plots"]) == 0
+    m = json.loads((d / "metrics.json").read_text())
+    row = doc["metrics"]["tuned"][0]
+    assert row["scenario_file"] == "scenarios/s00.yaml" and m["duration_s"] == 4.0
+    for k in SIM_KEYS:
+        assert m[k] == row[k], k
+    rep = (tuned / "report.md").read_text()
+    assert "| tuned | 00 | not converged | 0-4 | " in rep
+    assert f"{row['J_tail_mean'] / row['J0']:.3g}" in rep
+
+
+def test_console_counts_the_trials_run_says_never_and_what_the_exit_means(tmp_path, capsys):
+    """A new study's first trial is the enqueued config values: --trials 3 runs 3 trials, and says
+    so (it said "2 new"); a time never reached is "never" (it said "None")."""
+    out = tmp_path / "c"
+    assert tune.main([QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)), *SHORT]) \
+        == NOT_CONVERGED
+    text = capsys.readouterr().out
+    assert "3 trials (complete 3); 3 run now (of --trials 3)" in text, text
+    assert "worst t_1pct = never" in text and "None" not in text
+    assert "constraints: none (every completed trial is feasible)" in text
+    assert "does not converge in every scenario" in text and f"exit {NOT_CONVERGED}" in text
+    assert (out / "best.yaml").exists()
+    # again: 3 more (the enqueued trial is not repeated)
+    assert tune.main([QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)), *SHORT]) \
+        == NOT_CONVERGED
+    assert "6 trials (complete 6); 3 run now" in capsys.readouterr().out
+
+
+def test_help_documents_the_exit_codes(capsys):
+    assert tune.main(["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for w in ("0 the best trial meets every constraint and converges", "4 no trial met the constraints",
+              "5 feasible, but the best trial does not converge"):
+        assert w in text, w
+
+
+def test_a_converging_study_exits_0_and_says_what_that_means(tmp_path, capsys):
+    """The nominal scenario alone, 8 s runs: the config's values end at J_tail_mean/J0 = 0.04."""
+    out = tmp_path / "ok"
+    assert tune.main([QUAD, "--out", str(out), "--trials", "2", "--space", str(_space(tmp_path)), "--duration", "8",
+                      "--n-scenarios", "1", "--no-progress"]) == tune.EXIT_OK
+    text = capsys.readouterr().out
+    assert ("exit 0: the best trial meets no constraint (none given) and converges in every scenario "
+            "(J_tail_mean/J0 < 0.1)") in text
+    doc = json.loads((out / "best_metrics.json").read_text())
+    row = doc["metrics"]["tuned"][0]
+    assert row["completed"] and not row["diverged"] and row["J_tail_mean"] / row["J0"] < 0.1
+
+
+@pytest.mark.parametrize("flag, value, constraint", [
+    ("--max-command", "1e-9", "command_peak"),
+    ("--max-tail", "1e-9", "tail"),
+])
+def test_unmet_constraint_exits_4_with_the_least_violating_set(tmp_path, capsys, flag, value, constraint):
+    out = tmp_path / "inf"
+    rc = tune.main([QUAD, "--out", str(out), "--trials", "2", "--space", str(_space(tmp_path)), flag, value, *SHORT])
+    assert rc == INFEASIBLE
+    text = capsys.readouterr().out
+    assert f"no trial met the constraints (exit {INFEASIBLE})" in text
+    assert (out / "closest_infeasible.yaml").exists() and not (out / "best.yaml").exists()
+    assert (out / "closest_infeasible.yaml").read_text().startswith("# NOT FEASIBLE")
+    import csv
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == 2 and all(float(r[f"constraint_{constraint}"]) > 0 for r in rows)
+    assert "**no feasible trial**" in (out / "report.md").read_text()
+
+
+def test_met_constraints_are_feasible_and_recorded(tmp_path, capsys):
+    out = tmp_path / "feas"
+    rc = tune.main([QUAD, "--out", str(out), "--trials", "2", "--space", str(_space(tmp_path)),
+                    "--max-tail", "1e6", "--max-command", "1e6", *SHORT])
+    assert rc == NOT_CONVERGED                               # feasible, but 3 s runs do not converge
+    assert "constraints: command_peak, tail" in capsys.readouterr().out
+    import csv
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert all(float(r["constraint_tail"]) <= 0 and float(r["constraint_command_peak"]) <= 0 for r in rows)
+
+
+def test_max_wheel_speed_constrains_the_satellite_and_is_refused_elsewhere(tmp_path, capsys):
+    assert tune.main([QUAD, "--out", str(tmp_path / "q"), "--max-wheel-speed", "10", *SHORT]) == 2
+    assert "no reaction wheels" in _one_error_line(capsys.readouterr().err)
+    out = tmp_path / "sat"
+    rc = tune.main([str(REPO / "config" / "satellite.yaml"), "--out", str(out), "--trials", "1",
+                    "--max-wheel-speed", "1e-9", "--duration", "1", "--n-scenarios", "1", "--no-progress"])
+    assert rc == INFEASIBLE
+    import csv
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert float(rows[0]["constraint_wheel_speed_peak"]) > 0
+    worst = float(rows[0]["wheel_speed_peak_worst"])
+    assert worst == pytest.approx(float(rows[0]["constraint_wheel_speed_peak"]) + 1e-9)
+
+
+def test_sampler_flags(tmp_path, capsys):
+    import optuna
+
+    from escvs_ros.tuning.study import make_sampler
+
+    settings = {}
+    for name, cls in (("tpe", optuna.samplers.TPESampler), ("random", optuna.samplers.RandomSampler),
+                      ("nsga2", optuna.samplers.NSGAIISampler)):
+        out = tmp_path / name
+        argv = [QUAD, "--out", str(out), "--space", str(_space(tmp_path)), "--sampler", name, *SHORT]
+        settings[name] = tune._settings(tune.build_parser().parse_args(argv))[0]
+        assert isinstance(make_sampler(settings[name], 0), cls)
+    # the random sampler, seeded through --seed: the same trials twice
+    def params(tag: str, seed: str):
+        out = tmp_path / tag
+        assert tune.main([QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)),
+                          "--sampler", "random", "--seed", seed, "--duration", "1", "--n-scenarios", "1",
+                          "--no-progress"]) == NOT_CONVERGED
+        st = optuna.load_study(study_name="escvs-quad-tail", storage=f"sqlite:///{out / 'study.db'}")
+        return [t.params for t in st.trials]
+    a, b = params("r1", "3"), params("r2", "3")
+    assert a == b and len({tuple(sorted(p.items())) for p in a}) == 3
+    assert tune.main([QUAD, "--out", str(tmp_path / "n"), "--sampler", "nsga2", "--objective", "multi",
+                      "--trials", "2", "--space", str(_space(tmp_path)), "--duration", "1", "--n-scenarios", "1",
+                      "--no-progress"]) == NOT_CONVERGED
+    capsys.readouterr()
+    assert tune.main([QUAD, "--out", str(tmp_path / "x"), "--sampler", "cmaes", *SHORT]) == 2
+    assert "cmaes" in capsys.readouterr().err
+
+
+def test_report_labels_a_failed_run_failed_with_the_part_before_the_failure(tmp_path):
+    """A set whose nominal run hits the Euler-angle singularity at 1.09 s (k = 5, omega = 20, e = 0
+    in 3 s runs): the report's row says FAILED, its span 0-1.092 s and its tail over that span;
+    the batch's worst tail says diverged (not a number that reads as a result)."""
+    from escvs_ros.tuning.report import write_outputs
+    from escvs_ros.tuning.study import open_study
+
+    out = tmp_path / "f"
+    argv = [QUAD, "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), "--n-scenarios", "1",
+            "--duration", "3", "--no-progress"]
+    assert tune.main(argv) == NOT_CONVERGED
+    settings = tune._settings(tune.build_parser().parse_args(argv))[0]
+    unstable = {"k": 5.0, "omega": 20.0, "e": 0.0}
+    summary = write_outputs(out, open_study(settings), settings, command=["test"], wall_s=0.0, n_new=0,
+                            variants={"unstable": unstable})
+    doc = json.loads((out / "best_metrics.json").read_text())
+    row = doc["metrics"]["unstable"][0]
+    assert row["completed"] is False and row["diverged"] is True and row["failed_at_s"] == pytest.approx(1.092)
+    assert row["metrics_span_s"] == [0.0, row["failed_at_s"]]
+    rep = (out / "report.md").read_text()
+    assert "| unstable | 00 | FAILED at 1.092 s | 0-1.092 | " in rep
+    assert "| unstable | diverged (1 run) |" in rep
+    assert summary["per_set"]["unstable"]["n_diverged"] == 1

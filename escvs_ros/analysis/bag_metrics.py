@@ -35,7 +35,11 @@ plus the bag-only figures:
   description, analysis time.
 
 :func:`averaged_prediction` evaluates the averaged (VOC) system of the identified
-experiment for the plots.
+experiment for the plots (:class:`AveragedPredictionError` when it fails: the tools report it
+as an error, it is not skipped silently).
+
+A run the plant stopped (``plant_error``) has ``failed_at_s`` (its last J sample), its J
+metrics over the part before the failure (``metrics_span_s``) and ``diverged: true``.
 """
 
 from __future__ import annotations
@@ -287,7 +291,10 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
                 notes.append(f"the bag has {n} distinct J steps of {steps_expected} "
                              f"({exp.duration_s:g} s at dt = {exp.dt_s:g} s)")
 
-    m = compute_metrics(t, J, uhat, command, axes=axes, duration_s=duration, final_state=final_state)
+    # a run the plant stopped: the metrics cover the part before the failure (its last J sample)
+    failed_at = (float(t[-1]) if t.size else 0.0) if plant_error else None
+    m = compute_metrics(t, J, uhat, command, axes=axes, duration_s=duration, final_state=final_state,
+                        failed_at_s=failed_at)
     from escvs_ros.analysis.results import flag_divergence
 
     m["system"] = system
@@ -417,21 +424,30 @@ def _cmd_col(td: TopicData, axis: str, is_wrench: bool) -> np.ndarray:
     return td.cols.get(key, np.zeros(td.n))
 
 
+class AveragedPredictionError(RuntimeError):
+    """The averaged (VOC) system of a run whose config is known could not be evaluated."""
+
+
 def averaged_prediction(run: BagRun) -> tuple[dict[str, np.ndarray] | None, str]:
-    """The averaged-system prediction for a run whose config is known (None + why otherwise)."""
+    """The averaged-system prediction for a run whose config is known.
+
+    Returns (columns, note), or (None, why) when it does not apply (config of the run unknown,
+    no samples).
+
+    Raises:
+        AveragedPredictionError: the averaged system failed (the message names the cause).
+    """
     if run.experiment is None:
-        return None, "averaged prediction skipped: config of the run unknown"
+        return None, "averaged prediction not drawn: config of the run unknown"
     if run.t.size == 0:
-        return None, "averaged prediction skipped: no samples"
-    try:
-        from escvs_ros.offline.averaging import simulate_averaged
-    except ImportError as exc:
-        return None, f"averaged prediction skipped: {exc}"
+        return None, "averaged prediction not drawn: no samples"
     t_eval = np.linspace(float(run.t[0]), float(run.t[-1]), min(run.t.size, AVERAGED_SAMPLES))
     try:
+        from escvs_ros.offline.averaging import simulate_averaged
+
         cols = simulate_averaged(run.experiment, t_eval)
-    except Exception as exc:  # noqa: BLE001 - optional extra
-        return None, f"averaged prediction skipped: {type(exc).__name__}: {exc}"
-    cols = {str(k): np.asarray(v, dtype=np.float64) for k, v in dict(cols).items()}
+        cols = {str(k): np.asarray(v, dtype=np.float64) for k, v in dict(cols).items()}
+    except Exception as exc:  # noqa: BLE001 - re-raised with its cause for the caller's report
+        raise AveragedPredictionError(f"averaged prediction failed: {type(exc).__name__}: {exc}") from exc
     cols.setdefault("t", t_eval)
     return cols, f"averaged (VOC) prediction: {len(cols) - 1} columns"

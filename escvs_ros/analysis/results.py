@@ -22,39 +22,14 @@ from typing import Any
 
 import numpy as np
 
-#: ``J_final > DIVERGENCE_FACTOR * J0`` counts as divergence.
-DIVERGENCE_FACTOR = 10.0
-
-#: Metric keys holding samples of J (checked for non-finite values by :func:`flag_divergence`).
-J_KEYS = ("J0", "J_final", "J_tail_mean", "J_tail_max")
+# the divergence flag is defined with the metrics (escvs_ros.core.metrics); re-exported here
+from escvs_ros.core.metrics import DIVERGENCE_FACTOR, J_KEYS, flag_divergence  # noqa: F401
 
 CSV_FLOAT_FORMAT = "%.10g"
 _CSV_CHUNK_ROWS = 50_000
 
 
 # ----------------------------------------------------------------------------- metrics
-def _is_nonfinite(v: Any) -> bool:
-    return isinstance(v, (float, np.floating)) and not math.isfinite(float(v))
-
-
-def flag_divergence(metrics: MutableMapping[str, Any], J: np.ndarray | None = None) -> bool:
-    """Set ``metrics["diverged"]`` and return it.
-
-    A run has diverged if any J value is non-finite (the J metrics ``J0``, ``J_final``,
-    ``J_tail_mean``, ``J_tail_max`` and, when given, every sample of ``J``) or if
-    ``J_final > 10 * J0``. Missing metrics (``None``, e.g. an empty run) are not divergence.
-    """
-    diverged = any(_is_nonfinite(metrics.get(k)) for k in J_KEYS)
-    if J is not None and np.asarray(J).size and not bool(np.all(np.isfinite(J))):
-        diverged = True
-    j0, jf = metrics.get("J0"), metrics.get("J_final")
-    if (not diverged and j0 is not None and jf is not None
-            and math.isfinite(float(j0)) and float(jf) > DIVERGENCE_FACTOR * float(j0)):
-        diverged = True
-    metrics["diverged"] = bool(diverged)
-    return metrics["diverged"]
-
-
 def to_jsonable(obj: Any) -> Any:
     """Plain-JSON copy of ``obj``: non-finite floats -> None, numpy -> Python, tuples -> lists."""
     if isinstance(obj, Mapping):

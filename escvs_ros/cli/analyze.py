@@ -31,8 +31,14 @@ them (delay, noise, gains, seed ...).
 the flushed MCAP chunks / committed sqlite3 rows: :func:`escvs_ros.analysis.repair.repair_bag`);
 without ``--out`` nothing else is done.
 
-Exit codes: 0 done; 2 usage error or a bag that cannot be read (one line on stderr per bag);
-1 unexpected error.
+``summary.md`` shows each run's J figures absolute and relative to J0 (``J_tail_mean/J0``,
+``J_final/J0``), the span they cover (``0-43.57 s (failed at 43.57 s)`` for a run the plant
+stopped: its metrics are those of the part before the failure) and ``diverged``.
+
+Exit codes (also in ``--help``): 0 done, every requested output written; 2 usage error or a bag
+that cannot be read (one line on stderr per bag); 4 a requested output was not produced (the
+averaged-system overlay or the plots failed: one ``escvs-analyze: error:`` line with the cause;
+metrics.json and the summary are written); 1 unexpected error.
 """
 
 from __future__ import annotations
@@ -51,6 +57,10 @@ PROG = "escvs-analyze"
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_OUTPUT = 4
+
+EPILOG = """exit status: 0 done, 2 usage error or an unreadable bag, 4 a requested output (averaged
+overlay, plots) was not produced (the cause on stderr), 1 unexpected error."""
 
 #: Keys of an experiment description that may differ between runs (legend of the overlay).
 DIFF_KEYS = ("system", "delay_s", "noise_std", "noise_distribution", "seed", "k", "omega", "e", "dt_s",
@@ -60,7 +70,8 @@ DIFF_KEYS = ("system", "delay_s", "noise_std", "noise_distribution", "seed", "k"
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of escvs-analyze."""
     p = argparse.ArgumentParser(prog=PROG, description="Analyse rosbag2 bags of ESC-VS runs: metrics.json "
-                                "(escvs-sim definitions), the paper's plots, comparison of several bags.")
+                                "(escvs-sim definitions), the paper's plots, comparison of several bags.",
+                                epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bags", nargs="+", metavar="BAG", help="bag directory, or a directory of bags")
     p.add_argument("--out", metavar="DIR", help="output directory (required unless only --repair)")
     p.add_argument("--csv", action="store_true", help="also write every topic as a flat CSV table")
@@ -152,21 +163,27 @@ def legend_labels(descs: Sequence[dict[str, Any]], fallback: Sequence[str]) -> l
 
 
 SUMMARY_COLUMNS = ("bag", "system", "delay_s", "noise_std", "seed", "J0", "t_10pct_s", "t_1pct_s",
-                   "J_tail_mean", "J_final", "uhat_peak", "controller_rate_hz", "measured_delay_s",
-                   "measured_noise_std", "missing", "completed", "diverged")
+                   "J_tail_mean", "J_tail_mean/J0", "J_final", "J_final/J0", "metrics_span", "uhat_peak",
+                   "controller_rate_hz", "measured_delay_s", "measured_noise_std", "missing", "completed",
+                   "failed_at_s", "diverged")
 
 
 def summary_row(label: str, m: dict[str, Any]) -> dict[str, Any]:
     """One row of the summary table (SUMMARY_COLUMNS) for the bag ``label`` with metrics ``m``."""
+    from escvs_ros.core.metrics import ratio, span_text
+
     d = describe(m)
     lost = m.get("missing_samples") or {}
+    j0 = m.get("J0")
     return {"bag": label, "system": m.get("system"), "delay_s": d.get("delay_s"), "noise_std": d.get("noise_std"),
-            "seed": d.get("seed"), "J0": m.get("J0"), "t_10pct_s": m.get("t_10pct_s"), "t_1pct_s": m.get("t_1pct_s"),
-            "J_tail_mean": m.get("J_tail_mean"), "J_final": m.get("J_final"), "uhat_peak": m.get("uhat_peak"),
+            "seed": d.get("seed"), "J0": j0, "t_10pct_s": m.get("t_10pct_s"), "t_1pct_s": m.get("t_1pct_s"),
+            "J_tail_mean": m.get("J_tail_mean"), "J_tail_mean/J0": ratio(m.get("J_tail_mean"), j0),
+            "J_final": m.get("J_final"), "J_final/J0": ratio(m.get("J_final"), j0),
+            "metrics_span": span_text(m).removeprefix("over "), "uhat_peak": m.get("uhat_peak"),
             "controller_rate_hz": m.get("controller_rate_hz"), "measured_delay_s": m.get("measured_delay_s"),
             "measured_noise_std": m.get("measured_noise_std"),
             "missing": sum(v for v in lost.values() if v), "completed": m.get("completed"),
-            "diverged": m.get("diverged")}
+            "failed_at_s": m.get("failed_at_s"), "diverged": m.get("diverged")}
 
 
 def _cell(v: Any) -> str:
@@ -214,39 +231,66 @@ def write_csv_tables(run, out: Path) -> list[Path]:
     return written
 
 
+def case_plots(run, out: Path, *, averaged: bool, title_extra: str) -> tuple[list[Path], list[str]]:
+    """The run's plots (with the averaged overlay when ``averaged``) into ``out``.
+
+    Returns (written files, errors): an overlay or plot that fails is an error with its cause
+    (the caller reports it and exits with its "output not produced" status), never a silent skip;
+    an overlay that does not apply (config of the run unknown) is a note in ``bag.notes``."""
+    from escvs_ros.analysis.bag_metrics import AveragedPredictionError, averaged_prediction
+
+    errors: list[str] = []
+    avg = None
+    if averaged:
+        try:
+            avg, note = averaged_prediction(run)
+            run.metrics["bag"]["notes"].append(note)
+        except AveragedPredictionError as exc:
+            errors.append(str(exc))
+    try:
+        from escvs_ros.analysis.plotting import plot_run
+
+        written = plot_run(run, run.system or "unknown", out, averaged=avg, title_extra=title_extra)
+    except Exception as exc:  # noqa: BLE001 - reported as an error with its cause
+        errors.append(f"plots not written: {type(exc).__name__}: {exc}")
+        written = []
+    if errors:
+        run.metrics["output_errors"] = list(errors)
+    return written, errors
+
+
 def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool,
                 progress) -> tuple[dict[str, Any], Any]:
-    """Analyse one bag into ``out`` (metrics.json, plots, CSV); returns its metrics and the run."""
-    from escvs_ros.analysis.bag_metrics import analyze_bag, averaged_prediction
+    """Analyse one bag into ``out`` (metrics.json, plots, CSV); returns its metrics and the run.
+
+    A requested output that could not be produced is listed in the metrics' ``output_errors``."""
+    from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.results import write_metrics_json
 
     t0 = time.perf_counter()
     run = analyze_bag(path)
     out.mkdir(parents=True, exist_ok=True)
     m = run.metrics
-    written = []
-    avg = None
-    if averaged and plots:
-        avg, note = averaged_prediction(run)
-        m["bag"]["notes"].append(note)
+    written: list[Path] = []
     if plots:
-        from escvs_ros.analysis.plotting import plot_run
-
-        system = run.system or "unknown"
-        extra = path.name
-        written += plot_run(run, system, out, averaged=avg, title_extra=f"bag {extra}")
+        written += case_plots(run, out, averaged=averaged, title_extra=f"bag {path.name}")[0]
     if csv:
         written += write_csv_tables(run, out / "csv")
     m["bag"]["analysis_total_s"] = time.perf_counter() - t0
     written.insert(0, write_metrics_json(out / "metrics.json", m))
+    from escvs_ros.core.metrics import ratio, span_text
+
     progress(f"{path}: {m.get('system')}, {m['samples']} samples, J0 = {_cell(m.get('J0'))}, "
-             f"J_tail_mean = {_cell(m.get('J_tail_mean'))}, measured delay = {_cell(m.get('measured_delay_s'))} s, "
+             f"J_tail_mean = {_cell(m.get('J_tail_mean'))} (J_tail_mean/J0 = "
+             f"{_cell(ratio(m.get('J_tail_mean'), m.get('J0')))} {span_text(m)}), "
+             f"measured delay = {_cell(m.get('measured_delay_s'))} s, "
              f"controller {_cell(m.get('controller_rate_hz'))} Hz, loop latency p50/p99 "
              f"{_cell(m.get('loop_latency_p50_s'))}/{_cell(m.get('loop_latency_p99_s'))} s; "
              f"{time.perf_counter() - t0:.2f} s -> {out}")
     lost = m.get("missing_samples") or {}
     progress(f"{path}: completed: {_cell(m.get('completed'))}"
              + (f" ({m['error']})" if m.get("error") else "")
+             + f"; diverged: {_cell(m.get('diverged'))}"
              + "; missing samples per topic: "
              + (", ".join(f"{t} {_cell(v)}" for t, v in sorted(lost.items())) or "-")
              + (f"; recorder lost (sequence gaps): {m['recorder_lost']}" if m.get("recorder_lost") else ""))
@@ -254,7 +298,7 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of escvs-analyze; returns the exit code (0 ok, 2 usage error or an unreadable bag)."""
+    """Entry point of escvs-analyze; returns the exit code (see the module docstring)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -308,6 +352,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = EXIT_USAGE
             continue
         metrics_all[label] = m
+        for e in m.get("output_errors") or []:
+            print(f"{PROG}: error: {b}: {e}", file=sys.stderr)
+            if code == EXIT_OK:
+                code = EXIT_OUTPUT
         rows.append(summary_row(label, m))
         descs.append(describe(m))
         overlay.append((label, run.t, run.cols["J"]))

@@ -9,16 +9,26 @@
 Reads the same ROS 2 params file(s) as the nodes (later files win), applies the command-line
 overrides, runs :func:`escvs_ros.offline.sim.simulate` and writes into DIR:
 
-* ``metrics.json``: :meth:`SimResult.metrics` + ``diverged`` (:func:`escvs_ros.analysis.results.flag_divergence`)
-  + ``config_files``, ``record_every``, ``samples``;
+* ``metrics.json``: :meth:`SimResult.metrics` (with ``diverged``:
+  :func:`escvs_ros.core.metrics.flag_divergence`) + ``config_files``, ``record_every``, ``samples``;
 * ``timeseries.csv``: :meth:`SimResult.columns` (one row per recorded step);
 * ``<system>_panels.png``, ``<system>_J.png``: the paper's panels (unless ``--no-plots``);
-* ``averaged.csv`` with ``--averaged`` when :mod:`escvs_ros.offline.averaging` provides
-  ``simulate_averaged(experiment, t_eval)``; the prediction is overlaid on the plots.
+* ``averaged.csv`` with ``--averaged``: :func:`escvs_ros.offline.averaging.simulate_averaged`,
+  overlaid on the plots; if it fails, that is an error (exit 4), not a silent skip.
 
-Exit codes: 0 run completed (also when J diverged: see ``diverged`` in metrics.json and the
-summary), 2 configuration/usage error (one line on stderr), 3 the plant simulation stopped
-(e.g. Euler-angle singularity; ``completed: false`` and ``error`` in metrics.json).
+Exit codes (also in ``--help``):
+
+* 0: the run completed and every requested output was written (also when J diverged: see
+  ``diverged`` in metrics.json and the summary);
+* 2: configuration/usage error (one line on stderr), nothing run;
+* 3: the plant simulation stopped (non-finite state, Euler-angle singularity): ``completed:
+  false``, ``error``, ``failed_at_s`` and ``diverged: true`` in metrics.json, the metrics
+  being those of the part before the failure (``metrics_span_s``);
+* 4: the run completed but a requested output was not produced (``--averaged`` or the plots
+  failed): one ``escvs-sim: error:`` line with the cause on stderr per missing output; the
+  metrics and time series are written.
+
+A plant stop with a missing output exits 3 (both are reported).
 """
 
 from __future__ import annotations
@@ -39,6 +49,12 @@ PROG = "escvs-sim"
 EXIT_OK = 0
 EXIT_CONFIG = 2
 EXIT_PLANT = 3
+EXIT_OUTPUT = 4
+
+EPILOG = """exit status: 0 done (every requested output written; J may still have diverged: see the
+summary), 2 configuration/usage error, 3 the plant stopped the run (metrics over the part
+before the failure, diverged), 4 run done but a requested output (--averaged, plots) was not
+produced (the cause on stderr)."""
 
 #: Samples at which the averaged system is evaluated (it is smooth; no need for every step).
 AVERAGED_SAMPLES = 4001
@@ -48,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of escvs-sim."""
     p = argparse.ArgumentParser(
         prog=PROG, description="Offline ESC-VS closed-loop simulation (no ROS): metrics.json, "
-        "timeseries.csv and the paper's plots.")
+        "timeseries.csv and the paper's plots.", epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("configs", nargs="+", metavar="CONFIG.yaml",
                    help="ROS 2 params file(s) (e.g. config/quad.yaml, or a name: quad); later files win")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
@@ -97,37 +114,42 @@ def _load_experiment(args: argparse.Namespace):
 
 
 def _averaged(exp, t: np.ndarray) -> tuple[dict[str, np.ndarray] | None, str]:
-    """(averaged columns or None, note)."""
+    """(averaged columns, note) or (None, the error: why it was not produced)."""
     try:
         mod = importlib.import_module("escvs_ros.offline.averaging")
     except ImportError as exc:
-        return None, f"--averaged skipped: escvs_ros.offline.averaging is not available ({exc})"
+        return None, f"--averaged: escvs_ros.offline.averaging cannot be imported ({exc})"
     fn = getattr(mod, "simulate_averaged", None)
     if not callable(fn):
-        return None, "--averaged skipped: escvs_ros.offline.averaging has no simulate_averaged(experiment, t_eval)"
+        return None, "--averaged: escvs_ros.offline.averaging has no simulate_averaged(experiment, t_eval)"
     if t.size == 0:
-        return None, "--averaged skipped: the run recorded no samples"
+        return None, "--averaged: the run recorded no samples"
     t_eval = np.linspace(float(t[0]), float(t[-1]), min(t.size, AVERAGED_SAMPLES))
     try:
         cols = fn(exp, t_eval)
-    except Exception as exc:  # noqa: BLE001 - the averaged system is an optional extra
-        return None, f"--averaged skipped: simulate_averaged failed: {type(exc).__name__}: {exc}"
-    cols = {str(k): np.asarray(v, dtype=np.float64) for k, v in dict(cols).items()}
+        cols = {str(k): np.asarray(v, dtype=np.float64) for k, v in dict(cols).items()}
+    except Exception as exc:  # noqa: BLE001 - reported as an error with its cause (exit 4)
+        return None, f"--averaged: simulate_averaged failed: {type(exc).__name__}: {exc}"
     cols.setdefault("t", t_eval)
     return cols, f"averaged (VOC) prediction: {len(cols) - 1} columns at {cols['t'].size} samples"
 
 
 def _summary(m: dict[str, Any], exp, paths: Sequence[Path], sim_s: float, written: Sequence[Path]) -> str:
+    from escvs_ros.core.metrics import ratio, span_text
+
     j0 = m.get("J0")
-    tail = m.get("J_tail_mean")
-    rel = (tail / j0) if (j0 and tail is not None and math.isfinite(j0) and j0 != 0) else None
+    failed = m.get("failed_at_s") is not None
     lines = [
         f"{PROG}: {m['system']} ({', '.join(str(p) for p in paths)}): {exp.duration_s:g} s at dt = "
         f"{exp.dt_s:g} s, {m.get('samples', 0)} samples, simulated in {sim_s:.2f} s",
         f"  J0 = {_fmt(j0)}   t_10pct = {_fmt(m.get('t_10pct_s'), ' s')}   t_1pct = {_fmt(m.get('t_1pct_s'), ' s')}",
-        f"  J_tail_mean/J0 = {_fmt(rel, '', '.3e')}   J_final = {_fmt(m.get('J_final'), '', '.4e')}"
+        f"  J_tail_mean/J0 = {_fmt(ratio(m.get('J_tail_mean'), j0), '', '.3e')} {span_text(m)}"
+        f"   J_final = {_fmt(m.get('J_final'), '', '.4e')} (J_final/J0 = {_fmt(ratio(m.get('J_final'), j0), '', '.3e')}"
+        + (", last sample before the failure" if failed else "") + ")"
         f"   uhat_peak = {_fmt(m.get('uhat_peak'), '', '.4g')}",
-        f"  completed: {'yes' if m['completed'] else 'NO'}" + (f"   error: {m['error']}" if m.get("error") else "")
+        f"  completed: {'yes' if m['completed'] else 'NO'}"
+        + (f" (FAILED at {m['failed_at_s']:.6g} s)" if failed else "")
+        + (f"   error: {m['error']}" if m.get("error") else "")
         + f"   diverged: {'YES' if m.get('diverged') else 'no'}",
     ]
     c = m.get("counters") or {}
@@ -145,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: usage error (2) or --help (0), message already printed
         return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
 
-    from escvs_ros.analysis.results import flag_divergence, write_metrics_json, write_timeseries_csv
+    from escvs_ros.analysis.results import write_metrics_json, write_timeseries_csv
     from escvs_ros.errors import ConfigError
     from escvs_ros.offline.sim import simulate
 
@@ -163,8 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: cannot create output directory '{args.out}': {exc.strerror}", file=sys.stderr)
         return EXIT_CONFIG
 
-    metrics = result.metrics()
-    flag_divergence(metrics, J=result.J)
+    metrics = result.metrics()          # diverged included (flag_divergence)
     metrics["config_files"] = [str(p) for p in paths]
     metrics["record_every"] = int(args.record_every)
     metrics["samples"] = int(result.t.size)
@@ -173,24 +194,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     written.append(write_timeseries_csv(out / "timeseries.csv", cols))
 
     notes: list[str] = []
+    errors: list[str] = []             # requested outputs not produced (exit 4)
     averaged = None
     if args.averaged:
         averaged, note = _averaged(exp, result.t)
-        notes.append(note)
-        if averaged is not None:
+        if averaged is None:
+            errors.append(note)
+        else:
+            notes.append(note)
             written.append(write_timeseries_csv(out / "averaged.csv", averaged))
     if not args.no_plots:
-        from escvs_ros.analysis.plotting import plot_run
+        try:
+            from escvs_ros.analysis.plotting import plot_run
 
-        written.extend(plot_run(result, exp.system, out, averaged=averaged))
+            written.extend(plot_run(result, exp.system, out, averaged=averaged))
+        except Exception as exc:  # noqa: BLE001 - reported as an error with its cause (exit 4)
+            errors.append(f"plots not written: {type(exc).__name__}: {exc}")
 
     print(_summary(metrics, exp, paths, sim_s, written))
     for n in notes:
         print(f"  {n}")
+    for e in errors:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
     if not result.completed:
         print(f"{PROG}: plant error: {result.error}", file=sys.stderr)
         return EXIT_PLANT
-    return EXIT_OK
+    return EXIT_OUTPUT if errors else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

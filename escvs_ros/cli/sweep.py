@@ -21,8 +21,17 @@ Resumable: a case with ``done.json``, a readable bag and its analysis is skipped
 case directory is removed and run again. Seeds: ``--seeds N`` runs seeds 0..N-1 of every noisy
 case (a noise-free case runs once: the seed does not matter without noise).
 
-Progress on stderr (a bar on a terminal, one line per finished case otherwise). Exit codes: 0 all
-cases done, 1 some case failed (see summary.md / the case's run/logs), 2 usage error.
+A case whose run the plant stopped (escvs-run exit 3: non-finite state, singularity) or whose J
+diverged is a finished case (its bag is analysed) reported as diverged: ``DIVERGED`` on the
+console, ``diverged: yes``, ``failed_at_s`` and the span its metrics cover in summary.md
+(``0-0.52 s (failed at 0.52 s)``: the metrics of the part before the failure).
+
+Progress on stderr (a bar on a terminal, one line per finished case otherwise). Exit codes
+(also in ``--help``; the first that applies): 2 usage error; 1 some case failed to run (no bag:
+see summary.md / the case's escvs-run.stderr); 3 every case ran, but some run diverged or was
+stopped by its plant; 4 every case ran, but a requested per-case output (plots, averaged
+overlay) was not produced (the cause on stderr and in the case's metrics.json
+``output_errors``); 0 every case ran to its end without diverging, every output written.
 """
 
 from __future__ import annotations
@@ -47,6 +56,12 @@ PROG = "escvs-sweep"
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_DIVERGED = 3
+EXIT_OUTPUT = 4
+
+EPILOG = """exit status: 0 every case ran to its end without diverging, 1 some case failed to run,
+2 usage error, 3 some run diverged or was stopped by its plant, 4 a per-case output (plots,
+averaged overlay) was not produced."""
 
 DEFAULT_DOMAIN_BASE = 70
 
@@ -66,7 +81,8 @@ def _floats(text: str) -> list[float]:
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of escvs-sweep."""
     p = argparse.ArgumentParser(prog=PROG, description="Sweep delay / noise / seed over recorded lockstep "
-                                "runs (escvs-run --record) and compare them from the bags.")
+                                "runs (escvs-run --record) and compare them from the bags.",
+                                epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", metavar="CONFIG", help="params file (e.g. config/quad.yaml, or a name: quad)")
     p.add_argument("--delay", type=_floats, default=[0.0], metavar="D1,D2,...", help="measurement delays [s]")
     p.add_argument("--noise-std", type=_floats, default=[0.0], metavar="X1,X2,...",
@@ -188,8 +204,9 @@ class Progress:
 
 def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dict[str, Any]:
     """One recorded escvs-run subprocess + the analysis of its bag; returns the case record."""
-    from escvs_ros.analysis.bag_metrics import analyze_bag, averaged_prediction
+    from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.results import write_metrics_json
+    from escvs_ros.cli.analyze import case_plots
 
     if case_dir.exists():
         shutil.rmtree(case_dir)                   # incomplete leftovers of an earlier sweep
@@ -212,11 +229,12 @@ def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dic
     env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("ROS_LOG_DIR", str(case_dir / "roslog"))
     t0 = time.monotonic()
+    started = time.time()
     with open(case_dir / "escvs-run.stdout", "wb") as fo, open(case_dir / "escvs-run.stderr", "wb") as fe:
         rc = subprocess.call(cmd, env=env, stdout=fo, stderr=fe, stdin=subprocess.DEVNULL)
     wall = time.monotonic() - t0
     rec: dict[str, Any] = {"case": case.name, **case.describe(), "domain_id": domain, "exit_code": rc,
-                           "wall_s": wall}
+                           "started_unix_s": started, "wall_s": wall}
     bag = case_bag(case_dir)
     if rc not in (0, 3) or bag is None:
         err = (case_dir / "escvs-run.stderr").read_text(errors="replace").strip().splitlines()
@@ -229,24 +247,22 @@ def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dic
     out.mkdir(parents=True, exist_ok=True)
     m = run.metrics
     m["case"] = case.describe()
+    errors: list[str] = []
     if not args.no_case_plots:
-        from escvs_ros.analysis.plotting import plot_run
-
-        avg, note = averaged_prediction(run)
-        m["bag"]["notes"].append(note)
         with _PLOT_LOCK:                          # matplotlib is not thread-safe
-            plot_run(run, run.system or "unknown", out, averaged=avg, title_extra=case.name)
+            errors = case_plots(run, out, averaged=True, title_extra=case.name)[1]
     write_metrics_json(out / "metrics.json", m)
     import numpy as np
 
     np.savez(out / "J.npz", t=run.t, J=run.cols["J"])
-    rec.update(status="done", bag=str(bag), metrics=str(out / "metrics.json"))
+    rec.update(status="done", bag=str(bag), metrics=str(out / "metrics.json"), diverged=bool(m.get("diverged")),
+               failed_at_s=m.get("failed_at_s"), output_errors=errors)
     (case_dir / "done.json").write_text(json.dumps(rec, indent=2, sort_keys=True) + "\n")
     return rec
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of escvs-sweep; returns the exit code (0 ok, 1 a case failed, 2 usage)."""
+    """Entry point of escvs-sweep; returns the exit code (see the module docstring)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -302,8 +318,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             rec = {"case": c.name, **c.describe(), "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
         finally:
             slots.put(dom)
-        prog.event(f"{'done' if rec['status'] == 'done' else 'FAILED'} {c.name} in "
-                   f"{time.monotonic() - t0:.1f} s" + (f": {rec.get('error')}" if rec["status"] != "done" else ""),
+        prog.event(f"{_case_word(rec)} {c.name} in {time.monotonic() - t0:.1f} s"
+                   + (f": {rec.get('error')}" if rec["status"] != "done" else "")
+                   + "".join(f"; error: {e}" for e in rec.get("output_errors") or []),
                    finished=time.monotonic() - t0, failed=rec["status"] != "done")
         return rec
 
@@ -319,6 +336,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     prog.close()
     return _compare(out, cases, records)
+
+
+def _case_word(rec: dict[str, Any]) -> str:
+    """FAILED (did not run), DIVERGED (ran; diverged or stopped by its plant) or done."""
+    if rec.get("status") != "done":
+        return "FAILED"
+    if rec.get("diverged"):
+        return "DIVERGED" + (f" (plant stopped the run at {rec['failed_at_s']:.4g} s)"
+                             if rec.get("failed_at_s") is not None else "")
+    return "done"
 
 
 def case_J(case_dir: Path, bag: Path):
@@ -339,7 +366,7 @@ def _compare(out: Path, cases: Sequence[Case], records: dict[str, dict[str, Any]
     from escvs_ros.analysis.results import to_jsonable
     from escvs_ros.cli.analyze import SUMMARY_COLUMNS, legend_labels, markdown_table, summary_row
 
-    rows, runs, descs, failed = [], [], [], []
+    rows, runs, descs, failed, diverged, out_errors = [], [], [], [], [], []
     for c in cases:
         rec = records.get(c.name, {})
         if rec.get("status") != "done":
@@ -351,6 +378,9 @@ def _compare(out: Path, cases: Sequence[Case], records: dict[str, dict[str, Any]
         row = summary_row(c.name, m)
         row.update(status="done", wall_s=rec.get("wall_s"))
         rows.append(row)
+        if row.get("diverged"):
+            diverged.append(row)
+        out_errors += [f"{c.name}: {e}" for e in m.get("output_errors") or []]
         descs.append({**(m.get("experiment") or {}), **c.describe()})
         runs.append((c, Path(rec["bag"])))
     overlay = []
@@ -363,15 +393,26 @@ def _compare(out: Path, cases: Sequence[Case], records: dict[str, dict[str, Any]
         plot_overlay([(lb, t, J) for lb, (t, J) in zip(labels, overlay)], out / "J_comparison.png",
                      title=f"J of {len(runs)} recorded runs (delay / noise / seed sweep)")
     cols = (*SUMMARY_COLUMNS, "status", "wall_s")
+    notes = ([f"- FAILED {f.get('case')}: {f.get('error')}" for f in failed]
+             + [f"- DIVERGED {r['bag']}: metrics over {r['metrics_span']}" for r in diverged]
+             + [f"- OUTPUT NOT PRODUCED {e}" for e in out_errors])
     (out / "summary.md").write_text("# escvs-sweep summary\n\n" + markdown_table(rows, cols)
-                                    + ("".join(f"\n- FAILED {f.get('case')}: {f.get('error')}" for f in failed)
-                                       + ("\n" if failed else "")))
-    (out / "summary.json").write_text(json.dumps(to_jsonable({"cases": rows, "failed": failed}), indent=2,
+                                    + "".join(f"\n{n}" for n in notes) + ("\n" if notes else ""))
+    (out / "summary.json").write_text(json.dumps(to_jsonable({"cases": rows, "failed": failed,
+                                                              "diverged": [r["bag"] for r in diverged],
+                                                              "output_errors": out_errors}), indent=2,
                                                  sort_keys=True, allow_nan=False) + "\n")
+    for e in out_errors:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
     print(f"{PROG}: {len(runs)} of {len(cases)} cases done"
           + (f", {len(failed)} failed" if failed else "")
+          + (f", {len(diverged)} diverged ({', '.join(r['bag'] for r in diverged)})" if diverged else "")
           + f"; {out / 'summary.md'}" + (f", {out / 'J_comparison.png'}" if runs else ""), file=sys.stderr)
-    return EXIT_OK if not failed else EXIT_FAILED
+    if failed:
+        return EXIT_FAILED
+    if diverged:
+        return EXIT_DIVERGED
+    return EXIT_OUTPUT if out_errors else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

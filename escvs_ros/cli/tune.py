@@ -13,9 +13,21 @@ Each trial runs the whole scenario batch (:mod:`escvs_ros.tuning.scenarios`) and
 the same command run again adds ``--trials`` more trials to it. Outputs in DIR: ``best.yaml``,
 ``scenarios/sNN.yaml``, ``best_metrics.json``, ``trials.csv``, ``report.md`` and PNGs.
 
-Exit codes: 0 done (a feasible set was found), 1 done but no trial is feasible,
-2 configuration or usage error (one line on stderr), 3 a worker process failed,
-130 interrupted (the finished trials stay in the study).
+Exit codes (also in ``--help``; the outputs are written in cases 0, 4 and 5):
+
+* 0: the best trial meets every constraint (with no ``--max-*`` constraint every completed
+  trial is feasible) *and* converges in every scenario when rerun from best.yaml: each run
+  completes, does not diverge and has ``J_tail_mean/J0 < 0.1``
+  (:data:`escvs_ros.tuning.objective.CONVERGED_TAIL`);
+* 4: no trial met the constraints (or none completed): ``closest_infeasible.yaml`` holds the
+  least violating one, no best.yaml is written;
+* 5: a feasible best trial was found (best.yaml written) but it does not converge in every
+  scenario (see the report's outcome column);
+* 2: configuration or usage error (one line on stderr); 3: a worker process failed;
+  130: interrupted (the finished trials stay in the study).
+
+The console counts the trials this run finished ("N run now"; a new study's first trial is the
+config's own values, enqueued, and is one of the ``--trials``).
 """
 
 from __future__ import annotations
@@ -26,13 +38,19 @@ from collections.abc import Sequence
 from pathlib import Path
 
 PROG = "escvs-tune"
-EXIT_OK, EXIT_INFEASIBLE, EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_CONFIG, EXIT_RUN, EXIT_INFEASIBLE, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 4, 5, 130
+
+EPILOG = """exit status: 0 the best trial meets every constraint and converges in every scenario
+(completed, not diverged, J_tail_mean/J0 < 0.1); 4 no trial met the constraints (none feasible);
+5 feasible, but the best trial does not converge in every scenario; 2 configuration/usage error;
+3 a worker process failed; 130 interrupted."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of escvs-tune."""
     p = argparse.ArgumentParser(prog=PROG,
-                                description="Robust ESC-VS gain tuning with Optuna on the offline simulator.")
+                                description="Robust ESC-VS gain tuning with Optuna on the offline simulator.",
+                                epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("configs", nargs="+", metavar="CONFIG.yaml",
                    help="params file(s) (e.g. config/quad.yaml); later win")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (holds the SQLite study by default)")
@@ -146,18 +164,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    from escvs_ros.tuning.objective import CONVERGED_TAIL
+    from escvs_ros.tuning.report import fmt_value
+
     print(f"{PROG}: study '{settings.study_name}': {summary['n_trials']} trials "
-          f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); {n_new} new in {wall:.1f} s")
+          f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); {n_new} run now "
+          f"(of --trials {0 if args.report_only else args.trials}) in {wall:.1f} s")
     if not summary["feasible"]:
-        print(f"{PROG}: no feasible trial yet; see {out / 'report.md'}"
+        print(f"{PROG}: no trial met the constraints (exit {EXIT_INFEASIBLE}); see {out / 'report.md'}"
               + (f" (least violating: trial {summary['best_trial']}, {out / 'closest_infeasible.yaml'})"
                  if summary.get("best_trial") is not None else ""))
         return EXIT_INFEASIBLE
-    print(f"  best trial {summary['best_trial']}: {', '.join(f'{v:.4g}' for v in summary['values'])}")
+    cons = settings.objective.constraint_names()
+    print(f"  best trial {summary['best_trial']}: {', '.join(f'{v:.4g}' for v in summary['values'])}; "
+          f"constraints: {', '.join(cons) if cons else 'none (every completed trial is feasible)'}")
     for label, a in summary["per_set"].items():
-        print(f"  {label}: worst J_tail_mean/J0 = {a['tail_worst']:.4g}, worst t_1pct = {a['t1pct_worst']}"
+        tail = (f"diverged ({a['n_diverged']} of the runs)" if a["n_diverged"] else f"{a['tail_worst']:.4g}")
+        print(f"  {label}: worst J_tail_mean/J0 = {tail}, worst t_1pct = {fmt_value(a['t1pct_worst'])}"
+              + (" s" if a["t1pct_worst"] is not None else "")
+              + f", converged in {a['n_converged']} scenario(s)"
               + (f", worst wheel peak = {a['wheel_worst']:.4g} rad/s" if "wheel_worst" in a else ""))
     print(f"  wrote {out / 'best.yaml'}, {out / 'report.md'}, {out / 'trials.csv'}")
+    if not summary["converged"]:
+        print(f"{PROG}: the best trial does not converge in every scenario (completed, not diverged, "
+              f"J_tail_mean/J0 < {CONVERGED_TAIL:g}): exit {EXIT_NOT_CONVERGED}; see {out / 'report.md'}")
+        return EXIT_NOT_CONVERGED
+    print(f"{PROG}: exit {EXIT_OK}: the best trial meets "
+          + ("every constraint" if cons else "no constraint (none given)")
+          + f" and converges in every scenario (J_tail_mean/J0 < {CONVERGED_TAIL:g})")
     return EXIT_OK
 
 

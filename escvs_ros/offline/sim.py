@@ -305,6 +305,8 @@ class SimResult:
     axes: tuple[str, ...]
     error: str | None = None
     counters: dict[str, int] = field(default_factory=dict)
+    #: time [s] of the step whose integration failed (None: completed, or not known)
+    failed_at_s: float | None = None
 
     @property
     def completed(self) -> bool:
@@ -312,17 +314,25 @@ class SimResult:
         return self.error is None
 
     def metrics(self) -> dict[str, Any]:
-        """Metrics (see :mod:`escvs_ros.core.metrics`)."""
-        from escvs_ros.core.metrics import compute_metrics
+        """Metrics (see :mod:`escvs_ros.core.metrics`) + ``diverged``.
 
+        A run the plant stopped (``error``) has its metrics over the part before the failure
+        (``failed_at_s``: the failing step's time, else the last sample's) and is ``diverged``
+        (:func:`escvs_ros.core.metrics.flag_divergence`)."""
+        from escvs_ros.core.metrics import compute_metrics, flag_divergence
+
+        fail = None
+        if self.error is not None:
+            fail = self.failed_at_s if self.failed_at_s is not None else (float(self.t[-1]) if len(self.t) else 0.0)
         m = compute_metrics(self.t, self.J, self.uhat, self.command, axes=self.axes,
-                            duration_s=self.experiment.duration_s,
+                            duration_s=self.experiment.duration_s, failed_at_s=fail,
                             final_state=dict(zip(self.state_names, map(float, self.x[-1]))) if len(self.t) else {})
         m["system"] = self.experiment.system
         m["completed"] = self.completed
         m["error"] = self.error
         m["experiment"] = self.experiment.describe()
         m["counters"] = dict(self.counters)
+        flag_divergence(m, J=self.J)
         return m
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -396,6 +406,7 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
         exp.delay_s, np.zeros(dcap), np.zeros(dcap), np.zeros(2), noise, period, record_every,
         rec["t"], rec["j"], rec["jm"], rec["uhat"], rec["h"], rec["x"], rec["cmd"])
     error = None
+    t_fail = None
     if status != pk.OK:
         t_fail = (kfail * exp.dt_ns) / 1e9
         try:
@@ -407,7 +418,8 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     sl = slice(0, nr)
     return SimResult(experiment=exp, t=rec["t"][sl], J=rec["j"][sl], J_measured=rec["jm"][sl],
                      uhat=rec["uhat"][sl], h=rec["h"][sl], x=rec["x"][sl], command=rec["cmd"][sl],
-                     state_names=plant.STATE_NAMES, axes=cfg.axes, error=error, counters=counters)
+                     state_names=plant.STATE_NAMES, axes=cfg.axes, error=error, counters=counters,
+                     failed_at_s=t_fail if error is not None else None)
 
 
 @dataclass
@@ -421,11 +433,30 @@ class BatchResult:
     status: np.ndarray     # per run, 0 = completed
 
     def metrics(self) -> list[dict[str, Any]]:
-        """Per-run J metrics (same definitions as single runs; no command/uhat)."""
-        from escvs_ros.core.metrics import j_metrics
+        """Per-run J metrics (same definitions as single runs; no command/uhat) + ``completed``,
+        ``status`` and ``diverged``.
 
-        return [j_metrics(self.t, self.J[i][np.isfinite(self.J[i])], duration_s=self.experiment.duration_s)
-                for i in range(len(self.seeds))]
+        A run that did not complete (``status`` != 0: the plant stopped it) is measured over
+        the samples it recorded (up to its last finite one), ``failed_at_s`` being the time of
+        the last recorded sample (the failing step's with ``record_every = 1``), and is
+        ``diverged`` (:func:`escvs_ros.core.metrics.flag_divergence`)."""
+        from escvs_ros.core.metrics import flag_divergence, j_metrics
+
+        out = []
+        for i in range(len(self.seeds)):
+            J = self.J[i]
+            status = int(self.status[i])
+            fail = None
+            n = J.size
+            if status != 0:
+                finite = np.flatnonzero(np.isfinite(J))
+                n = int(finite[-1]) + 1 if finite.size else 0
+                fail = float(self.t[n - 1]) if n else 0.0
+            m = j_metrics(self.t[:n], J[:n], duration_s=self.experiment.duration_s, failed_at_s=fail)
+            m.update(seed=self.seeds[i], status=status, completed=status == 0)
+            flag_divergence(m, J=J[:n])
+            out.append(m)
+        return out
 
 
 def simulate_batch(exp: Experiment, seeds: Iterable[int], *, record_every: int = 1) -> BatchResult:

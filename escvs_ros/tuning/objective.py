@@ -18,6 +18,8 @@ same files. Scores, over the batch, with ``Q`` the ``quantile`` (1.0: worst case
 Constraints (feasible when <= 0; Optuna constraints, not penalties): peak wheel speed
 (satellite), peak |command| per axis, and ``Q(J_tail_mean/J0)``, each against its limit.
 A run whose J leaves ``prune_factor * J0`` or whose plant stops makes the trial hopeless.
+A run *converges* (:func:`converged`) when it completes without diverging and ends with
+``J_tail_mean/J0 < CONVERGED_TAIL`` (0.1).
 """
 
 from __future__ import annotations
@@ -33,6 +35,11 @@ from escvs_ros.offline.sim import Experiment, simulate
 from escvs_ros.tuning.scenarios import Scenario
 
 OBJECTIVES = ("tail", "t1pct", "settle", "multi")
+
+#: A run converges when it completes, does not diverge and ``J_tail_mean / J0`` is below this
+#: (its tail stays inside the 10 % band that ``t_10pct`` measures); escvs-tune's exit status
+#: says whether the best set converges in every scenario.
+CONVERGED_TAIL = 0.1
 
 
 @dataclass(frozen=True)
@@ -80,6 +87,7 @@ def run_metrics(exp: Experiment, record_every: int = 1) -> dict[str, Any]:
         "J0": j0, "t_10pct_s": m["t_10pct_s"], "t_1pct_s": m["t_1pct_s"],
         "J_tail_mean": m["J_tail_mean"], "J_tail_max": m["J_tail_max"], "J_final": m["J_final"],
         "uhat_peak": m["uhat_peak"], "completed": r.completed, "error": r.error, "finite": finite,
+        "diverged": m["diverged"], "failed_at_s": m["failed_at_s"], "metrics_span_s": m["metrics_span_s"],
         "J_peak_over_J0": float(np.max(J) / j0) if finite and j0 else math.inf,
         "command_peak_max": max(m["command_peak"].values()) if m["command_peak"] else 0.0,
         "t_settle_1pct_s": settle_time(r.t, J, 0.01 * j0) if finite and j0 else None,
@@ -90,6 +98,16 @@ def run_metrics(exp: Experiment, record_every: int = 1) -> dict[str, Any]:
         idx = [r.state_names.index(n) for n in ("Wrw_x", "Wrw_y", "Wrw_z")]
         out["wheel_speed_peak"] = float(np.max(np.abs(r.x[:, idx])))
     return out
+
+
+def converged(m: Mapping[str, Any]) -> bool:
+    """True if the run (metrics of :func:`run_metrics` or escvs-sim's) completed, did not diverge
+    and has ``J_tail_mean / J0 < CONVERGED_TAIL``."""
+    j0, tail = m.get("J0"), m.get("J_tail_mean")
+    if not m.get("completed") or m.get("diverged") or j0 is None or tail is None or not j0:
+        return False
+    r = float(tail) / float(j0)
+    return math.isfinite(r) and r < CONVERGED_TAIL
 
 
 def quantile(values: Sequence[float], q: float) -> float:
@@ -107,15 +125,20 @@ def _t(v: float | None, duration: float) -> float:
 
 
 def settle_time(t: np.ndarray, J: np.ndarray, level: float) -> float | None:
-    """The time [s] from which ``J < level`` holds to the end of the record: the sample after
-    the last one at or above ``level`` (0.0 if J is below from the start; None if the last
-    sample is not below)."""
+    """The time [s] from which ``J < level`` holds to the end of the record, relative to the
+    first sample (as ``t_1pct_s``): the time of the sample after the last one at or above
+    ``level`` (0.0 if J is below from the first sample; None if the last sample is not below,
+    or the record is empty). A non-finite J counts as not below."""
+    t = np.asarray(t, dtype=np.float64)
+    J = np.asarray(J, dtype=np.float64)
+    if J.size == 0:
+        return None
     above = np.nonzero(~(J < level))[0]
     if not len(above):
         return 0.0
     if above[-1] == len(J) - 1:
         return None
-    return float(t[above[-1] + 1])
+    return float(t[above[-1] + 1] - t[0])
 
 
 def settle_score(m: Mapping[str, Any], duration: float) -> float:

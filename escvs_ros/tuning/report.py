@@ -20,6 +20,7 @@ from escvs_ros.offline.averaging import linearise_at_optimum
 from escvs_ros.offline.sim import Experiment, simulate
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.files import load_params_files
+from escvs_ros.tuning.objective import CONVERGED_TAIL, converged
 from escvs_ros.tuning.scenarios import write_scenario_file
 from escvs_ros.tuning.study import Problem, TuneSettings, feasible_complete, pareto_front, pick_best
 
@@ -29,7 +30,8 @@ CONFIG_LABEL = "config"
 SIM_KEYS = ("J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak")
 
 
-def _num(v: Any, nd: int = 3) -> str:
+def fmt_value(v: Any, nd: int = 3) -> str:
+    """A report cell: "never" for a missing time (None), yes/no, 3 significant digits, inf."""
     if v is None:
         return "never"
     if isinstance(v, bool):
@@ -39,8 +41,10 @@ def _num(v: Any, nd: int = 3) -> str:
     return str(v)
 
 
-def best_params_doc(configs: Sequence[str], controller: Mapping[str, Any]) -> dict[str, Any]:
-    """The merged params document of ``configs`` with the controller values replaced."""
+def best_params_doc(configs: Sequence[str], controller: Mapping[str, Any],
+                    plant: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """The merged params document of ``configs`` with the controller values replaced and the
+    ``plant`` values (``{plant node: {param: value}}``, e.g. the study's ``duration_s``) set."""
     sections = load_params_files(configs)
     doc: dict[str, Any] = {}
     for node, params in sections.items():
@@ -48,12 +52,16 @@ def best_params_doc(configs: Sequence[str], controller: Mapping[str, Any]) -> di
         doc[key] = {"ros__parameters": dict(params)}
     doc.setdefault(CONTROLLER_NODE, {"ros__parameters": {}})
     doc[CONTROLLER_NODE]["ros__parameters"].update({k: v for k, v in controller.items()})
+    for node, values in (plant or {}).items():
+        doc.setdefault(node, {"ros__parameters": {}})["ros__parameters"].update(dict(values))
     return doc
 
 
-def write_best_yaml(path: Path, configs: Sequence[str], controller: Mapping[str, Any], header: Sequence[str]) -> Path:
-    """Write the params file of ``configs`` with the tuned ``controller`` values to ``path``, ``header`` as comments."""
-    doc = best_params_doc(configs, controller)
+def write_best_yaml(path: Path, configs: Sequence[str], controller: Mapping[str, Any], header: Sequence[str],
+                    plant: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
+    """Write the params file of ``configs`` with the tuned ``controller`` (and ``plant``, see
+    :func:`best_params_doc`) values to ``path``, ``header`` as comments."""
+    doc = best_params_doc(configs, controller, plant)
     text = "".join(f"# {h}\n" for h in header) + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     path.write_text(text)
     return path
@@ -239,11 +247,13 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
               f"{', '.join(settings.configs)}; {len(trials)} trials.",
               f"  written by: {' '.join(shlex.quote(c) for c in command)}",
               "  tuned: " + ", ".join(f"{k} = {v!r}" for k, v in controller.items()),
+              f"  the plant's duration_s is the study's run length ({settings.duration_s:g} s): "
+              "'escvs-sim best.yaml' runs the study's runs' length",
               "  rerun one scenario: escvs-sim best.yaml scenarios/sNN.yaml --out DIR"]
     if not feasible:
         header.insert(0, "NOT FEASIBLE: no trial met every constraint; this is the least violating one.")
     bpath = write_best_yaml(out / ("best.yaml" if feasible else "closest_infeasible.yaml"), settings.configs,
-                            controller, header)
+                            controller, header, plant={plant_node: {"duration_s": float(settings.duration_s)}})
     written.append(bpath)
     # rerun the best set from best.yaml + scenario files (what escvs-sim runs) and the config's own values
     sets: dict[str, Mapping[str, Any]] = {CONFIG_LABEL: {}, "tuned": controller}
@@ -260,9 +270,11 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
             r = simulate(exp, record_every=settings.record_every)
             m = r.metrics()
             row = {k: m[k] for k in SIM_KEYS}
-            row["completed"] = r.completed
+            row.update(completed=r.completed, diverged=m["diverged"], failed_at_s=m["failed_at_s"],
+                       metrics_span_s=m["metrics_span_s"], error=m["error"], converged=converged(m))
+            # over the metrics' span: the part before the failure for a failed run (labelled so)
             row["tail_over_J0"] = ((m["J_tail_mean"] / m["J0"])
-                                   if r.completed and m["J_tail_mean"] is not None and math.isfinite(m["J_tail_mean"])
+                                   if m["J_tail_mean"] is not None and m["J0"] and math.isfinite(m["J_tail_mean"])
                                    else math.inf)
             if exp.system == "satellite" and len(r.x):
                 idx = [r.state_names.index(n) for n in ("Wrw_x", "Wrw_y", "Wrw_z")]
@@ -282,7 +294,7 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     (out / "best_metrics.json").write_text(json.dumps(metrics_doc, indent=1, default=lambda o: None))
     written.append(out / "best_metrics.json")
     summary.update(feasible=feasible, best_trial=best.number, values=list(best.values), controller=controller,
-                   best_yaml=str(bpath),
+                   best_yaml=str(bpath), converged=all(r["converged"] for r in per_set["tuned"]),
                    per_set={k: _agg(v) for k, v in per_set.items()})
     # report.md
     walls = [t.user_attrs.get("wall_s") for t in trials if t.user_attrs.get("wall_s")]
@@ -324,25 +336,32 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     L += ["", "## Metrics per scenario", "",
           "Each row is `escvs-sim <params> scenarios/sNN.yaml` (tuned: `best.yaml`; config: the input config).", ""]
     sat = problem.base.system == "satellite"
-    head = ("| set | # | t_10pct [s] | t_1pct [s] | J_tail_mean/J0 | J_tail_max/J0 | J_final/J0 | uhat_peak |"
-            + (" wheel peak [rad/s] |" if sat else ""))
+    L += [f"A run that the plant stopped is FAILED and diverged; its figures are those of the part before "
+          f"the failure (the span column). 'converged': completed, not diverged, J_tail_mean/J0 < "
+          f"{CONVERGED_TAIL:g}.", ""]
+    head = ("| set | # | outcome | span [s] | t_10pct [s] | t_1pct [s] | J_tail_mean/J0 | J_tail_max/J0 | "
+            "J_final/J0 | J_final | uhat_peak |" + (" wheel peak [rad/s] |" if sat else ""))
     L += [head, "|" + "---|" * (head.count("|") - 1)]
     for label, rows in per_set.items():
         for r in rows:
             j0 = r["J0"]
-            L.append(f"| {label} | {r['scenario_file'][-7:-5]} | {_num(r['t_10pct_s'])} | {_num(r['t_1pct_s'])} | "
-                     f"{_num(r['tail_over_J0'])} | "
-                     f"{_num(r['J_tail_max'] / j0 if r['J_tail_max'] is not None else None)} | "
-                     f"{_num(r['J_final'] / j0 if r['J_final'] is not None else None)} | {_num(r['uhat_peak'])} |"
-                     + (f" {_num(r.get('wheel_speed_peak'))} |" if sat else ""))
-    L += ["", "Over the batch (worst case):", "",
+            span = r.get("metrics_span_s") or [0.0, settings.duration_s]
+            L.append(f"| {label} | {r['scenario_file'][-7:-5]} | {_outcome(r)} | {span[0]:g}-{span[1]:.4g} | "
+                     f"{fmt_value(r['t_10pct_s'])} | {fmt_value(r['t_1pct_s'])} | {fmt_value(r['tail_over_J0'])} | "
+                     f"{fmt_value(r['J_tail_max'] / j0 if r['J_tail_max'] is not None and j0 else None)} | "
+                     f"{fmt_value(r['J_final'] / j0 if r['J_final'] is not None and j0 else None)} | "
+                     f"{fmt_value(r['J_final'])} | {fmt_value(r['uhat_peak'])} |"
+                     + (f" {fmt_value(r.get('wheel_speed_peak'))} |" if sat else ""))
+    L += ["", "Over the batch (worst case; a failed or diverged run makes the worst tail 'diverged'):", "",
           "| set | worst J_tail_mean/J0 | worst t_1pct [s] | worst t_10pct [s] | runs with J < 1 % J0 reached |"
-          + (" worst wheel peak [rad/s] |" if sat else ""),
-          "|---|---|---|---|---|" + ("---|" if sat else "")]
+          " runs converged | runs failed or diverged |" + (" worst wheel peak [rad/s] |" if sat else ""),
+          "|---|---|---|---|---|---|---|" + ("---|" if sat else "")]
     for label, rows in per_set.items():
         a = _agg(rows)
-        L.append(f"| {label} | {_num(a['tail_worst'])} | {_num(a['t1pct_worst'])} | {_num(a['t10pct_worst'])} | "
-                 f"{a['n_reached_1pct']}/{len(rows)} |" + (f" {_num(a.get('wheel_worst'))} |" if sat else ""))
+        L.append(f"| {label} | {_tail_worst_text(a)} | {fmt_value(a['t1pct_worst'])} | "
+                 f"{fmt_value(a['t10pct_worst'])} | "
+                 f"{a['n_reached_1pct']}/{len(rows)} | {a['n_converged']}/{len(rows)} | "
+                 f"{a['n_diverged']}/{len(rows)} |" + (f" {fmt_value(a.get('wheel_worst'))} |" if sat else ""))
     L += ["", "## Averaged (VOC) system at the optimum", "", "| set | eigenvalues | zero | unstable |",
           "|---|---|---|---|"]
     for label, s in lin.items():
@@ -354,12 +373,32 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     return summary
 
 
+def _outcome(r: Mapping[str, Any]) -> str:
+    """The outcome of a run: converged, not converged, DIVERGED or FAILED at T s (plant stop)."""
+    if r.get("failed_at_s") is not None or not r.get("completed", True):
+        return f"FAILED at {r['failed_at_s']:.4g} s" if r.get("failed_at_s") is not None else "FAILED"
+    if r.get("diverged"):
+        return "DIVERGED"
+    return "converged" if r.get("converged") else "not converged"
+
+
+def _tail_worst_text(a: Mapping[str, Any]) -> str:
+    if a["n_diverged"]:
+        return f"diverged ({a['n_diverged']} run{'s' if a['n_diverged'] > 1 else ''})"
+    return fmt_value(a["tail_worst"])
+
+
 def _agg(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Worst figures of a set's runs; a run that failed or diverged makes ``tail_worst`` inf
+    (its own tail, over the part before the failure, is in its row)."""
     dur_never = math.inf
     t1 = [r["t_1pct_s"] if r["t_1pct_s"] is not None else dur_never for r in rows]
     t10 = [r["t_10pct_s"] if r["t_10pct_s"] is not None else dur_never for r in rows]
-    a = {"tail_worst": max(r["tail_over_J0"] for r in rows), "t1pct_worst": max(t1), "t10pct_worst": max(t10),
-         "n_reached_1pct": sum(1 for r in rows if r["t_1pct_s"] is not None)}
+    bad = [r for r in rows if r.get("diverged") or not r.get("completed", True)]
+    a = {"tail_worst": math.inf if bad else max(r["tail_over_J0"] for r in rows),
+         "t1pct_worst": max(t1), "t10pct_worst": max(t10),
+         "n_reached_1pct": sum(1 for r in rows if r["t_1pct_s"] is not None),
+         "n_diverged": len(bad), "n_converged": sum(1 for r in rows if r.get("converged"))}
     if all("wheel_speed_peak" in r for r in rows):
         a["wheel_worst"] = max(r["wheel_speed_peak"] for r in rows)
     a["t1pct_worst"] = None if not math.isfinite(a["t1pct_worst"]) else a["t1pct_worst"]

@@ -119,7 +119,8 @@ class Problem:
 
 def _compact(m: Mapping[str, Any]) -> dict[str, Any]:
     keys = ("scenario", "J0", "t_10pct_s", "t_1pct_s", "J_tail_mean", "J_tail_max", "J_final", "uhat_peak",
-            "tail_over_J0", "wheel_speed_peak", "command_peak_max", "completed")
+            "tail_over_J0", "wheel_speed_peak", "command_peak_max", "completed", "diverged", "failed_at_s",
+            "metrics_span_s", "error")
     return {k: (None if isinstance(m.get(k), float) and not math.isfinite(m[k]) else m.get(k)) for k in keys if k in m}
 
 
@@ -315,7 +316,9 @@ def run(settings: TuneSettings, n_trials: int, jobs: int, timeout_s: float | Non
 
     _quiet_optuna()
     study = open_study(settings, create=True)
-    n_before = len(study.trials)
+    # counted before: the finished trials (a new study already holds the enqueued, WAITING trial
+    # of the config's own values, which this run then runs as one of its n_trials)
+    n_before = len(finished_trials(study))
     Problem.build(settings)       # fail here, not in every worker
     bar = tqdm(total=n_trials, desc="escvs-tune", unit="trial", disable=not progress, dynamic_ncols=True)
     t0 = time.perf_counter()
@@ -354,7 +357,8 @@ def run(settings: TuneSettings, n_trials: int, jobs: int, timeout_s: float | Non
         bar.close()
     wall = time.perf_counter() - t0
     study = open_study(settings)
-    return {"study": study, "wall_s": wall, "n_new": len(study.trials) - n_before, "n_total": len(study.trials)}
+    return {"study": study, "wall_s": wall, "n_new": len(finished_trials(study)) - n_before,
+            "n_total": len(study.trials)}
 
 
 def dominates(a: Sequence[float], b: Sequence[float]) -> bool:
