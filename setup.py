@@ -50,6 +50,8 @@ setup(
             'delay_injector = escvs_ros.nodes.delay_injector:main',
             'noise_injector = escvs_ros.nodes.noise_injector:main',
             'recorder = escvs_ros.nodes.recorder:main',
+            'objective = escvs_ros.nodes.objective:main',
+            'lifecycle_controller = escvs_ros.nodes.controller_lifecycle:main',
             'satellite_sim = plant_sims.nodes:satellite_main',
             'quadcopter_sim = plant_sims.nodes:quadcopter_main',
             'unicycle_sim = plant_sims.nodes:unicycle_main',
