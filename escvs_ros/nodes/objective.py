@@ -63,7 +63,7 @@ MSG_TYPES = {"odometry": Odometry, "pose": PoseStamped, "pose_with_covariance": 
 LOG_EVERY_S = 5.0
 
 
-class BadInput(ValueError):
+class BadInputError(ValueError):
     """An input that gives no J (the message says why)."""
 
     def __init__(self, kind: str, message: str) -> None:
@@ -75,13 +75,13 @@ def unit_quaternion(q_xyzw: Sequence[float], tolerance: float) -> tuple[float, f
     """``q`` normalised, if finite and its norm is within ``tolerance`` of 1.
 
     Raises:
-        BadInput: non-finite, or the norm is off by more than ``tolerance``.
+        BadInputError: non-finite, or the norm is off by more than ``tolerance``.
     """
     if not all(math.isfinite(c) for c in q_xyzw):
-        raise BadInput("nonfinite_orientation", f"non-finite orientation {tuple(q_xyzw)}")
+        raise BadInputError("nonfinite_orientation", f"non-finite orientation {tuple(q_xyzw)}")
     n = math.sqrt(sum(c * c for c in q_xyzw))
     if abs(n - 1.0) > tolerance:
-        raise BadInput("quaternion", f"orientation quaternion of norm {n:.6g} (tolerance {tolerance:g}): "
+        raise BadInputError("quaternion", f"orientation quaternion of norm {n:.6g} (tolerance {tolerance:g}): "
                        "not a rotation")
     x, y, z, w = q_xyzw
     return (x / n, y / n, z / n, w / n)
@@ -157,7 +157,7 @@ class ObjectiveNode(Node):
         """(header, position or None, orientation) of an input message."""
         if self._input == "imu":
             if msg.orientation_covariance[0] == -1.0:
-                raise BadInput("no_orientation", "sensor_msgs/Imu without orientation "
+                raise BadInputError("no_orientation", "sensor_msgs/Imu without orientation "
                                "(orientation_covariance[0] = -1)")
             return msg.header, None, msg.orientation
         pose = msg.pose if self._input == "pose" else msg.pose.pose
@@ -167,23 +167,23 @@ class ObjectiveNode(Node):
         v = self.config.values
         want = v["frame_id"]
         if want and header.frame_id != want:
-            raise BadInput("frame", f"input in frame {header.frame_id!r}, expected {want!r} (frame_id)")
+            raise BadInputError("frame", f"input in frame {header.frame_id!r}, expected {want!r} (frame_id)")
         max_age = v["max_age_s"]
         if max_age > 0.0:
             stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
             if stamp == 0:
-                raise BadInput("no_stamp", "input without a stamp (header.stamp = 0)")
+                raise BadInputError("no_stamp", "input without a stamp (header.stamp = 0)")
             age = (self._clock.now().nanoseconds - stamp) / 1e9
             if abs(age) > max_age:
                 what = "old" if age > 0 else "in the future"
-                raise BadInput("stale" if age > 0 else "future",
+                raise BadInputError("stale" if age > 0 else "future",
                                f"input stamp {abs(age):.3f} s {what} (max_age_s = {max_age:g})")
 
     def evaluate(self, msg: Any) -> float:
         """J of one input message.
 
         Raises:
-            BadInput: the message gives no J (reason in the message).
+            BadInputError: the message gives no J (reason in the message).
         """
         header, position, o = self._pose_of(msg)
         self._check_header(header)
@@ -192,13 +192,13 @@ class ObjectiveNode(Node):
         if self.objective.needs_position:
             p = (position.x, position.y, position.z)
             if not all(math.isfinite(c) for c in p):
-                raise BadInput("nonfinite_position", f"non-finite position {p}")
+                raise BadInputError("nonfinite_position", f"non-finite position {p}")
         return self.objective(p, q)
 
     def _on_input(self, msg: Any) -> None:
         try:
             j = self.evaluate(msg)
-        except BadInput as exc:
+        except BadInputError as exc:
             j = math.nan
             n = self.rejected[exc.kind] = self.rejected.get(exc.kind, 0) + 1
             if self._log_due(exc.kind):
@@ -219,12 +219,12 @@ class ObjectiveNode(Node):
         p, o = msg.pose.position, msg.pose.orientation
         try:
             if v["frame_id"] and msg.header.frame_id != v["frame_id"]:
-                raise BadInput("frame", f"goal in frame {msg.header.frame_id!r}, expected {v['frame_id']!r}")
+                raise BadInputError("frame", f"goal in frame {msg.header.frame_id!r}, expected {v['frame_id']!r}")
             pos = [float(p.x), float(p.y), float(p.z)]
             if not all(math.isfinite(c) for c in pos):
-                raise BadInput("nonfinite", f"non-finite goal position {pos}")
+                raise BadInputError("nonfinite", f"non-finite goal position {pos}")
             q = unit_quaternion((o.x, o.y, o.z, o.w), v["quat_tolerance"])
-        except BadInput as exc:
+        except BadInputError as exc:
             self.get_logger().warning(f"goal refused: {exc}")
             return
         x, y, z, w = q
