@@ -212,24 +212,26 @@ class ControllerNode(Node):
 
     def _setup(self) -> None:
         values = declare_schema(self, CONTROLLER_SCHEMA)
+        self._build(values)
+        self._start()
+
+    def _build(self, values: dict) -> None:
+        """Validate ``values`` and create everything but the J input and the timers (the
+        lifecycle variant's ``configure``; :meth:`_start` is its ``activate``)."""
         cfg = ControllerConfig.from_values(values)
         self.config = cfg
         self._clock = self.get_clock()
         self._now_ns = ns_reader(self._clock)       # == self._clock.now().nanoseconds, cheaper
         self._wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        now = self._clock.now().nanoseconds
-        self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
-                               enabled=cfg.start_enabled, now_ns=now)
-        self.law = self.core.law
+        self._make_core()
         # load the compiled law kernel now (numba cache: ~0.1-1 s), not at the first J
         warm_up(cfg.law)
-        self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
-        self._had_j = False
         self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
         self._watchdog = None
         self._diag_timer = None
+        self._j_sub = None
 
         #: the command message has a header (stamp, frame_id): not so for float64_multi_array
         self._stamped = cfg.command_type != "float64_multi_array"
@@ -275,7 +277,23 @@ class ControllerNode(Node):
 
         self._enable_srv = self.create_service(SetBool, "~/enable", self._on_enable)
         self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
+        self._params = add_validated_param_callback(
+            self, CONTROLLER_SCHEMA, self._apply_params, ControllerConfig.from_values, values=values)
+        add_pre_shutdown_callback(self.context, self._final_zero)
 
+    def _make_core(self) -> None:
+        """A fresh guarded law and health monitor, their time origin now."""
+        cfg = self.config
+        now = self._clock.now().nanoseconds
+        self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
+                               enabled=cfg.start_enabled, now_ns=now)
+        self.law = self.core.law
+        self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
+        self._had_j = False
+
+    def _start(self) -> None:
+        """Subscribe J and start the step and diagnostics timers: the node commands from now on."""
+        cfg = self.config
         if self._raw:
             cb = self._on_j_step_raw if cfg.trigger == "measurement" else self._on_j_store_raw
             self._j_sub = self.create_subscription(Float64, cfg.j_topic, cb, J_QOS, raw=True)
@@ -290,10 +308,6 @@ class ControllerNode(Node):
             on_late_duplicate=late_duplicate_reporter(self.get_logger()))
         self._make_step_timer()
         self._make_diag_timer()
-
-        self._params = add_validated_param_callback(
-            self, CONTROLLER_SCHEMA, self._apply_params, ControllerConfig.from_values, values=values)
-        add_pre_shutdown_callback(self.context, self._final_zero)
         self.get_logger().info(
             f"ESC-VS controller: {cfg.n} axes {list(cfg.axes)}, trigger={cfg.trigger}"
             + (f" at {cfg.rate_hz:g} Hz" if cfg.trigger == "timer" else "")
@@ -494,9 +508,11 @@ class ControllerNode(Node):
         self.config = cfg
         if cfg.rate_hz != old.rate_hz:
             self.health.set_rate(cfg.rate_hz)
-        if cfg.rate_hz != old.rate_hz or (cfg.trigger == "measurement" and cfg.j_timeout_s != old.j_timeout_s):
+        running = self._j_sub is not None          # lifecycle: timers exist only while active
+        if running and (cfg.rate_hz != old.rate_hz
+                        or (cfg.trigger == "measurement" and cfg.j_timeout_s != old.j_timeout_s)):
             self._make_step_timer()
-        if cfg.diagnostics_period_s != old.diagnostics_period_s:
+        if running and cfg.diagnostics_period_s != old.diagnostics_period_s:
             self._make_diag_timer()
 
     # ------------------------------------------------------------------ diagnostics
@@ -538,6 +554,10 @@ class ControllerNode(Node):
         if self._batch is not None:
             self._batch.cancel()
             self._batch.flush()
+        self._publish_zero()
+
+    def _publish_zero(self) -> None:
+        """Zero the outputs and publish one zero command (stamped now), waiting for its acks."""
         self.core.zero()
         t_ns = self._clock.now().nanoseconds
         if self._stamped:
