@@ -1,172 +1,116 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Launch the ESC-VS closed loop with launch_ros -- the same nodes, params and remaps as escvs-run.
+"""Launch the ESC-VS closed loop with launch_ros: the run escvs-run starts, as a launch file.
 
-    ros2 launch escvs_ros escvs.launch.py config:=quad                     # lockstep (default)
-    ros2 launch escvs_ros escvs.launch.py config:=satellite mode:=realtime
-    ros2 launch escvs_ros escvs.launch.py config:=/path/to/my.yaml delay:=0.05 noise_std:=0.001 seed:=3
+    ros2 launch escvs_ros escvs.launch.py                                   # quad, lockstep, 200 s
+    ros2 launch escvs_ros escvs.launch.py config:=quad duration:=10
+    ros2 launch escvs_ros escvs.launch.py config:=satellite mode:=realtime duration:=20
+    ros2 launch escvs_ros escvs.launch.py config:=quad duration:=20 delay:=0.005 noise_std:=0.001 seed:=3
+    ros2 launch escvs_ros escvs.launch.py config:=quad duration:=10 record:=true bag:=/tmp/bags storage:=mcap
 
-Arguments
-    ``config``     params file: a path, or a name (``quad``, ``satellite``, ``unicycle``,
-                   ``mujoco_quad``, ``mujoco_satellite``) looked up in this package's share/config.
-                   Its plant section (``satellite_sim``, ``quadcopter_sim``, ``unicycle_sim`` or
-                   ``mujoco_sim``) selects the plant executable.
-    ``mode``       ``lockstep`` (default: the plant owns /clock, every other node on sim time, the
-                   controller with ``trigger: measurement``) or ``realtime`` (wall clock).
-    ``duration``   lockstep: stop the plant after this much simulated time [s] ('' = the config's
-                   duration_s). When the plant exits (the run completed, or a plant error) the
-                   whole launch is shut down (OnProcessExit -> Shutdown): every other node gets
-                   SIGINT; a Shutdown is a normal end, so a completed run should exit 0 (not
-                   run in this project's tests: launch is not on PyPI).
+Arguments (``--show-args``; one table, :data:`escvs_ros.cli.run_launch.LAUNCH_ARGUMENTS`)
+    ``config``  a params file path, or a config name from this package's share/config; its plant
+                section selects the plant executable; an ``objective`` section adds the objective
+                node (J from the plant's odometry, config/mujoco_quad_composed.yaml).
+    ``mode``    ``lockstep`` (default: the plant owns /clock, every other node on sim time, the
+                controller with ``trigger: measurement``) or ``realtime`` (wall clock).
+    ``duration`` simulated seconds ('' = the config's duration_s, logged at start; realtime: ''
+                runs until Ctrl-C).
     ``delay``, ``noise_std``, ``noise_dist``, ``seed``: measurement-chain overrides ('' = config).
     ``full_chain`` ``true``: start both injectors even when they are the identity.
+    ``record``  ``true``: the recorder joins the run through the plant's start gate and, in lockstep,
+                its credit window (the plant never runs more than 500 steps ahead of what the
+                recorder holds), exactly as ``escvs-run --record``: the bag is complete and gets the
+                run-end record ``escvs_run_end.json`` when the recorder stops. ``bag`` = the
+                directory for the bag (default ``bags``), ``storage`` = ``mcap`` | ``sqlite3``.
 
-As in escvs-run, the chain is ``plant J_true -> delay_injector -> J_delayed -> noise_injector ->
-J -> controller``; an injector that would be the identity (delay 0 / noise std 0) is not started
-and the topics around it are remapped (``_chain_remaps`` below is the same table as
-``escvs_ros.cli.run.chain_remaps``; test/test_launch.py checks that they agree). The plant's
-start gate waits for one /clock subscription per sim-time node.
+The nodes, their merged params file, remaps and start gate are escvs-run's run plan
+(:func:`escvs_ros.cli.run_launch.launch_setup` over :func:`escvs_ros.cli.run_plan.make_plan`).
 
-This file needs a full ROS 2 install (launch, launch_ros); it is only byte-compiled and
-parsed in this project's tests.
+End of the run and exit code: every node has an OnProcessExit handler
+(:class:`escvs_ros.cli.run_launch.LaunchRun`). The plant stopping after ``duration`` is a
+completed run: one ``escvs: ... run completed`` line, then Shutdown, and ``ros2 launch`` exits 0.
+A plant error (exit code 3, e.g. an Euler-angle singularity), any node exiting before the end,
+and a Ctrl-C before the end of a bounded run are failures: one ``escvs: run FAILED: ...`` or
+``escvs: run INTERRUPTED ...`` line and ``ros2 launch`` exits 1 (upstream launch's exit code is
+non-zero only when an exception is raised while it runs, so the handler raises one; launch logs
+it as ``Caught exception in launch ...`` and shuts every node down).
 """
 
 import os
 
-import yaml
 from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, RegisterEventHandler, Shutdown
-from launch.event_handlers import OnProcessExit
+from launch.event_handlers import OnProcessExit, OnShutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from escvs_ros.cli.run_launch import CHOICES, LAUNCH_ARGUMENTS, LaunchRun, launch_setup
 from launch import LaunchDescription
 
 PACKAGE = 'escvs_ros'
-PLANT_EXECUTABLES = {
-    'satellite_sim': 'satellite_sim',
-    'quadcopter_sim': 'quadcopter_sim',
-    'unicycle_sim': 'unicycle_sim',
-    'mujoco_sim': 'mujoco_sim',
-}
-CONFIG_NAMES = {'quad': 'quad.yaml', 'quadcopter': 'quad.yaml', 'satellite': 'satellite.yaml',
-                'unicycle': 'unicycle.yaml', 'mujoco_quad': 'mujoco_quad.yaml',
-                'mujoco_satellite': 'mujoco_satellite.yaml'}
 
 
-def _chain_remaps(delay, noise):
-    """Remaps per node (same table as escvs_ros.cli.run.chain_remaps)."""
-    if delay and noise:
-        return {'plant': [], 'delay_injector': [], 'noise_injector': []}
-    if delay:
-        return {'plant': [], 'delay_injector': [('J_delayed', 'J')]}
-    if noise:
-        return {'plant': [], 'noise_injector': [('J_delayed', 'J_true')]}
-    return {'plant': [('J_true', 'J')]}
+class EscvsRunError(RuntimeError):
+    """Raised in a process-exit handler: makes ``ros2 launch`` exit non-zero."""
 
 
-def _config_path(name):
-    if os.path.exists(name):
-        return os.path.abspath(name)
-    from ament_index_python.packages import get_package_share_directory
-
-    fname = CONFIG_NAMES.get(name, name if name.endswith('.yaml') else name + '.yaml')
-    return os.path.join(get_package_share_directory(PACKAGE), 'config', fname)
-
-
-def _section(doc, node):
-    merged = {}
-    for key in ('/**', '**', node, '/' + node):
-        sec = (doc.get(key) or {}).get('ros__parameters') or {}
-        merged.update(sec)
-    return merged
+def _exit_handler(run, name):
+    def on_exit(event, context):
+        v = run.on_exit(name, event.returncode, bool(context.is_shutdown))
+        if v.fail:
+            raise EscvsRunError(v.message)
+        actions = [LogInfo(msg=v.message)] if v.message else []
+        if v.shutdown:
+            actions.append(Shutdown(reason=v.message))
+        return actions or None
+    return on_exit
 
 
-def _launch_setup(context):
-    arg = lambda name: LaunchConfiguration(name).perform(context)  # noqa: E731
-    config = _config_path(arg('config'))
-    with open(config) as f:
-        doc = yaml.safe_load(f) or {}
-    plants = [n for n in PLANT_EXECUTABLES if n in doc or '/' + n in doc]
-    if len(plants) != 1:
-        raise RuntimeError(f'{config}: need exactly one plant section out of {list(PLANT_EXECUTABLES)}')
-    plant = plants[0]
-    lockstep = arg('mode') == 'lockstep'
-    full = arg('full_chain').lower() in ('true', '1', 'yes')
-
-    delay_over = {'delay_s': float(arg('delay'))} if arg('delay') else {}
-    noise_over = {}
-    if arg('noise_std'):
-        noise_over['std'] = float(arg('noise_std'))
-    if arg('noise_dist'):
-        noise_over['distribution'] = arg('noise_dist')
-    if arg('seed'):
-        noise_over['seed'] = int(arg('seed'))
-    delay_s = delay_over.get('delay_s', float(_section(doc, 'delay_injector').get('delay_s', 0.0)))
-    noise_std = noise_over.get('std', float(_section(doc, 'noise_injector').get('std', 0.0)))
-    use_delay = full or delay_s > 0.0
-    use_noise = full or noise_std > 0.0
-    remaps = _chain_remaps(use_delay, use_noise)
-
-    sim = {'use_sim_time': True} if lockstep else {}
-    actions = []
-    if use_delay:
-        actions.append(Node(package=PACKAGE, executable='delay_injector', name='delay_injector',
-                            parameters=[config, {**delay_over, **sim}],
-                            remappings=remaps['delay_injector'], output='screen'))
-    if use_noise:
-        actions.append(Node(package=PACKAGE, executable='noise_injector', name='noise_injector',
-                            parameters=[config, {**noise_over, **sim}],
-                            remappings=remaps['noise_injector'], output='screen'))
-    ctrl = {'trigger': 'measurement', 'use_sim_time': True} if lockstep else {}
-    actions.append(Node(package=PACKAGE, executable='controller', name='escvs_controller',
-                        parameters=[config, ctrl], output='screen'))
-    plant_over = {'mode': 'lockstep' if lockstep else 'realtime'}
-    if lockstep:
-        plant_over['start_clock_subscribers'] = len(actions)      # every node above is on sim time
-        if arg('duration'):
-            plant_over['duration_s'] = float(arg('duration'))
-    else:
-        plant_over['duration_s'] = 0.0
-        plant_over['start_j_subscribers'] = 1     # hold the initial state until the chain's head reads J
-    plant_node = Node(package=PACKAGE, executable=PLANT_EXECUTABLES[plant], name=plant,
-                      parameters=[config, plant_over], remappings=remaps['plant'], output='screen')
-    actions.append(plant_node)
-    if lockstep and _lockstep_duration(arg('duration'), _section(doc, plant)) > 0.0:
-        # the run ends with the plant: shut the whole launch down (controller, injectors too)
-        actions.append(RegisterEventHandler(OnProcessExit(target_action=plant_node,
-                                                          on_exit=_on_plant_exit)))
+def _launch_setup(context, fixed=None):
+    fixed = dict(fixed or {})
+    args = {name: LaunchConfiguration(name).perform(context) for name, _, _ in LAUNCH_ARGUMENTS
+            if name not in fixed}
+    args.update(fixed)
+    setup = launch_setup(args)
+    run = LaunchRun(setup)
+    actions = [LogInfo(msg=setup.summary)]
+    for spec in setup.nodes:
+        node = Node(package=PACKAGE, executable=spec.executable, name=spec.name,
+                    parameters=[str(setup.params_file)], remappings=spec.remappings, output='screen')
+        actions.append(node)
+        actions.append(RegisterEventHandler(OnProcessExit(target_action=node,
+                                                          on_exit=_exit_handler(run, spec.name))))
+    actions.append(RegisterEventHandler(OnShutdown(
+        on_shutdown=lambda event, context: _remove(setup.params_file))))
     return actions
 
 
-def _lockstep_duration(arg_duration, plant_section):
-    """Simulated run length [s] of a lockstep launch (0: runs until stopped)."""
-    if arg_duration:
-        return float(arg_duration)
-    return float(plant_section.get('duration_s', 0.0) or 0.0)
+def _remove(path):
+    try:
+        os.remove(path)
+    except OSError:
+        pass
 
 
-def _on_plant_exit(event, context):
-    """OnProcessExit of the lockstep plant: log its exit code, then Shutdown the launch."""
-    rc = event.returncode
-    what = 'run completed' if rc == 0 else f'plant exited with code {rc} (3: plant error, see its log)'
-    return [LogInfo(msg=f'escvs: lockstep {what}; shutting the launch down'),
-            Shutdown(reason=f'lockstep plant exited ({rc})')]
+def launch_description(fixed=None, defaults=None):
+    """The launch description, with some arguments ``fixed`` (not declared: the wrappers'
+    ``config``) and other ``defaults``; every declared argument is honoured."""
+    fixed = dict(fixed or {})
+    defaults = dict(defaults or {})
+    declared = []
+    for name, default, description in LAUNCH_ARGUMENTS:
+        if name in fixed:
+            continue
+        default = defaults.get(name, default)
+        choices = [c for c in CHOICES.get(name, ()) if c] or None
+        if choices is not None and default not in choices:
+            choices = None
+        declared.append(DeclareLaunchArgument(name, default_value=default, description=description,
+                                              **({'choices': choices} if choices else {})))
+    return LaunchDescription([*declared, OpaqueFunction(function=_launch_setup, kwargs={'fixed': fixed})])
+
+
 
 
 def generate_launch_description():
-    return LaunchDescription([
-        DeclareLaunchArgument('config', default_value='quad',
-                              description='params file path, or quad | satellite | unicycle | '
-                                          'mujoco_quad | mujoco_satellite'),
-        DeclareLaunchArgument('mode', default_value='lockstep', choices=['lockstep', 'realtime'],
-                              description='lockstep (plant owns /clock) or realtime (wall clock)'),
-        DeclareLaunchArgument('duration', default_value='',
-                              description="lockstep: simulated seconds before the plant stops ('' = config)"),
-        DeclareLaunchArgument('delay', default_value='', description="measurement delay [s] ('' = config)"),
-        DeclareLaunchArgument('noise_std', default_value='', description="noise std ('' = config)"),
-        DeclareLaunchArgument('noise_dist', default_value='', description="uniform | gaussian ('' = config)"),
-        DeclareLaunchArgument('seed', default_value='', description="noise seed ('' = config)"),
-        DeclareLaunchArgument('full_chain', default_value='false',
-                              description='start both injectors even when they are the identity'),
-        OpaqueFunction(function=_launch_setup),
-    ])
+    return launch_description()

@@ -1,22 +1,27 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Launch the satellite closed loop: escvs.launch.py with config:=satellite (other arguments pass through).
+"""Launch the satellite closed loop: escvs.launch.py with the config fixed to ``satellite``.
 
-ros2 launch escvs_ros satellite.launch.py [mode:=realtime] [duration:=30] [delay:=0.05] ...
+    ros2 launch escvs_ros satellite.launch.py duration:=10
+    ros2 launch escvs_ros satellite.launch.py mode:=realtime duration:=20 record:=true bag:=/tmp/bags
+
+Every other argument of escvs.launch.py is declared and passes through (``--show-args``);
+``config`` is not an argument here (use escvs.launch.py config:=... for another config).
 """
 
 import os
 
-from ament_index_python.packages import get_package_share_directory
-from launch.actions import IncludeLaunchDescription
-from launch.launch_description_sources import PythonLaunchDescriptionSource
-
-from launch import LaunchDescription
-
 
 def generate_launch_description():
-    main = os.path.join(get_package_share_directory('escvs_ros'), 'launch', 'escvs.launch.py')
-    return LaunchDescription([
-        IncludeLaunchDescription(PythonLaunchDescriptionSource(main),
-                                 launch_arguments={'config': 'satellite'}.items()),
-    ])
+    here = os.path.dirname(os.path.abspath(__file__))
+    main = _load(os.path.join(here, 'escvs.launch.py'))
+    return main.launch_description(fixed={'config': 'satellite'})
+
+
+def _load(path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location('escvs_launch_main', path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -116,6 +116,9 @@ SCHEMA = Schema(
                   "realtime mode: also take std_msgs/Float64MultiArray commands on this topic, one entry "
                   "per plant input (input_axes order), the shape of a ros2_control "
                   "forward_command_controller command ('' = off; lockstep needs stamped commands)"),
+        ParamSpec("publish_j", "bool", True, "publish J on j_topic; false: only what a robot publishes "
+                  "(odom, imu), J is then built from them (e.g. by the objective node); the start gate "
+                  "counts the odom + imu readers instead of J's"),
         ParamSpec("odom_body", "string", "", "body published on odom ('' = objective_body, else the "
                   "input body, else the first body with a free joint)"),
         ParamSpec("keyframe", "string", "", "initial state from this MJCF keyframe ('' = the "

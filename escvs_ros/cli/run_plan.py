@@ -29,6 +29,8 @@ CONTROLLER = "escvs_controller"
 DELAY = "delay_injector"
 NOISE = "noise_injector"
 RECORDER = "recorder"
+#: The objective node (J from the plant's odometry/IMU), started when the config has its section.
+OBJECTIVE = "objective"
 RECORDER_MODULE = "escvs_ros.nodes.recorder"
 
 #: Console-script executable and module of each node (launch files use the executables).
@@ -36,9 +38,11 @@ EXECUTABLES = {
     "satellite_sim": "satellite_sim", "quadcopter_sim": "quadcopter_sim", "unicycle_sim": "unicycle_sim",
     "mujoco_sim": "mujoco_sim",
     CONTROLLER: "controller", DELAY: "delay_injector", NOISE: "noise_injector", RECORDER: "recorder",
+    OBJECTIVE: "objective",
 }
 MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.delay_injector",
-           NOISE: "escvs_ros.nodes.noise_injector", RECORDER: RECORDER_MODULE}
+           NOISE: "escvs_ros.nodes.noise_injector", RECORDER: RECORDER_MODULE,
+           OBJECTIVE: "escvs_ros.nodes.objective"}
 PLANT_MODULE = "plant_sims.nodes"
 
 #: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
@@ -96,6 +100,19 @@ def chain_remaps(delay: bool, noise: bool) -> dict[str, list[tuple[str, str]]]:
     if noise:
         return {"plant": [], NOISE: [("J_delayed", "J_true")]}
     return {"plant": [("J_true", "J")]}
+
+
+def objective_section(exp) -> dict[str, Any] | None:
+    """The ``objective`` section of the experiment's params files (None: the plant publishes J)."""
+    from escvs_ros.schemas.files import load_params_files, node_params
+    from escvs_ros.schemas.objective import ObjectiveConfig
+
+    sections = load_params_files(list(exp.source))
+    if OBJECTIVE not in sections:
+        return None
+    values = node_params(sections, OBJECTIVE)
+    ObjectiveConfig.from_values(values)          # a bad section is a configuration error now
+    return values
 
 
 # ------------------------------------------------------------------------------------- plan
@@ -199,10 +216,12 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     recorder_topics_set = any(x.startswith("topics:=") for x in set_map.get(RECORDER, []))
     probe_state = 1 if probe and probe_state_topic else 0    # the probe's ~/state subscription
     known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER}
-    for n in set_map:
-        if n not in known:
-            raise ConfigError(f"--set: unknown node {n!r} (nodes: {', '.join(sorted(known))})")
-
+    objective = objective_section(exp)
+    if objective is not None:
+        known.add(OBJECTIVE)
+        for n in set_map:
+            if n not in known:
+                raise ConfigError(f"--set: unknown node {n!r} (nodes: {', '.join(sorted(known))})")
     params: dict[str, dict[str, Any]] = {}
     nodes: list[NodeSpec] = []
     n_clock = 1 if probe else 0          # the probe subscribes /clock once it is ready
@@ -215,6 +234,12 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         nodes.append(NodeSpec(RECORDER, MODULES[RECORDER], sim_time=lockstep, role="recorder"))
         n_clock += 1 if lockstep else 0
     sim = {"use_sim_time": True} if lockstep else {}
+    if objective is not None:
+        # J is built from the plant's odometry/IMU: the objective node heads the chain and takes
+        # the plant's place in the remaps (its output is J_true, like a plant's)
+        params[OBJECTIVE] = {**objective, **sim}
+        nodes.append(NodeSpec(OBJECTIVE, MODULES[OBJECTIVE], remaps=remaps["plant"], sim_time=lockstep,
+                              role="objective"))
     if use_delay:
         params[DELAY] = {**exp.delay_values, "delay_s": float(exp.delay_s), **sim}
         nodes.append(NodeSpec(DELAY, MODULES[DELAY], remaps=remaps[DELAY], sim_time=lockstep, role="delay"))
@@ -263,7 +288,14 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
             params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise)
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
-    plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME], remaps=remaps["plant"], role="plant")
+    if objective is not None and record_dir is not None and not recorder_topics_set and not lockstep:
+        # the command and the IMU of a composed run (names from the config) are recorded too
+        from escvs_ros.schemas.recorder import DEFAULT_TOPICS
+
+        extra = [str(ctrl.get("command_topic", "command")), "imu"]
+        params[RECORDER]["topics"] = [*DEFAULT_TOPICS, *(t for t in extra if t not in DEFAULT_TOPICS)]
+    plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME],
+                     remaps=[] if objective is not None else remaps["plant"], role="plant")
     nodes.append(plant)
     for spec in nodes:
         spec.params = set_map.get(spec.name, [])

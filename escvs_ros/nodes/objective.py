@@ -52,13 +52,16 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
-from escvs_ros.ros.qos import J_QOS, TELEMETRY_QOS
+from escvs_ros.ros.qos import J_QOS, TELEMETRY_QOS, reliable_volatile
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.objective import NODE_NAME, OBJECTIVE_SCHEMA, ObjectiveConfig
 from plant_sims.mujoco_objectives import euler321, quat_error_vec_sq
 
 MSG_TYPES = {"odometry": Odometry, "pose": PoseStamped, "pose_with_covariance": PoseWithCovarianceStamped,
              "imu": Imu}
+#: Input QoS: reliable, keep_last(5): a node that falls behind drops the oldest poses instead of
+#: working through a backlog (a J computed from an old pose is the wrong number; max_age_s flags it).
+INPUT_QOS = reliable_volatile(5)
 #: Each kind of bad input is logged at most once per this long [s, steady clock].
 LOG_EVERY_S = 5.0
 
@@ -134,7 +137,8 @@ class ObjectiveNode(Node):
             kind = values["input_type"]
             self._input = kind
             self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
-            self._sub = self.create_subscription(MSG_TYPES[kind], values["input_topic"], self._on_input, J_QOS)
+            self._sub = self.create_subscription(MSG_TYPES[kind], values["input_topic"], self._on_input,
+                                                 INPUT_QOS)
             self._goal_sub = (self.create_subscription(PoseStamped, values["goal_topic"], self._on_goal,
                                                        TELEMETRY_QOS) if values["goal_topic"] else None)
             self._params = add_validated_param_callback(

@@ -150,12 +150,17 @@ class Experiment:
     def input_map(self) -> np.ndarray:
         """For each plant input, the controller entry that drives it (-1: none)."""
         cfg = self.controller
-        if cfg.command_type == "float64_multi_array":
+        if cfg.command_type == "float64_multi_array" and not self.plant_values.get("actuator_array_topic"):
             raise ConfigError(f"parameter '{CONTROLLER_NODE}.command_type' = 'float64_multi_array': the "
                               "plant simulators take a stamped WrenchStamped/Vector3Stamped (lockstep "
-                              "matches commands by stamp); float64_multi_array is for ros2_control robots",
+                              "matches commands by stamp); float64_multi_array is for ros2_control robots "
+                              "(or a realtime mujoco_sim with actuator_array_topic)",
                               parameter="command_type")
         plant_axes = self.plant().INPUT_AXES
+        if cfg.command_type == "float64_multi_array" and [a for _, a in cfg.published_axes] != list(plant_axes):
+            raise ConfigError(f"parameter '{CONTROLLER_NODE}.axes': a float64_multi_array command is read "
+                              f"by position: the published axes must be the plant's inputs in order "
+                              f"({', '.join(plant_axes)})", parameter="axes")
         idx = np.full(len(plant_axes), -1, dtype=np.int64)
         for i, axis in cfg.published_axes:
             if axis not in plant_axes:

@@ -13,6 +13,19 @@ realtime mode, ``J_true``, ``~/state``, ``~/state_batch``, start gate, re-send/d
     is ``odom_body`` (default: ``objective_body``, else the input ``body``, else the first body
     with a free joint; none: no odometry).
 
+``imu`` (sensor_msgs/Imu, same body): header.frame_id = ``child_frame_id`` (the body frame);
+    orientation = the body's orientation in ``frame_id`` (x, y, z, w), angular_velocity = body
+    rates, linear_acceleration = specific force in the body frame ``R^T (a - g)`` [m/s^2] (a the
+    body's linear acceleration, g the model's gravity); covariances 0 (exact). Published with
+    odom, only while it has subscribers.
+
+``publish_j: false`` (realtime only): no J is published -- the node publishes what a robot
+would (odom, imu; ``~/state`` for the analysis), and J is built from them downstream (the
+``objective`` node, config/mujoco_quad_composed.yaml); the realtime start gate then waits for
+``start_j_subscribers`` readers of odom + imu instead of J. With ``actuator_array_topic`` the
+node takes std_msgs/Float64MultiArray commands as a ros2_control forward_command_controller
+delivers them (``/<controller>/commands``, one entry per input).
+
 Run: ``mujoco_sim --ros-args --params-file config/mujoco_quad.yaml`` or
 ``python -m plant_sims.nodes mujoco --ros-args ...``.
 """
@@ -31,6 +44,10 @@ class MujocoPlantNode(PlantNode):
     """Plant node for a MuJoCo model (odometry of one body; optional Float64MultiArray input)."""
 
     def _setup_lockstep(self, values: dict[str, Any], cmd_type: type) -> None:
+        if not values["publish_j"]:
+            raise ConfigError("parameter 'mujoco_sim.publish_j' is false in lockstep mode: a lockstep "
+                              "step is answered by a command to its J (use mode: realtime)",
+                              parameter="publish_j")
         if values["actuator_array_topic"]:
             raise ConfigError("parameter 'mujoco_sim.actuator_array_topic' is set in lockstep mode: a "
                               "Float64MultiArray carries no stamp, lockstep matches commands by stamp "
@@ -85,9 +102,37 @@ class MujocoPlantNode(PlantNode):
                 if int(m.jnt_type[j]) == mj.mjtJoint.mjJNT_FREE:
                     self._odom_free_dof = int(m.jnt_dofadr[j])
         self._vel6 = np.zeros(6)
+        from sensor_msgs.msg import Imu
+
+        from escvs_ros.ros.qos import TELEMETRY_QOS
+
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = child
+        self._imu_pub = self.create_publisher(Imu, "imu", TELEMETRY_QOS)
+        self._listen_imu = False
+
+    def _refresh_listeners(self) -> None:
+        super()._refresh_listeners()
+        imu = getattr(self, "_imu_pub", None)
+        self._listen_imu = imu is not None and imu.get_subscription_count() > 0
+        self._listen_telemetry = self._listen_telemetry or self._listen_imu
+
+    def _robot_readers(self) -> int:
+        return self._odom_pub.get_subscription_count() + self._imu_pub.get_subscription_count()
+
+    def _readers_status(self, need_j: int, need_state: int) -> str:
+        if self._publish_j:
+            return super()._readers_status(need_j, need_state)
+        return (f"odom + imu subscribers {self._robot_readers()}/{need_j} (publish_j: false), "
+                f"~/state(+_batch) subscribers {self._state_subscribers()}/{need_state}")
+
+    def _readers_matched(self, need_j: int, need_state: int) -> bool:
+        if self._publish_j:
+            return super()._readers_matched(need_j, need_state)
+        return self._robot_readers() >= need_j and self._state_subscribers() >= need_state
 
     def _publish_telemetry(self, sec: int, nsec: int, x: list[float]) -> None:
-        if self._odom_body < 0 or not self._listen_odom:
+        if self._odom_body < 0 or not (self._listen_odom or self._listen_imu):
             return
         plant = self.plant
         mj, m, d = plant._mj, plant.model, plant.data
@@ -112,7 +157,31 @@ class MujocoPlantNode(PlantNode):
             w, lin = self._vel6[0:3], self._vel6[3:6]
         tw.linear.x, tw.linear.y, tw.linear.z = float(lin[0]), float(lin[1]), float(lin[2])
         tw.angular.x, tw.angular.y, tw.angular.z = float(w[0]), float(w[1]), float(w[2])
-        self._odom_pub.publish(od)
+        if self._listen_odom:
+            self._odom_pub.publish(od)
+        if self._listen_imu:
+            self._publish_imu(sec, nsec, o, w)
+
+    def _publish_imu(self, sec: int, nsec: int, orientation: Any, w: Any) -> None:
+        """sensor_msgs/Imu of the odometry body: orientation, body rates, specific force."""
+        plant = self.plant
+        m, d = plant.model, plant.data
+        b = self._odom_body
+        im = self._imu_msg
+        im.header.stamp.sec, im.header.stamp.nanosec = sec, nsec
+        q = im.orientation
+        q.x, q.y, q.z, q.w = orientation.x, orientation.y, orientation.z, orientation.w
+        av = im.angular_velocity
+        av.x, av.y, av.z = float(w[0]), float(w[1]), float(w[2])
+        if self._odom_free_dof >= 0:
+            i = self._odom_free_dof
+            acc = d.qacc[i:i + 3] - m.opt.gravity
+            f = d.xmat[b].reshape(3, 3).T @ acc
+        else:
+            f = d.xmat[b].reshape(3, 3).T @ (-m.opt.gravity)
+        la = im.linear_acceleration
+        la.x, la.y, la.z = float(f[0]), float(f[1]), float(f[2])
+        self._imu_pub.publish(im)
 
 
 def describe(node: Any) -> str:  # pragma: no cover - debugging aid

@@ -1,0 +1,61 @@
+# The quadcopter on MuJoCo composed like a robot stack: the plant publishes only what a robot
+# would (odom, imu; ~/state for the analysis), the objective node builds J from the odometry
+# (the paper's squared 3-2-1 Euler-angle error, as config/mujoco_quad.yaml's plant computes it),
+# and the controller commands in the ros2_control shape: std_msgs/Float64MultiArray on
+# /<controller>/commands, which mujoco_sim takes as a forward_command_controller would deliver
+# it. Real time only (a Float64MultiArray carries no stamp for the lockstep handshake).
+#   escvs-run config/mujoco_quad_composed.yaml --realtime --duration 20 --record DIR
+#   escvs-analyze DIR
+#   ros2 launch escvs_ros mujoco_composed.launch.py
+objective:
+  ros__parameters:
+    input_type: odometry
+    input_topic: odom
+    terms: [euler]                          # J = (psi - psi_d)^2 + (theta - theta_d)^2 + (phi - phi_d)^2
+    target_euler: [0.0, 0.0, 0.0]
+    frame_id: world                         # = mujoco_sim.frame_id
+    max_age_s: 0.5
+
+escvs_controller:
+  ros__parameters:
+    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3 (config/quad_channels.yaml)
+    A: [6.6667e-4, 1.0e-3, 6.5385e-4]      # [rad/s]                a1, a2, a3
+    k: 3.95
+    omega: 25.0                             # [rad/s]
+    e: 4.0                                  # [1/s]
+    h0: 0.0
+    uhat0: 0.0
+    axes: [torque.x, torque.y, torque.z]
+    input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
+    rate_hz: 200.0                          # = the odometry rate (telemetry_every 5 at dt 1 ms)
+    # the tuned channel structure of config/quad_channels.yaml (offline: every run below 1 % of J0
+    # by 3.2 s; the paper's single-channel law needs 10.9 s in lockstep, longer in real time)
+    kp: 10.0                                # proportional path gain [s]
+    lpf_stages: 3
+    lpf_cutoff: 0.7                         # [rad/s] per stage
+    channels: [0, 1, 2]
+    channel_ratios: [1.0, 1.18, 1.73]
+    command_type: float64_multi_array
+    joints: [tau_x, tau_y, tau_z]           # one entry per actuator, as forward_command_controller's joints
+    command_topic: forward_torque_controller/commands
+
+mujoco_sim:
+  ros__parameters:
+    model: quadcopter_attitude.xml
+    input: actuators
+    actuators: [tau_x, tau_y, tau_z]
+    input_axes: [torque.x, torque.y, torque.z]
+    objective: [euler]                      # the truth for the analysis (~/state), not published
+    objective_body: quadcopter
+    target_euler: [0.0, 0.0, 0.0]
+    publish_j: false                        # a robot does not publish J
+    actuator_array_topic: forward_torque_controller/commands
+    command_topic: wrench_command           # the stamped input is not used here
+    frame_id: world
+    child_frame_id: base_link
+    telemetry_every: 5                      # odom / imu at 200 Hz, a robot's rate (J: 200 Hz, dither 4 Hz)
+    qpos0: [0.0, 0.0, 0.0, 0.9834536400693527, 0.09190887949298547, 0.13834685985111964, 0.07233147360602107]
+    qvel0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    dt: 0.001
+    mode: realtime
+    duration_s: 20.0
