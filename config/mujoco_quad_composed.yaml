@@ -18,7 +18,7 @@ objective:
 
 escvs_controller:
   ros__parameters:
-    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3 (config/quad_channels.yaml)
+    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3 (config/mujoco_quad.yaml, the paper's law)
     A: [6.6667e-4, 1.0e-3, 6.5385e-4]      # [rad/s]                a1, a2, a3
     k: 3.95
     omega: 25.0                             # [rad/s]
@@ -27,14 +27,7 @@ escvs_controller:
     uhat0: 0.0
     axes: [torque.x, torque.y, torque.z]
     input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
-    rate_hz: 200.0                          # = the odometry rate (telemetry_every 5 at dt 1 ms)
-    # the tuned channel structure of config/quad_channels.yaml (offline: every run below 1 % of J0
-    # by 3.2 s; the paper's single-channel law needs 10.9 s in lockstep, longer in real time)
-    kp: 10.0                                # proportional path gain [s]
-    lpf_stages: 3
-    lpf_cutoff: 0.7                         # [rad/s] per stage
-    channels: [0, 1, 2]
-    channel_ratios: [1.0, 1.18, 1.73]
+    rate_hz: 1000.0
     command_type: float64_multi_array
     joints: [tau_x, tau_y, tau_z]           # one entry per actuator, as forward_command_controller's joints
     command_topic: forward_torque_controller/commands
@@ -53,7 +46,7 @@ mujoco_sim:
     command_topic: wrench_command           # the stamped input is not used here
     frame_id: world
     child_frame_id: base_link
-    telemetry_every: 5                      # odom / imu at 200 Hz, a robot's rate (J: 200 Hz, dither 4 Hz)
+    telemetry_every: 1                      # odom / imu every step (1 kHz), as the plant's own J
     qpos0: [0.0, 0.0, 0.0, 0.9834536400693527, 0.09190887949298547, 0.13834685985111964, 0.07233147360602107]
     qvel0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     dt: 0.001

@@ -2,11 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Launch the ESC-VS closed loop with launch_ros: the run escvs-run starts, as a launch file.
 
-    ros2 launch escvs_ros escvs.launch.py                                   # quad, lockstep, 200 s
+    ros2 launch escvs_ros escvs.launch.py                          # quad, lockstep, 200 s simulated
     ros2 launch escvs_ros escvs.launch.py config:=quad duration:=10
     ros2 launch escvs_ros escvs.launch.py config:=satellite mode:=realtime duration:=20
-    ros2 launch escvs_ros escvs.launch.py config:=quad duration:=20 delay:=0.005 noise_std:=0.001 seed:=3
+    ros2 launch escvs_ros escvs.launch.py config:=satellite duration:=20 delay:=0.005 noise_std:=0.001 seed:=3
+    ros2 launch escvs_ros escvs.launch.py config:=quad duration:=20 noise_std:=0.0002 seed:=3
     ros2 launch escvs_ros escvs.launch.py config:=quad duration:=10 record:=true bag:=/tmp/bags storage:=mcap
+
+(The quadcopter with the paper's gains is sensitive to a measurement delay: ``delay:=0.05``
+reaches the 3-2-1 singularity in 1.7 s, and 5 ms already slows it down to J = 0.06 after 20 s;
+the satellite takes 5 ms of delay and noise 0.001 and still reaches 1 % of J0 in 4.2 s.)
 
 Arguments (``--show-args``; one table, :data:`escvs_ros.cli.run_launch.LAUNCH_ARGUMENTS`)
     ``config``  a params file path, or a config name from this package's share/config; its plant

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Launch the unicycle closed loop: escvs.launch.py with the config fixed to ``unicycle``.
 
-    ros2 launch escvs_ros unicycle.launch.py duration:=10
+    ros2 launch escvs_ros unicycle.launch.py duration:=30
     ros2 launch escvs_ros unicycle.launch.py mode:=realtime duration:=20 record:=true bag:=/tmp/bags
 
 Every other argument of escvs.launch.py is declared and passes through (``--show-args``);
