@@ -212,17 +212,17 @@ def test_recorded_launch_writes_the_run_end_when_the_recorder_stops(tmp_path):
 
 
 def test_launch_exit_handler_raises_on_failure_and_shuts_down_on_completion(tmp_path):
-    class Boom(RuntimeError):
+    class HandlerError(RuntimeError):
         pass
 
     ns = _function(ESCVS, "_exit_handler", {"LogInfo": lambda msg: ("log", msg),
                                             "Shutdown": lambda reason: ("shutdown", reason),
-                                            "EscvsRunError": Boom})
+                                            "EscvsRunError": HandlerError})
     ok = ns["_exit_handler"](rl.LaunchRun(_setup(tmp_path)), "quadcopter_sim")
     out = ok(SimpleNamespace(returncode=0), SimpleNamespace(is_shutdown=False))
     assert out[0][0] == "log" and "run completed" in out[0][1] and out[1][0] == "shutdown"
     bad = ns["_exit_handler"](rl.LaunchRun(_setup(tmp_path)), "quadcopter_sim")
-    with pytest.raises(Boom, match="plant error"):
+    with pytest.raises(HandlerError, match="plant error"):
         bad(SimpleNamespace(returncode=3), SimpleNamespace(is_shutdown=False))
     tree = _tree(ESCVS)
     setup_fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_launch_setup")

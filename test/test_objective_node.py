@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import REPO
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
@@ -190,3 +191,73 @@ def test_start_up_errors(spawn, params, words):
     for p in params:
         args += ["-p", p]
     spawn.assert_config_error(spawn.node(MODULE, *args, clock=False), words)
+
+
+def test_composed_mujoco_plant_publishes_odom_and_imu_and_the_objective_rebuilds_its_j(spawn, ros_probe):
+    """config/mujoco_quad_composed.yaml's plant: no J output at all, odom + imu; the objective
+    node turns each into the plant's own J (the 3-2-1 Euler error of euler0 while the free body
+    holds still: J0 = 0.1745^2 + 0.2618^2 + 0.2094^2), and a Float64MultiArray on the
+    forward_command_controller topic turns the body (imu rates grow with the torque's sign)."""
+    import sys
+
+    from std_msgs.msg import Float64MultiArray
+
+    from escvs_ros.ros.qos import TELEMETRY_QOS
+
+    params = spawn.ns_params(REPO / "config" / "mujoco_quad_composed.yaml")
+    spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r", f"__ns:={spawn.namespace}",
+           "--params-file", str(params), "-p", "duration_s:=0.0"], name="mujoco_sim")
+    spawn.node(MODULE, "--params-file", str(params), "-p", "output_topic:=J_odom", clock=False)
+    spawn.node(MODULE, "--params-file", str(params), "-r", "__node:=obj_imu", "-p", "input_type:=imu",
+               "-p", "input_topic:=imu", "-p", "output_topic:=J_imu", "-p", "frame_id:=base_link",
+               "-p", "terms:=[euler]", clock=False)
+    j_odom = ros_probe.subscribe(Float64, "J_odom")
+    j_imu = ros_probe.subscribe(Float64, "J_imu")
+    imu = ros_probe.subscribe(Imu, "imu", TELEMETRY_QOS)
+    cmd = ros_probe.publisher(Float64MultiArray, "forward_torque_controller/commands")
+    assert ros_probe.wait_matched(j_odom, j_imu, imu, cmd, timeout=60.0)
+    assert ros_probe.spin_until(lambda: len(j_odom) > 20 and len(j_imu) > 20, 30.0)
+    j0 = 0.1745 ** 2 + 0.2618 ** 2 + 0.2094 ** 2
+    assert j_odom.last.data == pytest.approx(j0, abs=1e-12)
+    assert j_imu.last.data == pytest.approx(j0, abs=1e-12)
+    assert ros_probe.node.count_publishers(f"{spawn.namespace}/J_true") == 0     # no plant J at all
+    m = imu.last
+    assert m.header.frame_id == "base_link"
+    assert (m.angular_velocity.x, m.linear_acceleration.z) == (0.0, 0.0)         # at rest, no gravity
+    # a torque about x as a forward_command_controller delivers it: the body's x rate grows
+    n = len(imu)
+    assert ros_probe.spin_until(lambda: len(imu) > n + 50 and imu.last.angular_velocity.x > 0.1, 20.0,
+                                poll=lambda: cmd.publish(Float64MultiArray(data=[0.05, 0.0, 0.0])))
+    assert abs(imu.last.angular_velocity.y) < imu.last.angular_velocity.x
+    assert j_odom.last.data != pytest.approx(j0, abs=1e-6)                       # and J follows
+
+
+def test_escvs_run_plan_starts_the_objective_node_for_a_composed_config(tmp_path):
+    """ROS-free: the run plan of config/mujoco_quad_composed.yaml (escvs-run and the launch files)."""
+    import yaml
+
+    from escvs_ros.cli.run_plan import make_plan
+    from escvs_ros.errors import ConfigError
+    from escvs_ros.offline.sim import Experiment
+
+    exp = Experiment.from_files([REPO / "config" / "mujoco_quad_composed.yaml"], duration_s=5.0)
+    plan = make_plan(exp, lockstep=False, record_dir=str(tmp_path))
+    names = [n.name for n in plan.nodes]
+    assert names == ["recorder", "objective", "escvs_controller", "mujoco_sim"]
+    obj = next(n for n in plan.nodes if n.name == "objective")
+    assert obj.remaps == [("J_true", "J")] and obj.executable == "objective" and plan.plant.remaps == []
+    doc = yaml.safe_load(plan.params_yaml)
+    assert doc["objective"]["ros__parameters"]["terms"] == ["euler"]
+    assert doc["mujoco_sim"]["ros__parameters"]["publish_j"] is False
+    # the plant holds its initial state until the chain's head (objective) and the recorder read it
+    assert doc["mujoco_sim"]["ros__parameters"]["start_j_subscribers"] == 2
+    topics = doc["recorder"]["ros__parameters"]["topics"]
+    assert "forward_torque_controller/commands" in topics and "imu" in topics and "J" in topics
+    with pytest.raises(ConfigError, match="real time only"):
+        make_plan(exp, lockstep=True)
+    with pytest.raises(ConfigError, match="objective.weights"):
+        bad = tmp_path / "bad.yaml"
+        d = yaml.safe_load((REPO / "config" / "mujoco_quad_composed.yaml").read_text())
+        d["objective"]["ros__parameters"]["weights"] = [1.0, 2.0]
+        bad.write_text(yaml.safe_dump(d))
+        make_plan(Experiment.from_files([bad], duration_s=5.0), lockstep=False)

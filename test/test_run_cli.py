@@ -181,56 +181,9 @@ def test_launch_files_compile():
         assert "generate_launch_description" in src, f
 
 
-def test_launch_chain_table_matches_escvs_run():
-    tree = _launch_tree()
-    fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_chain_remaps")
-    ns: dict = {}
-    exec(compile(ast.Module(body=[fn], type_ignores=[]), str(LAUNCH), "exec"), ns)
-    for delay in (False, True):
-        for noise in (False, True):
-            assert ns["_chain_remaps"](delay, noise) == escvs_run.chain_remaps(delay, noise)
-
-
-def test_launch_nodes_match_escvs_run():
-    tree = _launch_tree()
-    found = {}
-    for call in ast.walk(tree):
-        if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "Node":
-            kw = {k.arg: k.value for k in call.keywords}
-            assert ast.unparse(kw["package"]) == "PACKAGE"
-            exe = kw["executable"]
-            name = kw["name"]
-            if isinstance(exe, ast.Constant):
-                found[ast.literal_eval(name)] = exe.value
-            else:                       # the plant: PLANT_EXECUTABLES[plant], name=plant
-                found["<plant>"] = ast.unparse(exe)
-            remap = ast.unparse(kw["remappings"]) if "remappings" in kw else None
-            if isinstance(name, ast.Constant) and name.value in ("delay_injector", "noise_injector"):
-                assert remap == f"remaps[{name.value!r}]"
-    assert found["escvs_controller"] == escvs_run.EXECUTABLES["escvs_controller"]
-    assert found["delay_injector"] == escvs_run.EXECUTABLES["delay_injector"]
-    assert found["noise_injector"] == escvs_run.EXECUTABLES["noise_injector"]
-    assert found["<plant>"] == "PLANT_EXECUTABLES[plant]"
-    pkg = next(n for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", None) == "PACKAGE")
-    assert ast.literal_eval(pkg.value) == "escvs_ros"
-    table = next(n for n in tree.body if isinstance(n, ast.Assign)
-                 and getattr(n.targets[0], "id", None) == "PLANT_EXECUTABLES")
-    plants = ast.literal_eval(table.value)
-    assert plants == {k: v for k, v in escvs_run.EXECUTABLES.items() if k.endswith("_sim")}
-    # the executables exist as console scripts
-    setup = (REPO / "setup.py").read_text()
-    for exe in set(plants.values()) | {"controller", "delay_injector", "noise_injector"}:
-        assert f"'{exe} = " in setup, exe
-
-
-def test_launch_parameters_match_escvs_run():
+def test_launch_runs_escvs_run_plan():
+    """The launch files start escvs-run's own plan (escvs_ros.cli.run_launch over make_plan), so
+    nodes, merged params, remaps and start gate agree by construction (details: test_launch.py)."""
     text = LAUNCH.read_text()
-    # lockstep overrides as escvs-run's make_plan
-    assert "'trigger': 'measurement', 'use_sim_time': True" in text
-    assert "plant_over['start_clock_subscribers'] = len(actions)" in text
-    assert "'mode': 'lockstep' if lockstep else 'realtime'" in text
-    assert "plant_over['start_j_subscribers'] = 1" in text          # realtime start gate
-    for sysname in ("quad", "satellite", "unicycle"):
-        t = (REPO / "launch" / f"{sysname}.launch.py").read_text()
-        assert f"{{'config': '{sysname}'}}" in t
-        assert (REPO / "config" / f"{sysname}.yaml").is_file()
+    assert "from escvs_ros.cli.run_launch import" in text and "launch_setup(args)" in text
+    assert "executable=spec.executable" in text and "remappings=spec.remappings" in text

@@ -145,8 +145,10 @@ def launch_setup(args: Mapping[str, str], *, params_dir: str | Path | None = Non
         f.write(plan.params_yaml)
     nodes = [LaunchNode(s.name, s.executable, s.role, list(s.remaps)) for s in plan.nodes]
     if lockstep:
+        origin = (f"duration:={a['duration']}" if duration is not None
+                  else "the config duration_s; duration:=S to change")
         length = (f"lockstep, {exp.duration_s:g} s of simulated time ({exp.n_steps} steps of {exp.dt_s:g} s; "
-                  f"{'duration:=' if duration is not None else 'the config duration_s; duration:=S to change'})")
+                  f"{origin})")
     elif duration is not None:
         length = f"realtime, {duration:g} s"
     else:

@@ -217,6 +217,10 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     probe_state = 1 if probe and probe_state_topic else 0    # the probe's ~/state subscription
     known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER}
     objective = objective_section(exp)
+    if objective is not None and lockstep:
+        raise ConfigError("the config has an 'objective' section (J built from the plant's odometry/IMU): "
+                          "real time only (escvs-run --realtime, ros2 launch ... mode:=realtime); the "
+                          "lockstep handshake answers each step's J")
     if objective is not None:
         known.add(OBJECTIVE)
         for n in set_map:

@@ -283,6 +283,9 @@ def run_single_process(plan: RunPlan, *, params_file: Path, env: dict[str, str],
             elif spec.role == "noise":
                 from escvs_ros.nodes.noise_injector import NoiseInjectorNode
                 n = NoiseInjectorNode(**cli(spec))
+            elif spec.role == "objective":
+                from escvs_ros.nodes.objective import ObjectiveNode
+                n = ObjectiveNode(**cli(spec))
             else:
                 import importlib
                 mod = importlib.import_module(RECORDER_MODULE)

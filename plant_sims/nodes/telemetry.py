@@ -94,8 +94,10 @@ class TelemetryMixin:
         self._j_msg = Float64()
         self._state_msg = JointState()
         self._state_msg.name = list(self.plant.STATE_NAMES)
-        self._j_pub = self.create_publisher(Float64, values["j_topic"], DEEP_PUB_QOS)
+        #: a robot-like plant (mujoco_sim publish_j: false) has no J output at all
         self._publish_j = bool(values.get("publish_j", True))
+        self._j_pub = (self.create_publisher(Float64, values["j_topic"], DEEP_PUB_QOS) if self._publish_j
+                       else None)
         self._state_pub = self.create_publisher(JointState, "~/state", DEEP_PUB_QOS)
         self._setup_telemetry(values["frame_id"], values["child_frame_id"])
         #: In-process consumer of every published state: ``on_state(stamp_ns, x_list)``
@@ -177,7 +179,7 @@ class TelemetryMixin:
         j = self.plant.objective(x)
         if clock:
             self._publish_clock(sec, nsec)
-        if not self._publish_j:  # a robot-like plant (mujoco_sim publish_j: false): J is not an output
+        if self._j_pub is None:  # a robot-like plant (mujoco_sim publish_j: false): J is not an output
             pass
         elif self._raw:          # hand-serialized CDR: no Python -> C message conversion
             self._j_pub.publish(CDR_LE + _F64.pack(j))
