@@ -46,7 +46,7 @@ mujoco_sim:
     command_topic: wrench_command           # the stamped input is not used here
     frame_id: world
     child_frame_id: base_link
-    telemetry_every: 1                      # odom / imu every step (1 kHz), as the plant's own J
+    telemetry_every: 2                      # odom / imu at 500 Hz (the objective node and J follow)
     qpos0: [0.0, 0.0, 0.0, 0.9834536400693527, 0.09190887949298547, 0.13834685985111964, 0.07233147360602107]
     qvel0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     dt: 0.001
