@@ -27,7 +27,8 @@ escvs_controller:
     uhat0: 0.0
     axes: [torque.x, torque.y, torque.z]
     input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
-    rate_hz: 1000.0
+    rate_hz: 500.0                          # = the odometry rate (mujoco_sim telemetry_every 2)
+    trigger: measurement                    # one command per J, at once: no timer phase between J and u
     command_type: float64_multi_array
     joints: [tau_x, tau_y, tau_z]           # one entry per actuator, as forward_command_controller's joints
     command_topic: forward_torque_controller/commands
