@@ -23,6 +23,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
 
   <!-- Third-party Python (rosdep keys from rosdistro rosdep/python.yaml).
        Note: the python3-numba key resolves on Debian but on Ubuntu only for bionic/focal,
