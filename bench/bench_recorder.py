@@ -14,7 +14,7 @@
    /clock), it prints messages published vs recorded per topic and the recorder's CPU (user +
    sys from /proc over the publishing window, % of one core).
 2. Analysis: a 200 s, 1 kHz quadcopter run (escvs_ros.offline.sim.simulate) written as a bag in the
-   ros2-bag-record layout (test/bag_helpers.py; 8 topics, 1.6 M messages), then
+   ros2-bag-record layout (test/support/bags.py; 8 topics, 1.6 M messages), then
    ``analyze_bag`` (all metrics) timed for MCAP and sqlite3, plus the plots and the CSV export.
 
 Every ROS process: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, its own ROS_DOMAIN_ID (default 96),
@@ -196,7 +196,7 @@ def bench_record(args, out: dict) -> None:
 
 
 def bench_analysis(args, out: dict) -> None:
-    from bag_helpers import run_info_of, run_streams, write_bag
+    from support.bags import run_info_of, run_streams, write_bag
 
     from escvs_ros.analysis import bag_analysis as ba
     from escvs_ros.offline.sim import Experiment, simulate

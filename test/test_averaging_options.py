@@ -6,7 +6,7 @@ the simulation (ROS-free)."""
 from __future__ import annotations
 
 import numpy as np
-from conftest import REPO
+from support.harness import REPO
 
 from escvs_ros.offline.averaging import linearise_at_optimum
 from escvs_ros.offline.sim import Experiment, simulate
@@ -21,15 +21,65 @@ def _top(lin):
     return max(ev, key=lambda c: c.real)
 
 
+def _quad_loop_top(exp: Experiment) -> complex:
+    """The slow root of the quadcopter's averaged loop, in closed form.
+
+    Near the optimum (Euler angles q = 0, rates W = 0) the 3-2-1 kinematics are a permutation
+    (psi' = r, theta' = q, phi' = p) and J = |q|^2, so per axis i (input_scale = I: the command
+    B u is the generalized acceleration u): ``q_i'' = -d_i q_i' + C_i ue``, d_i = k_r,i / I_i.
+    The averaged law is ``uhat' = -(k/2) A . grad J = -k sum_i A_i q_i`` (the velocity dither A_i
+    sin(omega t) moves q_i; its product with the demodulating cos averages to 1/2), the
+    proportional path feeds ``ue = uhat + kp z_n`` with z_n the n-stage low-pass (1 + s/wl)^-n
+    of uhat'. In Laplace terms, with f(s) = (1 + s/wl)^n and g_i = k A_i C_i::
+
+        s^2 f(s) + (f(s) + kp s) sum_i g_i / (s + d_i) = 0
+
+    (the paper's law: kp = 0, f = 1). Multiplied by prod_i (s + d_i) this is a polynomial.
+    """
+    from numpy.polynomial import polynomial as npp
+
+    lp = exp.controller.law
+    v = exp.plant_values
+    d = np.array(v["k_r"]) / np.array(v["inertia"])
+    g = lp.k * np.asarray(lp.A) * np.asarray(lp.C)
+    f = np.array([1.0])
+    if lp.kp != 0.0:
+        for _ in range(lp.lpf_stages):
+            f = npp.polymul(f, [1.0, 1.0 / lp.lpf_cutoff])
+    prod = np.array([1.0])
+    for di in d:
+        prod = npp.polymul(prod, [di, 1.0])
+    acc = np.array([0.0])
+    for i in range(3):
+        others = np.array([1.0])
+        for j in range(3):
+            if j != i:
+                others = npp.polymul(others, [d[j], 1.0])
+        acc = npp.polyadd(acc, g[i] * others)
+    poly = npp.polyadd(npp.polymul(npp.polymul([0.0, 0.0, 1.0], f), prod),
+                       npp.polymul(npp.polyadd(f, lp.kp * np.array([0.0, 1.0])), acc))
+    return complex(max(npp.polyroots(poly), key=lambda c: c.real))
+
+
+def _assert_top_is_the_loop_root(exp: Experiment) -> complex:
+    top = _top(linearise_at_optimum(exp))
+    want = _quad_loop_top(exp)
+    assert abs(top.real - want.real) < 1e-6 and abs(abs(top.imag) - abs(want.imag)) < 1e-6, (top, want)
+    return want
+
+
 def test_paper_law_is_not_asymptotically_stable_and_kp_path_is():
     paper = linearise_at_optimum(Experiment.from_files([QUAD]))
     robust = linearise_at_optimum(Experiment.from_files([QUAD_ROBUST]))
-    # paper: the pair from s^2 (s + d) + g sits on (just right of) the imaginary axis
-    assert _top(paper).real > -1e-6 and abs(_top(paper).imag) > 0.05
-    # robust: three filter stages are extra coordinates; every nonzero eigenvalue is stable
+    # paper: the pair of s^2 + sum g_i/(s + d_i) sits on (just right of) the imaginary axis
+    # (s^2 (s + d) + g for equal d_i: real part +g/(2 d^2) to first order in g/d^3)
+    want = _assert_top_is_the_loop_root(Experiment.from_files([QUAD]))
+    assert want.real >= 0.0 and abs(want.imag) > 0.0
+    # robust: three filter stages are extra coordinates; every nonzero eigenvalue is stable,
+    # the slowest being the closed-form loop root (-0.069 +- 0.232j: time constant 14.5 s)
     assert robust.coordinates[-3:] == ["z1", "z2", "z3"]
     assert robust.jacobian.shape == (paper.jacobian.shape[0] + 3,) * 2
-    assert _top(robust).real < -0.02
+    assert _assert_top_is_the_loop_root(Experiment.from_files([QUAD_ROBUST])).real < 0.0
     # the remaining zero eigenvalues are the directions one scalar uhat cannot reach
     assert robust.n_zero == paper.n_zero == 2
 
@@ -44,8 +94,8 @@ def test_stable_linearisation_converges_in_simulation():
 
 def test_too_much_kp_for_the_filter_lag_is_unstable():
     """Kp is bounded above by the filter's lag: kp = 30 at 0.5 rad/s has an unstable pair."""
-    lin = linearise_at_optimum(Experiment.from_files([QUAD_ROBUST], controller={"kp": 30.0, "lpf_cutoff": 0.5}))
-    assert _top(lin).real > 0
+    exp = Experiment.from_files([QUAD_ROBUST], controller={"kp": 30.0, "lpf_cutoff": 0.5})
+    assert _assert_top_is_the_loop_root(exp).real > 0
 
 
 def test_bias_enters_the_averaged_field():
@@ -139,7 +189,11 @@ def test_satellite_robust_stays_below_one_percent_once_there():
         assert j[first] < 1e-2
         return r.t[first], float(np.max(j[first + 1:])), float(np.max(np.abs(r.x[:, 7:10])))
 
+    # one level for both: the 1 % of J0 that t_1pct_s is defined by. The damped pair stays below it
+    # after its first crossing; the weakly unstable one (real part +0.0056 1/s, the scalar loop of
+    # the test above) comes back above it -- the claim itself, not a number fitted to one run
+    # (that run peaks at 3.2 % of J0 at 156 s)
     t1, after, wheels = run(Experiment.from_files([SAT_ROBUST], duration_s=300.0))
     assert t1 < 100.0 and after < 1e-2 and wheels <= 500.0
     t1_old, after_old, _ = run(Experiment.from_files([SAT], controller=SAT_KP1, duration_s=300.0))
-    assert t1_old < 100.0 and after_old > 2e-2
+    assert t1_old < 100.0 and after_old > 1e-2

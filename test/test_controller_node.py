@@ -11,10 +11,13 @@ import math
 import signal
 
 import pytest
-from conftest import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
+from support.controller import MODULE, NODE, connect
+from support.controller import state_dict as _state
+from support.harness import REPO
+from support.params import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
 
 from escvs_ros.core.law import FLAG_NOT_STARTED, FLAG_UHAT_CLAMPED
 from escvs_ros.core.safety import FLAG_STALE
@@ -23,37 +26,15 @@ from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, STATE_QOS
 from escvs_ros.ros.wrench import AxisReader
 
-MODULE = "escvs_ros.nodes.controller"
-NODE = "escvs_controller"
 AXES = QUAD_AXES
 SCALE = QUAD_SCALE
 QUAD = QUAD_CONTROLLER
-
-
-def _state(msg: JointState) -> dict[str, float]:
-    return dict(zip(msg.name, msg.position))
 
 
 def _check_state_consistent(st: dict[str, float]) -> None:
     """Cmd = B * u (no command limit configured) on every axis."""
     for ax, b in zip(AXES, SCALE):
         assert st[f"cmd.{ax}"] == pytest.approx(b * st[f"u.{ax}"], rel=1e-12, abs=1e-300)
-
-
-def connect(probe, jpub, out, *, value: float = 1.0, done=None) -> None:
-    """Publish J until the controller answers on ``out`` (``done()`` true).
-
-    The probe may see the controller's J reader as matched ~0.5-0.8 s before the controller
-    has matched the probe's writer (discovery is asymmetric); samples published in that
-    window are kept only in the writer's keep_last(10) history.
-    """
-    done = done or (lambda: len(out) > 0)
-    for _ in range(60):
-        jpub.publish(Float64(data=value))
-        if probe.spin_until(lambda: len(out) > 0 and done(), 0.5):
-            probe.spin_for(0.1)             # answers to repeated warm-ups, if any
-            return
-    pytest.fail("the controller never answered J")
 
 
 def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_file):
@@ -69,9 +50,9 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
         assert reader.read(m.wrench) == [0.0, 0.0, 0.0]
         assert [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] == [0.0, 0.0, 0.0]
 
-    # rate over ~2 s (broad band: speed is benchmarked elsewhere)
+    # rate over 300 periods (broad band: speed is benchmarked elsewhere)
     cmd.clear()
-    ros_probe.spin_for(2.0)
+    assert ros_probe.spin_until(lambda: len(cmd) >= 300, 20.0), len(cmd)
     n = len(cmd)
     stamps = [stamp_to_ns(m.header.stamp) for m in cmd.msgs]
     assert all(b > a for a, b in zip(stamps, stamps[1:])), "command stamps not increasing"
@@ -104,9 +85,9 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
         last_j = 2.0 + math.sin(0.3 * i)
         jpub.publish(Float64(data=last_j))
         ros_probe.spin_for(0.005)
-    ros_probe.spin_for(0.05)
+    # the timer's next step after the last J's arrival uses it (an event, not a fixed delay)
+    assert ros_probe.spin_until(lambda: _state(state.last)["J_used"] == last_j, 5.0), _state(state.last)
     st = _state(state.last)
-    assert st["J_used"] == last_j
     assert st["uhat"] != 0.0
     assert int(st["flags"]) & FLAG_NOT_STARTED == 0
     assert st["J_filtered"] == pytest.approx(st["J_used"] - QUAD["e"] * st["h"], rel=1e-12)
@@ -129,9 +110,9 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     n_before = len(cmd)
     p.send_signal(signal.SIGINT)
     assert p.wait(timeout=10) == 0, spawn.stderr(p)
-    ros_probe.spin_for(0.3)
-    assert len(cmd) > n_before
-    assert reader.read(cmd.last.wrench) == [0.0, 0.0, 0.0]
+    # the node waited for the final command's acknowledgement before it exited: it is here
+    assert ros_probe.spin_until(lambda: len(cmd) > n_before and reader.read(cmd.last.wrench) == [0.0, 0.0, 0.0],
+                                5.0), (len(cmd), n_before)
     assert stamp_to_ns(cmd.last.header.stamp) >= stamp_to_ns(cmd.msgs[-2].header.stamp)
     assert "Traceback" not in spawn.stderr(p)
 
@@ -166,11 +147,11 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    ros_probe.spin_for(0.3)
+    ros_probe.spin_for(0.3)                 # an absence: no command within 0.3 s without a J
     assert len(cmd) == 0, "measurement trigger published without a J"
 
     # warm-up until the controller's reader has matched, then exactly one command per J
-    connect(ros_probe, jpub, cmd)
+    connect(ros_probe, jpub, cmd, done=lambda: len(state) > 0)      # both answers of the step
     cmd.clear()
     state.clear()
     n = 50
@@ -202,7 +183,7 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    connect(ros_probe, jpub, cmd)
+    connect(ros_probe, jpub, cmd, done=lambda: len(state) > 0)      # both answers of the step
     cmd.clear()
     state.clear()
     n = 30
@@ -227,7 +208,6 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     """config/ros2_control_example.yaml: our joints = the forward_command_controller's joints, the
     command goes to /<controller>/commands, one entry per joint, over DDS."""
     import yaml
-    from conftest import REPO
 
     from escvs_ros.schemas.controller import ControllerConfig
 
@@ -248,7 +228,7 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    connect(ros_probe, jpub, cmd, value=0.3)
+    connect(ros_probe, jpub, cmd, value=0.3, done=lambda: len(state) > 0)
     cmd.clear()
     state.clear()
     jpub.publish(Float64(data=0.31))
@@ -347,7 +327,8 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     connect(ros_probe, jpub, cmd)
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     assert ros_probe.wait_matched(state), spawn.stderr(p)
-    ros_probe.spin_for(0.5)            # the controller's side of the match too
+    # the controller's side of the match too: it publishes ~/state only once it sees the reader
+    connect(ros_probe, jpub, state)
     cmd.clear()
     state.clear()
     n = 30

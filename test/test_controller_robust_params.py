@@ -4,16 +4,13 @@
 
 from __future__ import annotations
 
-import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from support.controller import MODULE, NODE, connect
+from support.controller import state_dict as _state
+from support.params import QUAD_AXES, QUAD_CONTROLLER
 
-pytest.importorskip("rclpy")
-
-from conftest import QUAD_AXES, QUAD_CONTROLLER  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-from test_controller_node import MODULE, NODE, _state, connect  # noqa: E402
-
-from escvs_ros.ros.qos import STATE_QOS  # noqa: E402
+from escvs_ros.ros.qos import STATE_QOS
 
 
 def test_robust_options_at_run_time(spawn, ros_probe, params_file):

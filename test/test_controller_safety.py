@@ -12,14 +12,17 @@ import signal
 import time
 
 import pytest
-from safety_helpers import (
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+from support.harness import SESSION_DOMAIN_ID
+from support.safety import (
+    AXES,
     CONTROLLER,
     LENIENT_DIAG,
     NODE,
     QUAD,
     Diag,
     Feeder,
-    call,
     cmd_of,
     diag_remap,
     log_lines,
@@ -29,8 +32,6 @@ from safety_helpers import (
     stamps,
     subscribe_controller,
 )
-from std_msgs.msg import Float64
-from std_srvs.srv import SetBool, Trigger
 
 from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE
 from escvs_ros.ros.clock import stamp_to_ns
@@ -63,9 +64,9 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
     assert d["enabled"] == "false" and d["stale"] == "false"
 
     # enable: the law runs, commands become non-zero; diagnostics OK
-    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    res = ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
     assert res.success and res.message == "enabled"
-    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    res = ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
     assert res.success and res.message == "already enabled"
     cmd.clear()
     diag.clear()
@@ -93,7 +94,7 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
 
     # reset: back to uhat0 and phase 0 at the next step
     t_req = time.time_ns()
-    res = call(ros_probe, Trigger, f"{NODE}/reset", Trigger.Request(), poll=feed.poll)
+    res = ros_probe.call(Trigger, f"{NODE}/reset", Trigger.Request(), poll=feed.poll)
     assert res.success and "uhat = 0.01" in res.message
     spin_feeding(ros_probe, feed, 0.3)
     after = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t_req]
@@ -102,7 +103,7 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
 
     # disable again: one zero command at once (before the response), then only zeros, law frozen
     t_req = time.time_ns()
-    res = call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=False), poll=feed.poll)
+    res = ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=False), poll=feed.poll)
     t_resp = time.time_ns()
     assert res.success and res.message == "disabled"
     spin_feeding(ros_probe, feed, 0.3)
@@ -114,11 +115,14 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
     assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs[-30:])
 
     # J stops while enabled -> stale: ERROR, logged once, zero command
-    call(ros_probe, SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
+    ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True), poll=feed.poll)
     spin_feeding(ros_probe, feed, 0.3)
     diag.clear()
     t_stop = time.time_ns() / 1e9
-    ros_probe.spin_for(1.2)
+    # stale after j_timeout_s (0.5 s) without J, then an ERROR status (period 0.25 s): events
+    assert ros_probe.spin_until(lambda: sd(state.last)["stale"] == 1.0 and any(
+        x["level"] == "ERROR" and x["message"].startswith("J stale") for x in diag.all()), 10.0), \
+        [x["message"] for x in diag.all()]
     st = sd(state.last)
     assert st["stale"] == 1.0 and st["j_age_s"] > 0.5 and int(st["flags"]) & FLAG_STALE
     assert cmd_of(cmd.last) == [0.0, 0.0, 0.0]
@@ -214,9 +218,8 @@ def test_sigterm_publishes_one_final_zero(spawn, ros_probe, params_file):
     n_before = len(cmd)
     p.send_signal(signal.SIGTERM)
     assert p.wait(timeout=10) == 0, spawn.stderr(p)
-    ros_probe.spin_for(0.3)
-    assert len(cmd) > n_before
-    assert cmd_of(cmd.last) == [0.0, 0.0, 0.0]
+    # the node waited for the final command's acknowledgement before it exited: it is here
+    assert ros_probe.spin_until(lambda: len(cmd) > n_before and cmd_of(cmd.last) == [0.0, 0.0, 0.0], 5.0)
     # exactly one zero at the end: the one before it is a regular (non-zero) command
     assert cmd_of(cmd.msgs[-2]) != [0.0, 0.0, 0.0]
     assert "Traceback" not in spawn.stderr(p)
@@ -226,7 +229,6 @@ def test_rclpy_shutdown_by_someone_else_publishes_one_final_zero(ros_probe, para
     """In-process: the controller's context is shut down by another party (as escvs-run
     --single-process does); the final zero command must still go out, once."""
     import rclpy
-    from conftest import SESSION_DOMAIN_ID
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
 
@@ -252,7 +254,8 @@ def test_rclpy_shutdown_by_someone_else_publishes_one_final_zero(ros_probe, para
         n_before = len(cmd)
         rclpy.try_shutdown(context=ctx)          # someone else ends the process's ROS
         assert not ctx.ok()
-        ros_probe.spin_for(0.5)
+        # the final zero was acknowledged before try_shutdown returned, and nothing follows it
+        assert ros_probe.spin_until(lambda: any(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs[n_before:]), 5.0)
         new = cmd.msgs[n_before:]
         assert len(new) >= 1
         zeros = [m for m in new if cmd_of(m) == [0.0, 0.0, 0.0]]
@@ -314,7 +317,7 @@ def test_measurement_trigger_watchdog_publishes_safe_output(spawn, ros_probe, pa
     cmd, state = subscribe_controller(ros_probe)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    ros_probe.spin_for(0.6)
+    ros_probe.spin_for(0.6)                  # an absence: nothing within 0.6 s without a J
     assert len(cmd) == 0, "measurement trigger published before the first J"
     feed = Feeder(ros_probe, rate_hz=500.0, value=2.0)
     feed.pub = jpub
@@ -340,4 +343,89 @@ def test_measurement_trigger_watchdog_publishes_safe_output(spawn, ros_probe, pa
     # keeps publishing the safe output (a count, not a rate: the watchdog may be starved for a while)
     assert ros_probe.spin_until(lambda: len(cmd) - n >= 5, 10.0), len(cmd) - n
     assert all(cmd_of(m) == [0.0, 0.0, 0.0] for m in cmd.msgs[n:])
+    assert spawn.stop(p) == 0
+
+
+def test_hold_compensation_averages_the_dither_over_the_hold(spawn, ros_probe, params_file):
+    """``hold_compensation`` (default true, horizon T = 1/rate_hz): the published u is the
+    dither's average over the coming hold, ``A (sin(phi + omega T) - sin(phi)) / T``; false (set
+    at run time): the point value ``A omega cos(phi)``, phi = the step's phase in ``~/state``.
+    C = 0 leaves only the dither term, so both are closed forms of the node's own outputs; at
+    omega T = 0.25 they differ by ~12 % of the amplitude."""
+    rate = 100.0
+    T = 1.0 / rate
+    A, omega = QUAD["A"], QUAD["omega"]
+    p, cmd, state, _ = start(spawn, ros_probe, params_file, rate_hz=rate, C=[0.0, 0.0, 0.0], j_timeout_s=5.0)
+    feed = Feeder(ros_probe, rate_hz=rate, value=2.0)
+
+    def law_steps(n0: int) -> list[dict[str, float]]:
+        return [s for s in (sd(m) for m in state.msgs[n0:]) if int(s["flags"]) == 0]
+
+    def check(averaged: bool) -> None:
+        n0 = len(state)
+        assert ros_probe.spin_until(lambda: len(law_steps(n0)) >= 20, 20.0, poll=feed.poll), spawn.stderr(p)
+        for s in law_steps(n0):
+            phi = s["phase"]
+            for a, ax in zip(A, AXES):
+                want = a * (math.sin(phi + omega * T) - math.sin(phi)) / T if averaged else a * omega * math.cos(phi)
+                other = a * omega * math.cos(phi) if averaged else a * (math.sin(phi + omega * T) - math.sin(phi)) / T
+                assert s[f"u.{ax}"] == pytest.approx(want, rel=1e-9, abs=1e-12), (averaged, s)
+                assert abs(want - other) < 1e-12 or s[f"u.{ax}"] != pytest.approx(other, rel=1e-6, abs=1e-12)
+
+    check(averaged=True)
+    res = ros_probe.set_parameters(NODE, {"hold_compensation": False})
+    assert res[0].successful, res[0].reason
+    check(averaged=False)
+    assert spawn.stop(p) == 0
+
+
+def test_diagnostics_thresholds_decide_level_and_message(spawn, ros_probe, params_file):
+    """The ``diag_*`` parameters (params file, then at run time) decide the /diagnostics level
+    and its reasons, with the threshold in the message. Conditions made deterministic: the
+    measurement trigger fed at ~20 Hz with rate_hz = 100 (the achieved rate is the J rate: far
+    below 50 Hz and far above 2 Hz; periods ~50 ms, so the jitter |period - 10 ms| is ~40 ms), a
+    command limit every step exceeds, and a pause of J (below j_timeout_s) for the J age."""
+    params = {**QUAD, "trigger": "measurement", "rate_hz": 100.0, "j_timeout_s": 3.0,
+              "command_limit": [1e-12] * 3, "diagnostics_period_s": 0.3,
+              "diag_rate_warn_fraction": 0.5, "diag_rate_error_fraction": 0.02,
+              "diag_jitter_warn_s": 0.02, "diag_jitter_error_s": 60.0,
+              "diag_j_age_warn_s": 60.0, "diag_saturation_warn_fraction": 0.1}
+    p = spawn.node(CONTROLLER, "--params-file", str(params_file(NODE, params)), *diag_remap(spawn))
+    cmd, state = subscribe_controller(ros_probe)
+    diag = Diag(ros_probe)
+    feed = Feeder(ros_probe, rate_hz=20.0, value=2.0)
+    assert ros_probe.wait_matched(feed.pub)
+    assert ros_probe.spin_until(lambda: len(state) > 5, 20.0, poll=feed.poll), spawn.stderr(p)
+
+    def next_full_window(poll=feed.poll) -> dict:
+        """The second status after now (the first one's window may have begun before)."""
+        diag.clear()
+        assert ros_probe.spin_until(lambda: len(diag.all()) >= 2, 10.0, poll=poll), spawn.stderr(p)[-2000:]
+        return diag.all()[1]
+
+    d = next_full_window()
+    msg = d["message"]
+    assert d["level"] == "WARN", msg
+    assert "< 0.5 x 100 Hz" in msg and "ms > 20 ms" in msg and "command saturated in" in msg, msg
+    # the error fraction raised to the warn fraction: the same rate is now an error
+    assert ros_probe.set_parameters(NODE, {"diag_rate_error_fraction": 0.5})[0].successful
+    d = next_full_window()
+    assert d["level"] == "ERROR" and d["message"].startswith("rate ") and "< 0.5 x 100 Hz" in d["message"], d
+    # thresholds out of reach: nothing to report
+    res = ros_probe.set_parameters(NODE, {"diag_rate_warn_fraction": 0.02, "diag_rate_error_fraction": 0.01,
+                                          "diag_jitter_warn_s": 60.0, "diag_saturation_warn_fraction": 1.0,
+                                          "diag_j_age_warn_s": 0.15}, atomic=True)
+    assert res[0].successful, res[0].reason
+    d = next_full_window()
+    assert (d["level"], d["message"]) == ("OK", "running"), d
+    # J pauses for 1 s (< j_timeout_s): a status in the pause reports the J age over 0.15 s
+    diag.clear()
+    end = time.monotonic() + 1.0
+    assert ros_probe.spin_until(lambda: any("J age" in x["message"] for x in diag.all())
+                                or time.monotonic() > end, 3.0)
+    ages = [x for x in diag.all() if "J age" in x["message"]]
+    # (the rate of that window is below its error fraction too: no J, no step)
+    assert ages and all(x["level"] != "OK" and "s > 0.15 s" in x["message"] and float(x["j_age_s"]) > 0.15
+                        for x in ages), [x["message"] for x in diag.all()]
+    assert sd(state.last)["stale"] == 0.0
     assert spawn.stop(p) == 0

@@ -16,13 +16,16 @@ import time
 
 import pytest
 from rosgraph_msgs.msg import Clock
-from safety_helpers import (
+from std_msgs.msg import Float64, String
+from std_srvs.srv import SetBool
+from support.feed import answer_j
+from support.harness import RosProbe
+from support.params import QUAD_PLANT
+from support.safety import (
     CONTROLLER,
     LENIENT_DIAG,
     NODE,
-    PLANT,
     QUAD,
-    QUAD_PLANT,
     Diag,
     Feeder,
     cmd_of,
@@ -35,7 +38,6 @@ from safety_helpers import (
     stamps,
     subscribe_controller,
 )
-from std_msgs.msg import Float64, String
 
 from escvs_ros.core.law import FLAG_NONFINITE_J, FLAG_NOT_STARTED, FLAG_SATURATED, FLAG_TIME_BACKWARDS
 from escvs_ros.errors import ConfigError
@@ -65,9 +67,7 @@ def start_plant(spawn, params_file, **params):
     pf = params_file(PLANT_NODE, {**QUAD_PLANT, "mode": "realtime", "dt": 0.002, "j_topic": "J",
                                   "input_timeout_s": 0.5, "duration_s": 0.0, "telemetry_every": 0,
                                   **params}, name="plant.yaml")
-    args = spawn.node_args(PLANT, "--params-file", str(pf))
-    args.insert(3, "quadcopter")                         # python -m plant_sims.nodes quadcopter ...
-    return spawn(args, name="plant")
+    return spawn.plant("quadcopter", "--params-file", str(pf), name="plant")
 
 
 def running(state, n: int = 20) -> bool:
@@ -84,8 +84,7 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     cmd, state = subscribe_controller(ros_probe)
     plant = start_plant(spawn, params_file)
     assert ros_probe.spin_until(lambda: running(state, 100), 30.0), spawn.stderr(ctrl) + spawn.stderr(plant)
-    ros_probe.spin_for(0.5)
-    assert any(cmd_of(m) != ZERO for m in cmd.msgs[-50:])
+    assert ros_probe.spin_until(lambda: any(cmd_of(m) != ZERO for m in cmd.msgs[-50:]), 10.0)
 
     # SIGKILL the plant: no goodbye, J just stops
     n0 = len(cmd)
@@ -94,7 +93,8 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     plant.send_signal(signal.SIGKILL)
     plant.wait(timeout=5)
     assert ros_probe.spin_until(lambda: len(state) > 0 and sd(state.last)["stale"] == 1.0, 5.0)
-    ros_probe.spin_for(0.3)
+    # and some safe outputs after the first one (they must all be zero)
+    assert ros_probe.spin_until(lambda: sum(cmd_of(m) == ZERO for m in cmd.msgs[n0:]) >= 10, 5.0)
     i_zero = next(i for i in range(n0, len(cmd)) if cmd_of(cmd.msgs[i]) == ZERO)
     reaction_stamp = (stamp_to_ns(cmd.msgs[i_zero].header.stamp) - t_kill_wall) / 1e9
     reaction_probe = (cmd.arrival_ns[i_zero] - t_kill_mono) / 1e9
@@ -122,8 +122,7 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     i_back = next(i for i in range(i_st, len(state)) if sd(state.msgs[i])["stale"] == 0.0)
     assert state.arrival_ns[i_back] > t_restart
     resume_s = (state.arrival_ns[i_back] - t_restart) / 1e9
-    ros_probe.spin_for(0.5)
-    assert any(cmd_of(m) != ZERO for m in cmd.msgs[-50:])
+    assert ros_probe.spin_until(lambda: any(cmd_of(m) != ZERO for m in cmd.msgs[-50:]), 10.0)
     err = spawn.stderr(ctrl)
     # (the plant's start-up -- numba cache load on its first step -- may already have caused one
     # short episode; count the lines since the kill)
@@ -141,7 +140,7 @@ def test_controller_killed_and_restarted(spawn, ros_probe, params_file):
     ctrl = start_controller(spawn, params_file, uhat0=0.002, h0=0.1)
     cmd, state = subscribe_controller(ros_probe)
     assert ros_probe.spin_until(lambda: running(state, 100), 30.0), spawn.stderr(ctrl) + spawn.stderr(plant)
-    ros_probe.spin_for(0.5)
+    assert ros_probe.spin_until(lambda: any(cmd_of(m) != ZERO for m in cmd.msgs[-50:]), 10.0)
 
     # SIGKILL: no final zero command; the plant must zero its held input by itself
     t_last_cmd = stamp_to_ns(cmd.last.header.stamp)
@@ -157,26 +156,26 @@ def test_controller_killed_and_restarted(spawn, ros_probe, params_file):
     assert plant_zero_s >= 0.5 - (t_kill - t_last_cmd) / 1e9 - 0.01, (plant_zero_s, (t_kill - t_last_cmd) / 1e9)
 
     # restart: the new controller starts from its initial state and only publishes fresh commands
-    ros_probe.spin_for(0.3)
+    ros_probe.spin_for(0.3)          # take what the killed controller had sent (0.5 s ago, see the plant)
     cmd.clear()
     state.clear()
     t_restart = time.time_ns()
-    ctrl2 = start_controller(spawn, params_file, name="ctrl2.yaml", uhat0=0.002, h0=0.1)
+    # started disabled: the law does not step until ~/enable, so its first step comes after the
+    # probe has seen a ~/state of the new controller (~/state is published only once the
+    # controller sees a subscriber) -- the probe is sure to observe the restart's first step
+    ctrl2 = start_controller(spawn, params_file, name="ctrl2.yaml", uhat0=0.002, h0=0.1, start_enabled=False)
+    assert ros_probe.spin_until(lambda: len(state) > 0, 30.0), spawn.stderr(ctrl2)
+    assert all(sd(m)["enabled"] == 0.0 for m in state.msgs)
+    assert ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True)).success
     assert ros_probe.spin_until(lambda: running(state, 50), 30.0), spawn.stderr(ctrl2)
     assert all(stamp_to_ns(m.header.stamp) > t_restart for m in cmd.msgs), "a stale command was replayed"
     first = [sd(m) for m in state.msgs]
     assert all(s[c] == 0.0 for s in first[:5] for c in
                ("n_nonfinite_j", "n_saturated", "n_uhat_clamped", "n_time_backwards"))
-    # the law's first step (dither phase 0) starts from uhat0/h0 -- provided the probe saw it:
-    # ~/state is published only once the controller sees a subscriber, and under load the new
-    # controller can take its first J steps before the probe's subscription has matched
-    started = [s for s in first if not int(s["flags"]) & FLAG_NOT_STARTED]
+    # the law's first step (dither phase 0) starts from uhat0/h0
+    started = [s for s in first if not int(s["flags"]) & FLAG_NOT_STARTED and s["enabled"] == 1.0]
     assert started, first[:3]
-    if started[0]["phase"] == 0.0:
-        assert started[0]["uhat"] == 0.002 and started[0]["h"] == 0.1
-    else:
-        report("controller_restart_first_state_missed", first_phase=started[0]["phase"])
-        assert all(s["phase"] != 0.0 for s in started)        # the start was not observed at all
+    assert started[0]["phase"] == 0.0 and started[0]["uhat"] == 0.002 and started[0]["h"] == 0.1, started[0]
     # the plant applies the new controller's commands again (logged after its zero-input line)
     assert spawn.wait_stderr(plant, "commands received again", 5.0), spawn.stderr(plant)
     again = log_lines(spawn.stderr(plant), "commands received again")
@@ -334,15 +333,13 @@ def test_j_before_its_clock_is_handled_at_its_own_time(spawn, ros_probe, params_
         return any(stamp_to_ns(m.header.stamp) == base and sd(m)["stale"] == 0.0 and sd(m)["J_used"] == 2.0
                    for m in state.msgs)
 
-    for _ in range(100):                    # warm-up: clock and J readers matched at t = base
+    def clock_at_base() -> None:
         set_stamp(cm.clock, base)
         clock.publish(cm)
         ros_probe.spin_for(0.01)
-        jpub.publish(Float64(data=2.0))
-        if ros_probe.spin_until(law_answer_at_base, 0.3):
-            break
-    assert law_answer_at_base(), spawn.stderr(ctrl)
-    ros_probe.spin_for(0.5)
+
+    # warm-up: clock and J readers matched at t = base
+    answer_j(ros_probe, jpub, law_answer_at_base, value=2.0, before=clock_at_base, wait=0.3)
     n_base = stamps().count(base)
     held_ok = 0
     for k in range(1, 41):
@@ -401,15 +398,14 @@ def test_out_of_order_clock_burst_and_clock_reset(spawn, ros_probe, params_file)
         return answer()
 
     base = 1_000_000_000
-    # warm-up until the controller's clock and J reader are matched (answers at t = base)
-    for _ in range(100):
+    def clock_at_base() -> None:
         set_stamp(cm.clock, base)
         clock.publish(cm)
         ros_probe.spin_for(0.01)
-        jpub.publish(Float64(data=2.0))
-        if ros_probe.spin_until(lambda: len(state) > 0 and stamp_to_ns(state.last.header.stamp) == base, 0.3):
-            break
-    ros_probe.spin_for(0.5)                 # late answers to warm-up samples
+
+    # warm-up until the controller's clock and J reader are matched (answers at t = base)
+    answer_j(ros_probe, jpub, lambda: len(state) > 0 and stamp_to_ns(state.last.header.stamp) == base,
+             value=2.0, before=clock_at_base, wait=0.3)
     forward = [step(base + k * 1_000_000) for k in range(1, 201)]
     assert all(not int(s["flags"]) & FLAG_TIME_BACKWARDS for s, _ in forward)
     last_cmd = forward[-1][1]
@@ -446,10 +442,9 @@ def test_wrong_message_type_on_j(spawn, ros_probe, params_file):
     diag = Diag(ros_probe)
     spub = ros_probe.publisher(String, "J")                   # std_msgs/String on 'J'
     assert ros_probe.spin_until(lambda: len(state) > 0, 20.0), spawn.stderr(ctrl)
-    end = time.monotonic() + 1.5
-    while time.monotonic() < end:
-        spub.publish(String(data="1.0"))
-        ros_probe.spin_for(0.01)
+    # String samples over two diagnostics periods (0.25 s): never matched, never taken for J
+    diag.clear()
+    assert ros_probe.spin_until(lambda: len(diag.all()) >= 2, 10.0, poll=lambda: spub.publish(String(data="1.0")))
     assert spub.get_subscription_count() == 0                 # DDS did not match the types
     assert p_alive(ctrl)
     st = sd(state.last)
@@ -459,8 +454,6 @@ def test_wrong_message_type_on_j(spawn, ros_probe, params_file):
     assert all(cmd_of(m) == ZERO for m in cmd.msgs)
     # a correct publisher (another node: rclpy refuses two types on one topic in one node) works
     n_matched = spub.get_subscription_count()
-    from conftest import RosProbe
-
     other = RosProbe(spawn.namespace)
     try:
         feed = Feeder(other, rate_hz=200.0, value=2.0)
@@ -520,7 +513,6 @@ def test_parameter_change_storm(spawn, ros_probe, params_file):
 
     from rcl_interfaces.srv import SetParameters, SetParametersAtomically
     from rclpy.parameter import Parameter
-    from safety_helpers import call
 
     current = {**QUAD, **LENIENT_DIAG, "rate_hz": 200.0, "j_timeout_s": TIMEOUT,
                "command_limit": [lim_max] * 3, "uhat_limit": 10.0}
@@ -537,11 +529,11 @@ def test_parameter_change_storm(spawn, ros_probe, params_file):
             core_ok = False
         msgs = [Parameter(k, value=v).to_parameter_msg() for k, v in params.items()]
         if len(params) > 1:
-            res = call(ros_probe, SetParametersAtomically, f"{NODE}/set_parameters_atomically",
+            res = ros_probe.call(SetParametersAtomically, f"{NODE}/set_parameters_atomically",
                        SetParametersAtomically.Request(parameters=msgs), poll=feed.poll).result
             results = [res]
         else:
-            results = list(call(ros_probe, SetParameters, f"{NODE}/set_parameters",
+            results = list(ros_probe.call(SetParameters, f"{NODE}/set_parameters",
                                 SetParameters.Request(parameters=msgs), poll=feed.poll).results)
         ok = all(r.successful for r in results)
         assert ok == expect, (params, [r.reason for r in results])
@@ -590,9 +582,7 @@ def test_sigusr1_writes_every_thread_stack_of_a_node(spawn, ros_probe, params_fi
     p = start_controller(spawn, params_file, "usr1.yaml")
     assert ros_probe.spin_until(lambda: NODE in ros_probe.node.get_node_names(), timeout=30.0)
     p.send_signal(signal.SIGUSR1)
-    deadline = time.monotonic() + 10.0
-    while time.monotonic() < deadline and "most recent call first" not in spawn.stderr(p):
-        time.sleep(0.1)
+    spawn.wait_stderr(p, "most recent call first", 10.0)
     err = spawn.stderr(p)
     # the dump (faulthandler: at most 100 frames per thread, so a deep import during a cold numba
     # compile can hide the outer frames)

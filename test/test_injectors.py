@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from std_msgs.msg import Float64
+from support.feed import answer_j
 
 from escvs_ros.core.measurement import NoiseModel
 from escvs_ros.util.timeconv import ns_to_s
@@ -35,17 +35,12 @@ def lockstep(probe, pub, out, values, *, warm_value: float) -> list[float]:
     """
     assert probe.wait_matched(pub, out, probe.clock_publisher), "injector did not appear"
     # warm-up at t = 0 until the injector answers (its readers may match a little later)
-    for _ in range(60):
+    def clock_at_zero() -> None:
         for _ in range(3):
             probe.publish_clock(0)
             probe.spin_for(0.02)
-        n0 = len(out)
-        pub.publish(Float64(data=warm_value))
-        if probe.spin_until(lambda n0=n0: len(out) > n0, 0.5):
-            break
-    else:
-        pytest.fail("no output from the injector during warm-up")
-    probe.spin_for(0.2)                      # answers to repeated warm-ups, if any
+
+    answer_j(probe, pub, lambda: len(out) > 0, value=warm_value, before=clock_at_zero)
     result = [out.last.data]
     out.clear()
     for k, v in enumerate(values, start=1):

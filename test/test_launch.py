@@ -18,6 +18,7 @@ here. What is tested instead:
 from __future__ import annotations
 
 import ast
+import importlib
 import importlib.util
 import os
 import sys
@@ -25,7 +26,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-from conftest import REPO
+from support.harness import REPO
 
 LAUNCH_DIR = REPO / "launch"
 ESCVS = LAUNCH_DIR / "escvs.launch.py"
@@ -131,8 +132,51 @@ def test_mujoco_launch_file_and_config_names():
     compile(src, "mujoco.launch.py", "exec")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("launch") is None or importlib.util.find_spec("launch_ros") is None,
-                    reason="launch / launch_ros are not installed (not on PyPI)")
+def upstream_package(name: str, attribute: str) -> bool:
+    """True if ``name`` is the installed ROS package (it has ``attribute``), not the repo's own
+    folder of that name: ``launch/`` here has no ``__init__.py``, so with the repo on sys.path
+    ``find_spec("launch")`` finds it as a namespace package (origin None)."""
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return False
+    if spec is None or spec.origin in (None, "namespace"):
+        return False
+    if Path(spec.origin).resolve().is_relative_to(REPO.resolve()):
+        return False
+    try:
+        mod = importlib.import_module(name)
+    except Exception:  # noqa: BLE001 - a broken install is not an install
+        return False
+    return hasattr(mod, attribute)
+
+
+def launch_available() -> bool:
+    """The upstream ``launch`` and ``launch_ros`` packages are installed (not on PyPI)."""
+    return upstream_package("launch", "LaunchDescription") and upstream_package("launch_ros", "actions")
+
+
+def test_launch_check_is_not_fooled_by_the_repo_folder(tmp_path, monkeypatch):
+    """The repo's ``launch/`` folder is found by ``find_spec("launch")`` but is not the package;
+    a real package (origin outside the repo, with the attribute) is."""
+    assert upstream_package("launch_files_of_no_one", "LaunchDescription") is False
+    monkeypatch.syspath_prepend(str(REPO))
+    for mod in [m for m in sys.modules if m == "launch" or m.startswith("launch.")]:
+        monkeypatch.delitem(sys.modules, mod)
+    spec = importlib.util.find_spec("launch")
+    if spec is not None and spec.origin in (None, "namespace"):      # no upstream launch installed
+        assert LAUNCH_DIR.resolve() in {Path(p).resolve() for p in spec.submodule_search_locations}
+        assert upstream_package("launch", "LaunchDescription") is False
+    fake = tmp_path / "site" / "fake_launch_pkg"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("class LaunchDescription:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    importlib.invalidate_caches()
+    assert upstream_package("fake_launch_pkg", "LaunchDescription") is True
+    assert upstream_package("fake_launch_pkg", "NoSuchThing") is False
+
+
+@pytest.mark.skipif(not launch_available(), reason="launch / launch_ros are not installed (not on PyPI)")
 def test_launch_descriptions_import():  # pragma: no cover - needs a full ROS 2 install
     for f in sorted(LAUNCH_DIR.glob("*.launch.py")):
         spec = importlib.util.spec_from_file_location(f.stem.replace(".", "_"), f)

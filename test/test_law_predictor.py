@@ -170,7 +170,14 @@ def test_known_delay_quadcopter_run_with_the_predictor_converges():
 
     exp = Experiment.from_files([CONFIG / "quad_robust.yaml"], duration_s=60.0, delay_s=0.05)
     h_hat = predictor_hessian(exp)
-    assert -0.02 < h_hat < -0.01          # -(k/2) A' hess(J) (-F)^-1 C of the quadcopter
+    # Closed form: at the optimum the averaged gradient is G = -(k/2) sum_i A_i dJ/dq_i with
+    # J = |q|^2 (hess J = 2 I) and the 3-2-1 kinematics a permutation (dq_i/dt = W_i up to the
+    # order), so a_g = dG/dq = -k A. Quasi-statically the rates settle at W_i = C_i ue / d_i
+    # (W_i' = -d_i W_i + C_i ue, d_i = k_r,i / I_i; input_scale = I makes u the acceleration), so
+    # H_hat = a_g (-F)^-1 C = -k sum_i A_i C_i I_i / k_r,i  (= -0.01660 for Table 2).
+    lp, v = exp.controller.law, exp.plant_values
+    closed = -lp.k * sum(a * c * i / kr for a, c, i, kr in zip(lp.A, lp.C, v["inertia"], v["k_r"]))
+    assert h_hat == pytest.approx(closed, rel=1e-9)
     exp = exp.with_overrides(controller={"omega": 2 * math.pi / 0.05, "delay_comp_s": 0.05,
                                          "delay_comp_hessian": h_hat})
     res = simulate(exp, record_every=10)

@@ -24,173 +24,25 @@ would be a protocol bug (e.g. a J processed at the wrong clock time), not round-
 from __future__ import annotations
 
 import math
-import os
 import re
-import signal
 import time
-from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-from conftest import REPO
+from support.harness import REPO
+from support.lockstep import DEEP, assert_same_as_offline, run_lockstep
+from support.params import QUAD_YAML as QUAD
+from support.params import write_params
 
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
 from plant_sims.nodes import euler321_to_quaternion  # noqa: E402
-
-CONTROLLER = "escvs_ros.nodes.controller"
-DELAY = "escvs_ros.nodes.delay_injector"
-NOISE = "escvs_ros.nodes.noise_injector"
-PLANT = "plant_sims.nodes"
-QUAD = REPO / "config" / "quad.yaml"
-DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                  depth=20000, durability=DurabilityPolicy.VOLATILE)
-RUN_TIMEOUT_S = 120.0
-
-
-# --------------------------------------------------------------------------- helpers
-def _write_params(tmp_path: Path, sections: dict, name: str) -> Path:
-    path = tmp_path / name
-    # '/**/<node>' keys: a plain '<node>' key only matches in the root namespace
-    path.write_text(yaml.safe_dump({f"/**/{k}": {"ros__parameters": v} for k, v in sections.items()},
-                                   default_flow_style=None, sort_keys=False))
-    return path
-
-
-def _by_stamp(collector) -> tuple[dict[int, tuple], int]:
-    """{stamp_ns: position tuple} and the number of duplicates (asserted identical)."""
-    out: dict[int, tuple] = {}
-    dups = 0
-    for m in collector.msgs:
-        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        vals = tuple(m.position)
-        if ns in out:
-            dups += 1
-            assert out[ns] == vals, f"duplicate sample at {ns} ns differs: {out[ns]} != {vals}"
-        else:
-            out[ns] = vals
-    return out, dups
-
-
-def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, noise: bool,
-                 tag: str = "run", stalls: Sequence[tuple[str, float, float]] = ()) -> dict:
-    """Run ``exp`` across processes in lockstep; return t, J, uhat, x, command, J_used arrays.
-
-    ``stalls``: (node, after_s, for_s): freeze that node's process (SIGSTOP/SIGCONT, by PID)
-    ``after_s`` seconds after the plant left t = 0, for ``for_s`` seconds.
-    """
-    pcls = exp.plant_cls
-    sim = {"use_sim_time": True}
-    sections = {
-        "escvs_controller": {**exp.controller_values, "trigger": "measurement", **sim},
-        pcls.NODE_NAME: {**exp.plant_values, "mode": "lockstep", "duration_s": float(exp.duration_s),
-                         "start_state_subscribers": 1,
-                         "start_clock_subscribers": 1 + int(delay) + int(noise)},
-    }
-    if delay:
-        sections["delay_injector"] = {**exp.delay_values, "delay_s": float(exp.delay_s), **sim}
-    if noise:
-        nz = exp.noise
-        sections["noise_injector"] = {"std": float(nz["std"]), "distribution": nz["distribution"],
-                                      "seed": int(nz["seed"]), **sim}
-    params = _write_params(tmp_path, sections, f"{tag}.params.yaml")
-    # chain J_true -> [delay] -> [noise] -> J (remaps as escvs-run's chain_remaps)
-    from escvs_ros.cli.run import chain_remaps
-
-    remaps = chain_remaps(delay, noise)
-
-    def ras(key):
-        out = []
-        for a, b in remaps.get(key, []):
-            out += ["-r", f"{a}:={b}"]
-        return out
-
-    plant_state = probe.subscribe(JointState, f"{pcls.NODE_NAME}/state", DEEP)
-    ctrl_state = probe.subscribe(JointState, "escvs_controller/state", DEEP)
-    procs = []
-    if delay:
-        procs.append(spawn.node(DELAY, "--params-file", str(params), *ras("delay_injector")))
-    if noise:
-        procs.append(spawn.node(NOISE, "--params-file", str(params), *ras("noise_injector")))
-    ctrl = spawn.node(CONTROLLER, "--params-file", str(params))
-    procs.append(ctrl)
-    assert probe.spin_until(lambda: ctrl_state.sub.get_publisher_count() > 0, 30.0), \
-        "controller did not come up:\n" + spawn.stderr(ctrl)
-    args = spawn.node_args(PLANT, "--params-file", str(params), *ras("plant"))
-    args.insert(3, pcls.NAME)                                  # python -m plant_sims.nodes <name>
-    plant = spawn(args, name=f"{tag}_plant")
-    t0 = time.monotonic()
-    by_role = {"plant": plant, "controller": ctrl}
-    if delay:
-        by_role["delay"] = procs[0]
-    if noise:
-        by_role["noise"] = procs[1 if delay else 0]
-    if stalls:
-        started = lambda: "lockstep: started" in spawn.stderr(plant)  # noqa: E731
-        assert probe.spin_until(started, 60.0), spawn.stderr(plant)
-        t_start = time.monotonic()
-        for role, after, dur in sorted(stalls, key=lambda s: s[1]):
-            probe.spin_for(max(0.0, t_start + after - time.monotonic()))
-            assert plant.poll() is None, "run ended before the stall; use a longer duration"
-            pid = by_role[role].pid
-            os.kill(pid, signal.SIGSTOP)
-            try:
-                probe.spin_for(dur)
-            finally:
-                os.kill(pid, signal.SIGCONT)
-    ok = probe.spin_until(lambda: plant.poll() is not None, RUN_TIMEOUT_S)
-    assert ok, "plant did not finish:\n" + spawn.stderr(plant)
-    assert plant.returncode == 0, f"plant exit {plant.returncode}:\n" + spawn.stderr(plant)
-    wall = time.monotonic() - t0
-    n = exp.n_steps
-    last = (n - 1) * exp.dt_ns
-    done = lambda: (any(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == last  # noqa: E731
-                        for m in ctrl_state.msgs[-5:]) and len(plant_state) >= n)
-    assert probe.spin_until(done, 10.0), "last samples did not arrive"
-    for p in procs:
-        assert p.poll() is None, f"node exited early ({p.returncode}):\n" + spawn.stderr(p)
-    for p in procs:                       # a second run in this namespace must not see them
-        assert spawn.stop(p) == 0, spawn.stderr(p)
-    probe.node.destroy_subscription(plant_state.sub)
-    probe.node.destroy_subscription(ctrl_state.sub)
-    ps, pdup = _by_stamp(plant_state)
-    cs, cdup = _by_stamp(ctrl_state)
-    stamps = [k * exp.dt_ns for k in range(n)]
-    missing = [s for s in stamps if s not in ps or s not in cs]
-    assert not missing, f"{len(missing)} samples missing, first at {missing[0]} ns"
-    assert max(ps) == last, "the plant published a sample past the duration"
-    names = ctrl_state.msgs[0].name
-    X = np.array([ps[s] for s in stamps])
-    C = np.array([cs[s] for s in stamps])
-    plant_obj = exp.plant()
-    J = np.array([plant_obj.objective(np.ascontiguousarray(x)) for x in X])
-    cmd_idx = [i for i, nm in enumerate(names) if nm.startswith("cmd.")]
-    log = spawn.stderr(plant)
-    return {"t": np.array(stamps) / 1e9, "J": J, "x": X, "uhat": C[:, names.index("uhat")],
-            "h": C[:, names.index("h")], "J_used": C[:, names.index("J_used")],
-            "command": C[:, cmd_idx], "duplicates": (pdup, cdup), "wall_s": wall, "log": log,
-            "names": list(names), "state": C}
-
-
-def assert_same_as_offline(online: dict, offline) -> None:
-    assert offline.completed, offline.error
-    assert len(online["J"]) == len(offline.J)
-    np.testing.assert_array_equal(online["t"], offline.t)
-    # bit-for-bit: same kernels, same inputs, same order (see the module docstring)
-    np.testing.assert_array_equal(online["x"], offline.x)
-    np.testing.assert_array_equal(online["J"], offline.J)
-    np.testing.assert_array_equal(online["J_used"], offline.J_measured)
-    np.testing.assert_array_equal(online["uhat"], offline.uhat)
-    np.testing.assert_array_equal(online["h"], offline.h)
-    np.testing.assert_array_equal(online["command"], offline.command)
 
 
 # --------------------------------------------------------------------------- lockstep
@@ -299,12 +151,10 @@ def test_realtime_plant_holds_command_then_zero_after_timeout(spawn, ros_probe, 
         rate_i, damp = 3, 0.00375 / 0.0075          # p' = -(kr1/Ixx) p + tau/Ixx (q = r = 0)
         cmd_type = Vector3Stamped
     params.update(mode="realtime", input_timeout_s=timeout, command_type=command_type, dt=0.001)
-    pf = _write_params(tmp_path, {node: params}, "rt.yaml")
+    pf = write_params(tmp_path / "rt.yaml", {node: params})
     state = ros_probe.subscribe(JointState, f"{node}/state", DEEP)
     cmd_pub = ros_probe.publisher(cmd_type, "command")
-    args = spawn.node_args(PLANT, "--params-file", str(pf))
-    args.insert(3, system)
-    plant = spawn(args, name=f"rt_{system}")
+    plant = spawn.plant(system, "--params-file", str(pf), name=f"rt_{system}")
     assert ros_probe.spin_until(lambda: len(state) > 20, 30.0), spawn.stderr(plant)
 
     def rate_at(i):
@@ -373,11 +223,9 @@ def test_realtime_start_gate_holds_the_initial_state_until_the_readers_match(spa
     values.update(mode="realtime", omega0=[0.5, -0.3, 0.2], start_j_subscribers=1,
                   start_state_subscribers=1, start_settle_s=0.1)
     plant_obj = cls(values)
-    pf = _write_params(tmp_path, {cls.NODE_NAME: values}, "rt_gate.yaml")
+    pf = write_params(tmp_path / "rt_gate.yaml", {cls.NODE_NAME: values})
     st = ros_probe.subscribe(JointState, f"{cls.NODE_NAME}/state", DEEP)
-    args = spawn.node_args(PLANT, "--params-file", str(pf))
-    args.insert(3, "quadcopter")
-    plant = spawn(args, name="rt_gate")
+    plant = spawn.plant("quadcopter", "--params-file", str(pf), name="rt_gate")
     assert ros_probe.spin_until(lambda: "holding the initial state" in spawn.stderr(plant), 30.0), \
         spawn.stderr(plant)
     ros_probe.spin_for(1.0)                  # ~/state matched, J not: still holding
@@ -415,10 +263,8 @@ def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):
         extra = ros_probe.subscribe(Vector3Stamped, "euler")
     elif system == "satellite":
         extra = ros_probe.subscribe(JointState, "wheel_speeds")
-    pf = _write_params(tmp_path, {cls.NODE_NAME: values}, "plant.yaml")
-    args = spawn.node_args(PLANT, "--params-file", str(pf), "-p", "lockstep_resend_s:=0.02")
-    args.insert(3, system)
-    plant = spawn(args, name=system)
+    pf = write_params(tmp_path / "plant.yaml", {cls.NODE_NAME: values})
+    plant = spawn.plant(system, "--params-file", str(pf), "-p", "lockstep_resend_s:=0.02", name=system)
     cols = [j, st, od, clock] + ([extra] if extra is not None else [])
     assert ros_probe.spin_until(lambda: all(len(c) for c in cols), 30.0), spawn.stderr(plant)
     x0 = plant_obj.x0
@@ -476,10 +322,8 @@ def test_plant_error_exits_nonzero_with_one_clear_line(spawn, ros_probe, tmp_pat
     """A quadcopter driven into theta = 90 deg: one error line, exit code 3 (no traceback)."""
     values = {"inertia": [0.0075, 0.0075, 0.013], "k_r": [0.0, 0.0, 0.0], "euler0": [0.0, 1.5, 0.0],
               "omega0": [0.0, 2.0, 0.0], "mode": "realtime"}
-    pf = _write_params(tmp_path, {"quadcopter_sim": values}, "sing.yaml")
-    args = spawn.node_args(PLANT, "--params-file", str(pf))
-    args.insert(3, "quadcopter")
-    plant = spawn(args, name="sing")
+    pf = write_params(tmp_path / "sing.yaml", {"quadcopter_sim": values})
+    plant = spawn.plant("quadcopter", "--params-file", str(pf), name="sing")
     assert spawn.wait_exit(plant, 30.0) == 3
     err = spawn.stderr(plant)
     assert err.count("plant error:") == 1 and "singularity" in err and "Traceback" not in err, err

@@ -7,13 +7,10 @@ from __future__ import annotations
 
 import math
 
-import pytest
+from support.lockstep import assert_same_as_offline, run_lockstep
+from support.params import QUAD_YAML as QUAD
 
-pytest.importorskip("rclpy")
-
-from test_lockstep import QUAD, assert_same_as_offline, run_lockstep  # noqa: E402
-
-from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
+from escvs_ros.offline.sim import Experiment, simulate
 
 ROBUST = {"kp": 10.0, "lpf_stages": 3, "lpf_cutoff": 0.5, "leak": 0.01, "demod_phase": 0.1,
           "bias": [1e-3, -1e-3, 0.0]}

@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
+from support.escvs import escvs_run
+from support.feed import feed_until_answered
+from support.harness import REPO, make_ros_env
 
 pytest.importorskip("mujoco")
 
@@ -198,8 +200,7 @@ def test_node_bad_input_exits_2_with_one_line(spawn, tmp_path, case):
     values = _bad_values(tmp_path, over)
     pf = tmp_path / "bad.yaml"
     pf.write_text(yaml.safe_dump({"/**/mujoco_sim": {"ros__parameters": values}}))
-    p = spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r",
-               f"__ns:={spawn.namespace}", "--params-file", str(pf)], name=case)
+    p = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name=case)
     spawn.assert_config_error(p, words)
 
 
@@ -232,12 +233,6 @@ def test_mujoco_node_topics_at_t0(spawn, ros_probe, tmp_path):
     assert spawn.stop(p) == 0
 
 
-def _escvs_run(args, ns):
-    cmd = [sys.executable, "-m", "escvs_ros.cli.run", *map(str, args), "--domain-id", str(SESSION_DOMAIN_ID),
-           "--namespace", ns, "--timeout", "150"]
-    return subprocess.run(cmd, env=make_ros_env(), cwd=str(REPO), capture_output=True, text=True, timeout=240)
-
-
 #: Closed-loop tolerance (mujoco_quad vs quad over DDS, 20 s): the open-loop states agree to
 #: ~1e-11 (test above, tolerance 7e-10); through the loop J's metrics differ by ~4e-9 relative
 #: after 20 s (measured), so 1e-6 relative leaves a factor > 200; the threshold times are on
@@ -245,11 +240,13 @@ def _escvs_run(args, ns):
 CLOSED_LOOP_RTOL = 1e-6
 
 
-def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(tmp_path, ros_ns):
+def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(spawn, tmp_path, ros_ns):
     rec = tmp_path / "bags"
-    pm = _escvs_run([MJ_QUAD, "--duration", "20", "--record", rec, "--out", tmp_path / "mj"], ros_ns + "_mj")
+    pm = escvs_run(spawn, [MJ_QUAD, "--duration", "20", "--record", rec, "--out", tmp_path / "mj"],
+                   namespace=ros_ns + "_mj", timeout_s=150.0)
     assert pm.returncode == 0, pm.stderr
-    pq = _escvs_run([QUAD, "--duration", "20", "--out", tmp_path / "quad"], ros_ns + "_q")
+    pq = escvs_run(spawn, [QUAD, "--duration", "20", "--out", tmp_path / "quad"], namespace=ros_ns + "_q",
+                   timeout_s=150.0)
     assert pq.returncode == 0, pq.stderr
     m, q = json.loads(pm.stdout), json.loads(pq.stdout)
     assert m["system"] == "mujoco" and m["run"]["chain"][-1] == "mujoco_sim"
@@ -280,9 +277,9 @@ def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(tm
     assert rows[0]["J_tail_mean"] == pytest.approx(m["J_tail_mean"], rel=0.05)
 
 
-def test_realtime_mode_over_dds(tmp_path, ros_ns):
+def test_realtime_mode_over_dds(spawn):
     """mujoco_sim in realtime mode (wall clock, fixed dt substeps), driven by the controller."""
-    p = _escvs_run([MJ_QUAD, "--realtime", "--duration", "2"], ros_ns)
+    p = escvs_run(spawn, [MJ_QUAD, "--realtime", "--duration", "2"], timeout_s=150.0)
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
     assert m["run"]["mode"] == "realtime" and m["system"] == "mujoco"
@@ -309,8 +306,7 @@ def test_ros2_control_shaped_loop_in_realtime(spawn, ros_probe, tmp_path):
                                   "/**/mujoco_sim": {"ros__parameters": plant}}))
     st = ros_probe.subscribe(JointState, "mujoco_sim/state")
     cmd = ros_probe.subscribe(Float64MultiArray, "effort_controller/commands")
-    pm = spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r", f"__ns:={spawn.namespace}",
-                "--params-file", str(pf)], name="mujoco_rt")
+    pm = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name="mujoco_rt")
     assert ros_probe.spin_until(lambda: len(st) > 0, 30.0), spawn.stderr(pm)
     names = list(st.last.name)
     iw = [names.index(n) for n in ("root.wx", "root.wy", "root.wz")]
@@ -320,9 +316,11 @@ def test_ros2_control_shaped_loop_in_realtime(spawn, ros_probe, tmp_path):
     assert len(cmd.last.data) == 3
     assert ros_probe.spin_until(lambda: any(st.last.position[i] != 0.0 for i in iw), 10.0), spawn.stderr(pm)
     bad = ros_probe.publisher(Float64MultiArray, "effort_controller/commands")
-    ros_probe.spin_for(0.5)
-    bad.publish(Float64MultiArray(data=[1.0, 2.0]))
-    assert spawn.wait_stderr(pm, "actuator array rejected: 2 entries, expected 3", 10.0), spawn.stderr(pm)
+    assert ros_probe.wait_matched(bad), spawn.stderr(pm)
+    # volatile: a sample sent before the plant has matched this writer is lost, so send until it answers
+    rejected = "actuator array rejected: 2 entries, expected 3"
+    feed_until_answered(ros_probe, lambda: bad.publish(Float64MultiArray(data=[1.0, 2.0])),
+                        lambda: rejected in spawn.stderr(pm), what="the plant never rejected the array")
     assert spawn.stop(pc) == 0 and spawn.stop(pm) == 0
 
 
@@ -330,6 +328,5 @@ def test_actuator_array_topic_refused_in_lockstep(spawn, tmp_path):
     values = mj_values(MJ_QUAD, actuator_array_topic="effort_controller/commands")
     pf = tmp_path / "ls.yaml"
     pf.write_text(yaml.safe_dump({"/**/mujoco_sim": {"ros__parameters": values}}))
-    p = spawn([sys.executable, "-m", "plant_sims.nodes", "mujoco", "--ros-args", "-r",
-               f"__ns:={spawn.namespace}", "--params-file", str(pf)], name="ls")
+    p = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name="ls")
     spawn.assert_config_error(p, ["actuator_array_topic", "lockstep"])

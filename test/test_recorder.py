@@ -21,13 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_helpers import SIM_KEYS, sim_metrics
-from conftest import SESSION_DOMAIN_ID
+from support.bags import SIM_KEYS, sim_metrics
+from support.escvs import escvs_run
+from support.harness import REPO, SESSION_DOMAIN_ID
 
 from escvs_ros.analysis import bag_analysis as ba
 from escvs_ros.offline.sim import Experiment, simulate
 
-REPO = Path(__file__).resolve().parent.parent
 QUAD = REPO / "config" / "quad.yaml"
 SATELLITE = REPO / "config" / "satellite.yaml"
 RECORDER = "escvs_ros.nodes.recorder"
@@ -39,13 +39,12 @@ def _one_bag(d: Path) -> Path:
     return bags[0]
 
 
-def _escvs_run(spawn, ros_ns, tmp_path: Path, name: str, *extra: str, timeout: float = 300.0,
-               config: Path = QUAD) -> Path:
+def _escvs_run(spawn, tmp_path: Path, name: str, *extra: str, config: Path = QUAD) -> Path:
+    """A recorded escvs-run; the one bag it wrote."""
     rec = tmp_path / f"{name}_bags"
-    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(config), "--record", str(rec),
-               "--namespace", ros_ns, "--out", str(tmp_path / f"{name}_run"), "--quiet", *extra], name=name)
-    rc = p.wait(timeout=timeout)
-    assert rc == 0, f"escvs-run exit {rc}:\n{spawn.stderr(p)[-3000:]}"
+    p = escvs_run(spawn, [config, "--record", rec, "--out", tmp_path / f"{name}_run", "--quiet", *extra],
+                  timeout_s=240.0, name=name)
+    assert p.returncode == 0, f"escvs-run exit {p.returncode}:\n{p.stderr[-3000:]}"
     return _one_bag(rec)
 
 
@@ -56,7 +55,7 @@ def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, 
     args = ("--duration", "2", "--delay", "0.01", "--noise-std", "1e-4", "--seed", "5",
             "--set", f"recorder.storage={storage}")
     # lossless by construction (the plant waits for the recorder's acknowledgements): no retry
-    bag = _escvs_run(spawn, ros_ns, tmp_path, storage, *args)
+    bag = _escvs_run(spawn, tmp_path, storage, *args)
     run = ba.analyze_bag(bag)
     m = run.metrics
     assert m["completed"] is True and m["error"] is None and m["plant_error"] is None
@@ -117,7 +116,7 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
     extra = ("--set", f"quadcopter_sim.record_window={window}") if window else ()
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        bag = _escvs_run(spawn, ros_ns, tmp_path, "hog", "--duration", "3", "--full-chain", *extra)
+        bag = _escvs_run(spawn, tmp_path, "hog", "--duration", "3", "--full-chain", *extra)
     finally:
         hog.kill()
         hog.wait()
@@ -156,7 +155,7 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
 
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        bag = _escvs_run(spawn, ros_ns, tmp_path, "rt", "--realtime", "--duration", "3", config=SATELLITE)
+        bag = _escvs_run(spawn, tmp_path, "rt", "--realtime", "--duration", "3", config=SATELLITE)
     finally:
         hog.kill()
         hog.wait()
@@ -415,9 +414,8 @@ def test_recorded_plant_error_run_holds_every_step_up_to_the_error(spawn, ros_ns
     off = simulate(Experiment.from_files([path], duration_s=2.0))
     assert not off.completed and len(off.t) > 100
     rec = tmp_path / "bags"
-    p = spawn([sys.executable, "-m", "escvs_ros.cli.run", str(path), "--duration", "2", "--record", str(rec),
-               "--namespace", ros_ns, "--quiet"], name="perr")
-    assert p.wait(timeout=300) == 3, spawn.stderr(p)[-3000:]
+    p = escvs_run(spawn, [path, "--duration", "2", "--record", rec, "--quiet"], timeout_s=240.0, name="perr")
+    assert p.returncode == 3, p.stderr[-3000:]
     m = ba.analyze_bag(_one_bag(rec)).metrics
     assert m["plant_error"] and m["completed"] is False
     assert m["steps_expected"] == len(off.t)

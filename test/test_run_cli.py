@@ -9,7 +9,6 @@ it can never talk to another test's nodes.
 from __future__ import annotations
 
 import ast
-import importlib.util
 import json
 import subprocess
 import sys
@@ -17,22 +16,15 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
+from support.escvs import escvs_run
+from support.harness import REPO
 
 from escvs_ros.analysis.results import flag_divergence
-from escvs_ros.cli import run as escvs_run
+from escvs_ros.cli import run as run_cli
 from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
 LAUNCH = REPO / "launch" / "escvs.launch.py"
-RUN_TIMEOUT_S = 180
-
-
-def escvs(args, ros_ns, *, timeout=RUN_TIMEOUT_S):
-    cmd = [sys.executable, "-m", "escvs_ros.cli.run", *map(str, args),
-           "--domain-id", str(SESSION_DOMAIN_ID), "--namespace", ros_ns, "--timeout", "120"]
-    return subprocess.run(cmd, env=make_ros_env(), cwd=str(REPO), capture_output=True, text=True,
-                          timeout=timeout)
 
 
 def offline_metrics(exp: Experiment) -> dict:
@@ -55,9 +47,9 @@ COMPARED = ("J0", "J_final", "J_tail_mean", "J_tail_max", "t_10pct_s", "t_1pct_s
     (["--single-process", "--delay", "0.01", "--noise-std", "0.001", "--noise-dist", "gaussian"],
      {"delay_s": 0.01, "noise_std": 0.001, "noise_distribution": "gaussian"}),
 ], ids=["multi", "single", "multi-delay-noise", "single-delay-noise"])
-def test_escvs_run_lockstep_metrics_equal_offline(tmp_path, ros_ns, extra, overrides):
+def test_escvs_run_lockstep_metrics_equal_offline(spawn, tmp_path, extra, overrides):
     out = tmp_path / "out"
-    p = escvs([QUAD, "--duration", "1.5", "--out", out, *extra], ros_ns)
+    p = escvs_run(spawn, [QUAD, "--duration", "1.5", "--out", out, *extra])
     assert p.returncode == 0, p.stderr
     printed = json.loads(p.stdout)
     written = json.loads((out / "metrics.json").read_text())
@@ -79,8 +71,8 @@ def test_escvs_run_lockstep_metrics_equal_offline(tmp_path, ros_ns, extra, overr
     assert run["realtime_factor"] > 0
 
 
-def test_escvs_run_names_the_failed_node(tmp_path, ros_ns):
-    p = escvs([QUAD, "--duration", "1", "--set", "escvs_controller.k=-1.0", "--out", tmp_path / "out"], ros_ns)
+def test_escvs_run_names_the_failed_node(spawn, tmp_path):
+    p = escvs_run(spawn, [QUAD, "--duration", "1", "--set", "escvs_controller.k=-1.0", "--out", tmp_path / "out"])
     assert p.returncode == 1, p.stderr
     assert "node escvs_controller failed" in p.stderr
     assert "configuration error" in p.stderr
@@ -89,13 +81,13 @@ def test_escvs_run_names_the_failed_node(tmp_path, ros_ns):
     assert m["completed"] is False and "escvs_controller" in m["error"]
 
 
-def test_escvs_run_plant_error_exit_3(tmp_path, ros_ns):
+def test_escvs_run_plant_error_exit_3(spawn, tmp_path):
     cfg = yaml.safe_load(QUAD.read_text())
     cfg["quadcopter_sim"]["ros__parameters"].update(euler0=[0.0, 1.5, 0.0], omega0=[0.0, 1.0, 0.0],
                                                    k_r=[0.0, 0.0, 0.0])
     path = tmp_path / "singular.yaml"
     path.write_text(yaml.safe_dump(cfg))
-    p = escvs([path, "--duration", "2", "--out", tmp_path / "out"], ros_ns)
+    p = escvs_run(spawn, [path, "--duration", "2", "--out", tmp_path / "out"])
     assert p.returncode == 3, p.stderr
     assert "node quadcopter_sim failed: plant error: quadcopter:" in p.stderr
     m = json.loads(p.stdout)
@@ -106,8 +98,8 @@ def test_escvs_run_plant_error_exit_3(tmp_path, ros_ns):
     assert m["J_final"] == float(off.J[-1])
 
 
-def test_escvs_run_realtime(tmp_path, ros_ns):
-    p = escvs([REPO / "config" / "unicycle.yaml", "--realtime", "--duration", "1.5"], ros_ns)
+def test_escvs_run_realtime(spawn):
+    p = escvs_run(spawn, [REPO / "config" / "unicycle.yaml", "--realtime", "--duration", "1.5"])
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
     assert m["run"]["mode"] == "realtime"
@@ -115,16 +107,64 @@ def test_escvs_run_realtime(tmp_path, ros_ns):
     assert m["completed"] is True and m["uhat_peak"] is not None
 
 
-@pytest.mark.skipif(importlib.util.find_spec("escvs_ros.nodes.recorder") is not None,
-                    reason="the recorder exists")
-def test_escvs_run_record_without_recorder(tmp_path, ros_ns):
-    p = escvs([QUAD, "--duration", "1", "--record", tmp_path / "bag"], ros_ns)
-    assert p.returncode == 2
-    assert "recording not available" in p.stderr
+def _escvs_run_with_recorder_module(spawn, module: str, args) -> subprocess.CompletedProcess:
+    """escvs-run (in a child process) whose recorder module is ``module`` instead of
+    escvs_ros.nodes.recorder: what a user without the recorder (or with one that has no node
+    class) gets."""
+    code = ("import sys; import escvs_ros.cli.run as r, escvs_ros.cli.run_supervise as s; "
+            f"r.RECORDER_MODULE = s.RECORDER_MODULE = {module!r}; sys.exit(r.main(sys.argv[1:]))")
+    p = spawn([sys.executable, "-c", code, *map(str, args), "--namespace", spawn.namespace, "--timeout", "60"],
+              name="escvs_run_rec")
+    rc = p.wait(timeout=120)
+    return subprocess.CompletedProcess(args, rc, spawn.stdout(p), spawn.stderr(p))
 
 
-def test_escvs_run_config_error_is_one_line(ros_ns):
-    p = escvs([QUAD, "--duration", "-1"], ros_ns)
+def test_escvs_run_record_without_recorder_is_refused(spawn, tmp_path):
+    """--record when the recorder module is not installed: exit 2, one line, nothing started."""
+    p = _escvs_run_with_recorder_module(spawn, "escvs_ros.nodes.no_such_recorder",
+                                        [QUAD, "--duration", "1", "--record", tmp_path / "bag"])
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "recording not available" in lines[0] and "no_such_recorder" in lines[0], p.stderr
+    assert not (tmp_path / "bag").exists() and p.stdout == ""
+
+
+def test_escvs_run_single_process_record_without_recorder_node_is_refused(spawn, tmp_path):
+    """--single-process --record when the recorder module has no RecorderNode class (it cannot be
+    built in-process): the recorder, first of the chain, fails with the configuration error and
+    the reason, the run ends at once as failed (exit 1: a node failed), no traceback."""
+    p = _escvs_run_with_recorder_module(spawn, "escvs_ros.errors",
+                                        [QUAD, "--duration", "1", "--single-process", "--record", tmp_path / "bag"])
+    assert p.returncode == 1, p.stderr
+    assert "recording not available in --single-process (escvs_ros.errors has no RecorderNode class)" in p.stderr
+    assert "node recorder failed: exit code 2 (configuration error)" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr
+    m = json.loads(p.stdout)
+    assert m["completed"] is False and "recorder" in m["error"] and m["samples"] == 0, m
+
+
+def test_escvs_run_timeout_stops_the_run_and_reports_it(spawn, tmp_path):
+    """--timeout: a lockstep run that needs far longer (60 s simulated) is stopped after 4 s of
+    wall time: exit 1, the timeout named on stderr and in the metrics, every node stopped."""
+    import os
+
+    p = escvs_run(spawn, [QUAD, "--duration", "60", "--out", tmp_path / "out"], timeout_s=4.0)
+    assert p.returncode == 1, p.stderr
+    assert "timeout: the run did not finish within 4 s of wall time" in p.stderr, p.stderr
+    m = json.loads(p.stdout)
+    assert m["completed"] is False and "timeout" in m["error"], m["error"]
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["completed"] is False
+    assert m["samples"] < 60000
+    nodes = m["run"]["nodes"]
+    assert set(nodes) == {"escvs_controller", "quadcopter_sim"}, nodes
+    for name, info in nodes.items():
+        assert info["exit_code"] is not None, name               # stopped by escvs-run, not left running
+        with pytest.raises(ProcessLookupError):
+            os.kill(info["pid"], 0)
+
+
+def test_escvs_run_config_error_is_one_line(spawn):
+    p = escvs_run(spawn, [QUAD, "--duration", "-1"])
     assert p.returncode == 2
     assert p.stderr.strip().count("\n") == 0 and "duration_s" in p.stderr
 
@@ -133,11 +173,11 @@ def test_escvs_run_config_error_is_one_line(ros_ns):
 @pytest.mark.parametrize("delay,std", [(0.0, 0.0), (0.05, 0.0), (0.0, 0.01), (0.05, 0.01)])
 def test_plan_chain_and_gate(delay, std):
     exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=delay, noise_std=std)
-    plan = escvs_run.make_plan(exp, namespace="abc")
+    plan = run_cli.make_plan(exp, namespace="abc")
     names = [n.name for n in plan.nodes]
     assert names[-1] == "quadcopter_sim"                     # the plant starts last
     assert ("delay_injector" in names) == (delay > 0) and ("noise_injector" in names) == (std > 0)
-    remaps = escvs_run.chain_remaps(delay > 0, std > 0)
+    remaps = run_cli.chain_remaps(delay > 0, std > 0)
     for n in plan.nodes:
         key = "plant" if n.role == "plant" else n.name
         assert n.remaps == remaps.get(key, [])
@@ -156,13 +196,13 @@ def test_plan_chain_and_gate(delay, std):
 
 def test_plan_realtime():
     exp = Experiment.from_files([QUAD], duration_s=2.0)
-    plan = escvs_run.make_plan(exp, lockstep=False)
+    plan = run_cli.make_plan(exp, lockstep=False)
     doc = yaml.safe_load(plan.params_yaml)
     pv = doc["quadcopter_sim"]["ros__parameters"]
     assert pv["mode"] == "realtime" and pv["duration_s"] == 0.0
     # the plant holds its initial state until the controller (J) and the probe (~/state) match
     assert pv["start_j_subscribers"] == 1 and pv["start_state_subscribers"] == 1
-    rec = escvs_run.make_plan(exp, lockstep=False, record_dir="bags")
+    rec = run_cli.make_plan(exp, lockstep=False, record_dir="bags")
     pv = yaml.safe_load(rec.params_yaml)["quadcopter_sim"]["ros__parameters"]
     assert pv["start_j_subscribers"] == 2 and pv["start_state_subscribers"] == 2   # + the recorder
     assert "use_sim_time" not in doc["escvs_controller"]["ros__parameters"]
@@ -188,7 +228,7 @@ def test_launch_chain_table_matches_escvs_run():
     exec(compile(ast.Module(body=[fn], type_ignores=[]), str(LAUNCH), "exec"), ns)
     for delay in (False, True):
         for noise in (False, True):
-            assert ns["_chain_remaps"](delay, noise) == escvs_run.chain_remaps(delay, noise)
+            assert ns["_chain_remaps"](delay, noise) == run_cli.chain_remaps(delay, noise)
 
 
 def test_launch_nodes_match_escvs_run():
@@ -207,16 +247,16 @@ def test_launch_nodes_match_escvs_run():
             remap = ast.unparse(kw["remappings"]) if "remappings" in kw else None
             if isinstance(name, ast.Constant) and name.value in ("delay_injector", "noise_injector"):
                 assert remap == f"remaps[{name.value!r}]"
-    assert found["escvs_controller"] == escvs_run.EXECUTABLES["escvs_controller"]
-    assert found["delay_injector"] == escvs_run.EXECUTABLES["delay_injector"]
-    assert found["noise_injector"] == escvs_run.EXECUTABLES["noise_injector"]
+    assert found["escvs_controller"] == run_cli.EXECUTABLES["escvs_controller"]
+    assert found["delay_injector"] == run_cli.EXECUTABLES["delay_injector"]
+    assert found["noise_injector"] == run_cli.EXECUTABLES["noise_injector"]
     assert found["<plant>"] == "PLANT_EXECUTABLES[plant]"
     pkg = next(n for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", None) == "PACKAGE")
     assert ast.literal_eval(pkg.value) == "escvs_ros"
     table = next(n for n in tree.body if isinstance(n, ast.Assign)
                  and getattr(n.targets[0], "id", None) == "PLANT_EXECUTABLES")
     plants = ast.literal_eval(table.value)
-    assert plants == {k: v for k, v in escvs_run.EXECUTABLES.items() if k.endswith("_sim")}
+    assert plants == {k: v for k, v in run_cli.EXECUTABLES.items() if k.endswith("_sim")}
     # the executables exist as console scripts
     setup = (REPO / "setup.py").read_text()
     for exe in set(plants.values()) | {"controller", "delay_injector", "noise_injector"}:

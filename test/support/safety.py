@@ -1,6 +1,7 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Helpers shared by test_controller_safety.py and test_faults.py (real processes, real DDS)."""
+"""Controller safety and fault tests (test_controller_safety.py, test_faults.py): diagnostics,
+commands, a rate-paced J feeder, log lines (real processes, real DDS)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import re
 import time
 from typing import Any
 
-from conftest import QUAD_AXES, QUAD_CONTROLLER
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -18,18 +18,13 @@ from escvs_ros.ros.clock import stamp_to_ns
 from escvs_ros.ros.qos import COMMAND_MONITOR_QOS, STATE_QOS, TELEMETRY_QOS
 from escvs_ros.ros.wrench import AxisReader
 
-CONTROLLER = "escvs_ros.nodes.controller"
+from .controller import MODULE, NODE, state_dict
+from .params import QUAD_AXES, QUAD_CONTROLLER
+
+CONTROLLER = MODULE
 PLANT = "plant_sims.nodes"
-NODE = "escvs_controller"
 AXES = QUAD_AXES
 QUAD = QUAD_CONTROLLER
-QUAD_PLANT = {
-    "inertia": [0.0075, 0.0075, 0.013],
-    "k_r": [0.1, 0.1, 0.15],
-    "euler0": [0.1745, 0.2618, 0.2094],
-    "euler_desired": [0.0, 0.0, 0.0],
-    "omega0": [0.0, 0.0, 0.0],
-}
 #: thresholds loose enough for a loaded 2-core machine (the levels themselves are unit-tested)
 LENIENT_DIAG = {"diag_rate_warn_fraction": 0.3, "diag_rate_error_fraction": 0.1,
                 "diag_jitter_warn_s": 0.05, "diag_jitter_error_s": 0.5, "diag_j_age_warn_s": 0.25}
@@ -43,9 +38,7 @@ def diag_remap(spawn) -> list[str]:
     return ["-r", f"/diagnostics:={spawn.namespace}/diagnostics"]
 
 
-def sd(msg: JointState) -> dict[str, float]:
-    """~/state as {name: value}."""
-    return dict(zip(msg.name, msg.position))
+sd = state_dict
 
 
 def cmd_of(msg) -> list[float]:
@@ -110,20 +103,6 @@ class Feeder:
 def spin_feeding(probe, feeder: Feeder, seconds: float) -> None:
     end = time.monotonic() + seconds
     probe.spin_until(lambda: time.monotonic() >= end, seconds + 1.0, poll=feeder.poll)
-
-
-def call(probe, srv_type, name: str, request, timeout: float = 10.0, poll=None):
-    """Call a service of a remote node; ``poll()`` (e.g. a Feeder's) keeps running meanwhile."""
-    cli = probe.node.create_client(srv_type, name)
-    try:
-        if not probe.spin_until(cli.service_is_ready, timeout, poll=poll):
-            raise TimeoutError(f"service {name} not available")
-        fut = cli.call_async(request)
-        if not probe.spin_until(fut.done, timeout, poll=poll):
-            raise TimeoutError(f"service {name} did not answer")
-        return fut.result()
-    finally:
-        probe.node.destroy_client(cli)
 
 
 def stamps(msgs) -> list[int]:
