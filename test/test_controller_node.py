@@ -14,7 +14,7 @@ import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
-from support.controller import MODULE, NODE, connect
+from support.controller import MODULE, NODE, connect, stamped_answer
 from support.controller import state_dict as _state
 from support.harness import REPO
 from support.params import QUAD_AXES, QUAD_CONTROLLER, QUAD_SCALE
@@ -78,8 +78,7 @@ def test_timer_rate_idle_reaction_to_j_and_final_zero(spawn, ros_probe, params_f
     # reaction to J: uhat moves away from uhat0 = 0, J_used follows, commands become nonzero
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub)
-    connect(ros_probe, jpub, state, value=2.0,
-            done=lambda: _state(state.last)["J_used"] == 2.0)
+    connect(ros_probe, jpub, state, value=2.0)
     last_j = None
     for i in range(60):
         last_j = 2.0 + math.sin(0.3 * i)
@@ -126,7 +125,7 @@ def test_timer_trigger_j_through_remaps_and_a_nonfinite_burst(spawn, ros_probe, 
     assert ros_probe.spin_until(lambda: len(state) >= 3), spawn.stderr(p)
     jpub = ros_probe.publisher(Float64, "J_remapped")
     assert ros_probe.wait_matched(jpub), spawn.stderr(p)
-    connect(ros_probe, jpub, state, value=3.0, done=lambda: _state(state.last)["J_used"] == 3.0)
+    connect(ros_probe, jpub, state, value=3.0)
     subs = ros_probe.node.get_subscriptions_info_by_topic(f"{ros_probe.namespace}/J_remapped")
     assert [s.node_name for s in subs] == [NODE], [s.node_name for s in subs]
     assert subs[0].node_namespace == ros_probe.namespace
@@ -151,7 +150,7 @@ def test_measurement_trigger_vector3_one_command_per_j(spawn, ros_probe, params_
     assert len(cmd) == 0, "measurement trigger published without a J"
 
     # warm-up until the controller's reader has matched, then exactly one command per J
-    connect(ros_probe, jpub, cmd, done=lambda: len(state) > 0)      # both answers of the step
+    connect(ros_probe, jpub, state, cmd_answered=stamped_answer(cmd))
     cmd.clear()
     state.clear()
     n = 50
@@ -183,7 +182,8 @@ def test_float64_multi_array_entries_in_joint_order(spawn, ros_probe, params_fil
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    connect(ros_probe, jpub, cmd, done=lambda: len(state) > 0)      # both answers of the step
+    connect(ros_probe, jpub, state, cmd_answered=lambda st: any(
+        list(c.data) == [_state(st)["cmd.torque.z"], _state(st)["cmd.torque.x"]] for c in cmd.msgs))
     cmd.clear()
     state.clear()
     n = 30
@@ -228,7 +228,8 @@ def test_ros2_control_example_drops_into_a_forward_command_controller(spawn, ros
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
     jpub = ros_probe.publisher(Float64, "J")
     assert ros_probe.wait_matched(jpub, cmd, state), spawn.stderr(p)
-    connect(ros_probe, jpub, cmd, value=0.3, done=lambda: len(state) > 0)
+    connect(ros_probe, jpub, state, value=0.3, cmd_answered=lambda st: any(
+        list(c.data) == [_state(st)[f"cmd.{a}"] for a in ("torque.x", "torque.y", "torque.z")] for c in cmd.msgs))
     cmd.clear()
     state.clear()
     jpub.publish(Float64(data=0.31))
@@ -322,13 +323,11 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     p = spawn.node(MODULE, "--params-file", str(pf))
     cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
     batch = ros_probe.subscribe(Float64MultiArray, f"{NODE}/state_batch", STATE_QOS)
-    jpub = ros_probe.publisher(Float64, "J")
-    assert ros_probe.wait_matched(jpub, cmd, batch), spawn.stderr(p)
-    connect(ros_probe, jpub, cmd)
     state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
-    assert ros_probe.wait_matched(state), spawn.stderr(p)
-    # the controller's side of the match too: it publishes ~/state only once it sees the reader
-    connect(ros_probe, jpub, state)
+    jpub = ros_probe.publisher(Float64, "J")
+    assert ros_probe.wait_matched(jpub, cmd, batch, state), spawn.stderr(p)
+    # the controller's side of the match too: a ~/state and a command answer the same J
+    connect(ros_probe, jpub, state, cmd_answered=stamped_answer(cmd))
     cmd.clear()
     state.clear()
     n = 30

@@ -292,7 +292,9 @@ def test_measurement_trigger_bad_j_gets_one_output_each_and_no_watchdog_output(s
     t0 = time.time_ns()
     spin_feeding(ros_probe, bad, 2.0)
     t1 = time.time_ns()
-    ros_probe.spin_for(0.15)                 # outputs of the last NaN (within j_timeout_s of it)
+    # the outputs of the last NaN: in per-writer order before the first output stamped after t1
+    assert ros_probe.spin_until(lambda: any(stamp_to_ns(m.header.stamp) > t1 for m in cmd.msgs)
+                                and any(stamp_to_ns(m.header.stamp) > t1 for m in state.msgs), 10.0)
     window = [m for m in cmd.msgs if t0 <= stamp_to_ns(m.header.stamp) <= t1 + 150_000_000]
     nan_outputs = [st for st in (sd(m) for m in state.msgs if t0 <= stamp_to_ns(m.header.stamp) <= t1 + 150_000_000)
                    if int(st["flags"]) & 1]

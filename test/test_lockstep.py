@@ -228,7 +228,7 @@ def test_realtime_start_gate_holds_the_initial_state_until_the_readers_match(spa
     plant = spawn.plant("quadcopter", "--params-file", str(pf), name="rt_gate")
     assert ros_probe.spin_until(lambda: "holding the initial state" in spawn.stderr(plant), 30.0), \
         spawn.stderr(plant)
-    ros_probe.spin_for(1.0)                  # ~/state matched, J not: still holding
+    ros_probe.spin_for(1.0)                  # an absence: ~/state matched, J not: still holding
     assert len(st) == 0, [m.header.stamp for m in st.msgs[:3]]
     j = ros_probe.subscribe(Float64, "J_true", DEEP)
     assert ros_probe.spin_until(lambda: len(j) > 20 and len(st) > 20, 30.0), spawn.stderr(plant)
@@ -298,8 +298,8 @@ def test_plant_standard_topics_at_t0(spawn, ros_probe, tmp_path, system):
         assert o.twist.twist.linear.x == x0[4] and o.twist.twist.angular.z == x0[3]
     # still waiting at t = 0 (no controller), re-sending
     n = len(st)
-    ros_probe.spin_for(0.2)
-    assert len(st) > n and all(m.header.stamp.nanosec == 0 for m in st.msgs)
+    assert ros_probe.spin_until(lambda: len(st) > n + 2, 10.0), spawn.stderr(plant)     # re-sends (20 ms)
+    assert all(m.header.stamp.nanosec == 0 and m.header.stamp.sec == 0 for m in st.msgs)
     assert spawn.stop(plant) == 0
 
 

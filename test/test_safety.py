@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from support.params import QUAD_CONTROLLER
 
 from escvs_ros.core.health import ERROR_LEVEL, OK_LEVEL, WARN_LEVEL, HealthMonitor, HealthThresholds, evaluate
 from escvs_ros.core.law import (
@@ -411,8 +412,7 @@ def test_health_duplicates_counted_once():
 
 
 # ------------------------------------------------------------------------------ config
-QUAD = {"C": [20.5333, 31.6, 14.2308], "A": [6.6667e-4, 1.0e-3, 6.5385e-4], "k": 3.95, "omega": 25.0,
-        "e": 4.0, "axes": ["torque.x", "torque.y", "torque.z"], "input_scale": [0.0075, 0.0075, 0.013]}
+QUAD = QUAD_CONTROLLER
 
 
 def test_config_defaults_of_safety_parameters():

@@ -3,9 +3,12 @@
 """The one "publish J until the node answers" feeder of the node tests.
 
 Discovery is asymmetric: the probe may see a node's J reader as matched 0.5-0.8 s before the
-node has matched the probe's writer, and a sample published in that window is not delivered
-(volatile). So a test publishes its first sample, waits for the node's answer (an event: a
-received sample, a log line), and publishes again only if none came.
+node has matched the probe's writer. A reliable writer that has matched the reader keeps what
+it publishes in that window (keep_last(10) history) and delivers it once the reader matches it
+back -- seen as late answers to repeated warm-up samples. So a test publishes one sample and
+waits for the node's answer (an event: a received sample, a log line); it publishes again only
+if none came within ``wait`` (a sample that can be lost: a best-effort /clock before it, a
+writer not yet matched), and then drains what the extra samples may still bring.
 """
 
 from __future__ import annotations
