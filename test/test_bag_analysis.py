@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_helpers import SIM_KEYS, run_info_of, run_streams, sim_metrics, typestore, write_bag
+from support.bags import SIM_KEYS, run_info_of, run_streams, sim_metrics, typestore, write_bag
 
 from escvs_ros.analysis import bag_analysis as ba
 from escvs_ros.offline.sim import Experiment, simulate

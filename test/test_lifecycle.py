@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 
-from conftest import REPO
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from std_msgs.msg import Float64
+from support.harness import REPO
 
 MODULE = "escvs_ros.nodes.controller_lifecycle"
 NODE = "escvs_controller"

@@ -15,11 +15,11 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import REPO
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
+from support.harness import REPO
 
 MODULE = "escvs_ros.nodes.objective"
 

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import SESSION_DOMAIN_ID
+from support.harness import SESSION_DOMAIN_ID
 
 from escvs_ros.cli import sweep
 from escvs_ros.cli.sweep import Case, make_cases
