@@ -73,7 +73,8 @@ MAX_LPF_STAGES = 4
 S_Z = 11            # low-pass filter stages z_1..z_n of the proportional path (MAX_LPF_STAGES slots)
 S_ZTMP = S_Z + MAX_LPF_STAGES   # scratch for the hold-compensated output (MAX_LPF_STAGES slots)
 S_W = S_ZTMP + MAX_LPF_STAGES   # delay predictor: w ~ integral of (uhat + kp z_n) over the last delay_comp_s
-STATE_SIZE = S_W + 1
+S_JBAR = S_W + 1    # gain schedule: slow first-order mean of J (seeded with the first J sample)
+STATE_SIZE = S_JBAR + 1
 
 # Layout of the options vector (EscVsParams.options); all zero = the paper's law.
 O_KP = 0            # proportional gain kp [s] (0: no proportional path)
@@ -84,10 +85,17 @@ O_PHASE = 4         # demodulation phase [rad]
 O_ACTIVE = 5        # 1.0 if any option (incl. a nonzero bias) is on, else 0.0
 O_DCOMP = 6         # delay compensation: estimate of the measurement delay D_hat [s] (0: off)
 O_DHESS = 7         # delay compensation: Hessian estimate H_hat of the predictor [1/s^2]
-N_OPTIONS = 8
+O_GREF = 8          # gain schedule: reference J_ref [unit of J] (0: off); k_eff = k (1 + |X|/J_ref)^-p
+O_GPOW = 9          # gain schedule: exponent p (> 0)
+O_GTAU = 10         # gain schedule: time constant of the mean X = Jbar [s] (0: X = the J sample itself)
+O_BREF = 11         # bounded (Scheinker-type) update: J_s [unit of J] (0: off)
+N_OPTIONS = 12
 
 #: Largest delay estimate of the delay predictor [s].
 MAX_DELAY_COMP_S = 10.0
+
+#: Largest exponent of the gain schedule (p = 1: normalised, p = 1/2: unit-gradient for a quadratic J).
+MAX_GAIN_POWER = 2.0
 
 #: Smallest nonzero high-pass filter gain [1/s] (time constant 1000 s).
 E_MIN = 1e-3
@@ -240,6 +248,46 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
 
 
 @njit(cache=True, nogil=True)
+def gain_factor(x: float, j_ref: float, power: float) -> float:
+    """The gain schedule's factor ``(1 + |x| / j_ref)^-power`` (1 at x = 0, ~ (j_ref/|x|)^power far away)."""
+    y = 1.0 + abs(x) / j_ref
+    if power == 1.0:
+        return 1.0 / y
+    return y ** (-power)
+
+
+@njit(cache=True, nogil=True)
+def advance_mean(jbar: float, j0: float, j1: float, tau: float, dt: float) -> float:
+    """Exact step of the slow mean ``Jbar' = (J - Jbar) / tau`` for J linear from j0 to j1
+    (the first-order hold of :func:`advance_lpf_chain`)."""
+    x = dt / tau
+    decay = math.exp(-x)
+    return decay * jbar + (1.0 - decay) * j0 + (j1 - j0) * _foh_weight(x)
+
+
+@njit(cache=True, nogil=True)
+def advance_bounded(x: float, g0: float, g1: float, t0_rel: float, dt: float, gain: float, omega: float,
+                    phase: float, leak: float, js: float) -> float:
+    """Exact step of the bounded (Scheinker-type) update for a filtered J linear over the step::
+
+        x' = -gain js omega sin(omega t + phase - g / js) - leak x,   g = J - e h from g0 to g1
+
+    ``|x' + leak x| <= gain js omega`` whatever J is. The phase is linear in tau with rate
+    ``omega - (g1 - g0) / (js dt)``; the integral of ``exp(leak tau) sin(...)`` is taken in closed
+    form (a sinc for leak = 0, which stays exact when that rate crosses zero).
+    """
+    phi0 = omega * t0_rel + phase - g0 / js
+    w = omega - (g1 - g0) / (js * dt)
+    if leak == 0.0:
+        y = 0.5 * w * dt
+        sinc = 1.0 - y * y / 6.0 if abs(y) < 1e-4 else math.sin(y) / y
+        integral = dt * math.sin(phi0 + y) * sinc
+        return x - gain * js * omega * integral
+    i0, _ = exp_cos_integrals(-leak, phi0 - 0.5 * math.pi, w, dt)
+    return math.exp(-leak * dt) * (x - gain * js * omega * i0)
+
+
+@njit(cache=True, nogil=True)
 def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: float, t0_rel: float,
                        dt: float, k: float, omega: float, e: float, opts: np.ndarray,
                        zbase: int) -> tuple[float, float]:
@@ -248,12 +296,30 @@ def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: fl
     With the delay predictor on (``opts[O_DCOMP] > 0``) the carrier is delayed by D_hat
     (phase ``demod_phase - omega D_hat``) and the predictor's term ``p = H_hat w`` (w at the
     middle of the step, from w and its rate at the start) is added to the demodulated signal
-    that drives uhat and z_1, integrated exactly for p constant over the step.
+    that drives uhat and z_1, integrated exactly for p constant over the step. The gain
+    schedule (``opts[O_GREF] > 0``) scales k by :func:`gain_factor` of the mean ``state[S_JBAR]``
+    or of J, both taken at the middle of the step and held over it; the bounded form (``opts[O_BREF] > 0``) replaces the
+    demodulation by :func:`advance_bounded`.
     """
     dcomp = opts[O_DCOMP]
     phase = opts[O_PHASE] - omega * dcomp
     leak = opts[O_LEAK]
-    if leak == 0.0 and phase == 0.0:
+    if opts[O_GREF] > 0.0:
+        # gain schedule, held over the step at its midpoint value (second order in dt, as the
+        # rest): on the slow mean (normalised update) or on J itself
+        jm = 0.5 * (j0 + j1)
+        if opts[O_GTAU] > 0.0:
+            jm = advance_mean(state[S_JBAR], j0, jm, opts[O_GTAU], 0.5 * dt)
+        k = k * gain_factor(jm, opts[O_GREF], opts[O_GPOW])
+    bref = opts[O_BREF]
+    g0 = 0.0
+    g1 = 0.0
+    if bref > 0.0:
+        _u, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
+        g0 = j0 - e * h
+        g1 = j1 - e * h1
+        uh1 = advance_bounded(uh, g0, g1, t0_rel, dt, k, omega, phase, leak, bref)
+    elif leak == 0.0 and phase == 0.0:
         uh1, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
     else:
         uh1 = advance_leaky(uh, h, j0, j1, t0_rel, dt, k, omega, e, phase, leak)
@@ -269,7 +335,10 @@ def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: fl
         uh1 += p * (dt if leak == 0.0 else -math.expm1(-leak * dt) / leak)
     if opts[O_KP] != 0.0:
         wl = opts[O_WL]
-        z1 = advance_leaky(state[zbase], h, j0, j1, t0_rel, dt, k * wl, omega, e, phase, wl)
+        if bref > 0.0:
+            z1 = advance_bounded(state[zbase], g0, g1, t0_rel, dt, k * wl, omega, phase, wl, bref)
+        else:
+            z1 = advance_leaky(state[zbase], h, j0, j1, t0_rel, dt, k * wl, omega, e, phase, wl)
         if p != 0.0:
             z1 += p * -math.expm1(-wl * dt)
         advance_lpf_chain(state, zbase, int(opts[O_NSTAGES]), z1, wl, dt)
@@ -338,6 +407,7 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
         state[S_T0] = t
         state[S_TPREV] = t
         state[S_JPREV] = j
+        state[S_JBAR] = j
     else:
         dt = t - state[S_TPREV]
         if dt > 0.0:
@@ -352,6 +422,8 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
             else:
                 uhat1, h1 = advance_law(state[S_UHAT], state[S_H], state[S_JPREV], j,
                                         state[S_TPREV] - state[S_T0], dt, k, omega, e)
+            if active and opts[O_GTAU] > 0.0:
+                state[S_JBAR] = advance_mean(state[S_JBAR], state[S_JPREV], j, opts[O_GTAU], dt)
             state[S_UHAT] = uhat1
             state[S_H] = h1
             state[S_TPREV] = t
@@ -398,9 +470,15 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
             uh = uhat_limit
         elif uh < -uhat_limit:
             uh = -uhat_limit
-        dither = (math.sin(phase + omega * hold) - math.sin(phase)) / hold
+        dphase = phase
+        if active and opts[O_BREF] > 0.0:
+            dphase -= (state[S_JPREV] - e * state[S_H]) / opts[O_BREF]
+        dither = (math.sin(dphase + omega * hold) - math.sin(dphase)) / hold
     else:
-        dither = omega * math.cos(phase)
+        dphase = phase
+        if active and opts[O_BREF] > 0.0:
+            dphase -= (state[S_JPREV] - e * state[S_H]) / opts[O_BREF]
+        dither = omega * math.cos(dphase)
     sat = False
     for i in range(n):
         if active:
@@ -640,6 +718,48 @@ class EscVsParams:
             when delay_comp_s > 0; 0 leaves only the delayed carrier).
         options: The options packed for the kernel (layout ``O_*``), read-only.
 
+    Gain schedule and normalised update (issue 17; off: ``gain_ref = 0``)::
+
+        uhat'  = k g(X) (J - e h) omega cos(omega t + demod_phase) - leak uhat    (z_1 alike)
+        g(X)   = (1 + |X| / gain_ref)^-gain_power
+        X      = Jbar,  Jbar' = (J - Jbar) / gain_tau_s      (gain_tau_s > 0: normalised update)
+        X      = J                                            (gain_tau_s = 0: schedule on J itself)
+
+    With p = 1 and the mean this is the normalised update ``k' (J - e h) / (Jbar + eps)`` with
+    ``k' = k gain_ref``, ``eps = gain_ref``, written so that k keeps its meaning near the optimum
+    (g = 1 for J << gain_ref) and only the far field is scaled. g is held over each step at its
+    value at the step's middle (Jbar or J, J linear over the step), so the step stays the exact
+    closed form with a gain k g and the error stays O(dt^2); Jbar is integrated exactly for J
+    linear over the step. Averaged, the gradient term
+    is ``-(k/2) g(X) grad J . A`` (with X = J and e = 0: ``-(k/2) (g + J g') grad J . A``,
+    :mod:`escvs_ros.offline.averaging`).
+
+    Bounded update (Scheinker's bounded ES carried to the vibrational law; off:
+    ``bounded_ref = 0``), with ``psi = (J - e h) / bounded_ref``::
+
+        u      = C (uhat + kp z_n) + A omega cos(omega t - psi) + bias
+        uhat'  = -k J_s omega sin(omega t + demod_phase - psi) - leak uhat,     J_s = bounded_ref
+
+    The dither and the demodulation are both modulated by J in phase, the dither keeps its
+    amplitude, and ``|uhat' + leak uhat| <= k J_s omega`` whatever J is. Averaged (second-order
+    vibrational averaging, two quadrature inputs cos and sin with coefficient fields
+    ``(A cos psi, k J_s sin psi)`` and ``(A sin psi, -k J_s cos psi)``), the brackets add up to
+    ``k (cos^2 + sin^2) grad J . A``: at second order the averaged system is the paper's,
+    ``uhat' = -(k/2) grad J . A``, at every J. For J << J_s the update is the paper's
+    ``k J omega cos(omega t)`` plus a pure oscillation ``-k J_s omega sin(omega t)`` (a ripple of
+    uhat of amplitude k J_s instead of the paper's k J). That ripple is in phase with the dither
+    (the paper's is in quadrature), so at the next order it acts as an extra dither
+    ``k J_s C / omega``: averaged, ``uhat' = -(k/2) grad J . (cos(phi) A + k J_s C / omega)``
+    with phi the demodulation phase (:func:`escvs_ros.offline.averaging.averaged_gains`); J_s
+    must keep ``k J_s |C| << omega |A|`` unless the loop is damped for the larger gain (kp,
+    leak), and with phi = pi the extra term opposes the descent.
+
+    Attributes:
+        gain_ref: Gain schedule's reference J_ref [unit of J] (>= 0; 0 disables the schedule).
+        gain_power: Exponent p of the schedule (0 < p <= MAX_GAIN_POWER).
+        gain_tau_s: Time constant of the mean Jbar [s] (>= 0; 0 schedules on the J sample).
+        bounded_ref: J_s of the bounded update [unit of J] (>= 0; 0 disables it).
+
     Channels (one estimate and one dither frequency per group of entries,
     :func:`law_step_channels`)::
 
@@ -687,6 +807,10 @@ class EscVsParams:
     delay_comp_hessian: float = 0.0
     channels: Any = None
     channel_ratios: Any = None
+    gain_ref: float = 0.0
+    gain_power: float = 1.0
+    gain_tau_s: float = 0.0
+    bounded_ref: float = 0.0
     n: int = field(init=False)
     options: np.ndarray = field(init=False, repr=False)
     n_channels: int = field(init=False)
@@ -766,7 +890,23 @@ class EscVsParams:
         if not math.isfinite(dh):
             raise ConfigError(f"delay_comp_hessian = {dh!r}: must be finite (1/s^2)",
                               parameter="delay_comp_hessian")
-        active = kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0)) or dc > 0.0
+        gref = float(self.gain_ref)
+        if not (math.isfinite(gref) and gref >= 0.0):
+            raise ConfigError(f"gain_ref = {gref!r}: must be finite and >= 0 (unit of J; 0: no gain schedule)",
+                              parameter="gain_ref")
+        gpow = float(self.gain_power)
+        if not (math.isfinite(gpow) and 0.0 < gpow <= MAX_GAIN_POWER):
+            raise ConfigError(f"gain_power = {gpow!r}: must be in (0, {MAX_GAIN_POWER:g}]", parameter="gain_power")
+        gtau = float(self.gain_tau_s)
+        if not (math.isfinite(gtau) and gtau >= 0.0):
+            raise ConfigError(f"gain_tau_s = {gtau!r}: must be finite and >= 0 s (0: schedule on the J sample)",
+                              parameter="gain_tau_s")
+        bref = float(self.bounded_ref)
+        if not (math.isfinite(bref) and bref >= 0.0):
+            raise ConfigError(f"bounded_ref = {bref!r}: must be finite and >= 0 (unit of J; 0: the paper's "
+                              "unbounded update)", parameter="bounded_ref")
+        active = (kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0)) or dc > 0.0
+                  or gref > 0.0 or bref > 0.0)
         opts = np.zeros(N_OPTIONS)
         if active:
             opts[O_KP] = kp
@@ -778,10 +918,16 @@ class EscVsParams:
             if dc > 0.0:
                 opts[O_DCOMP] = dc
                 opts[O_DHESS] = dh
+            if gref > 0.0:
+                opts[O_GREF] = gref
+                opts[O_GPOW] = gpow
+                opts[O_GTAU] = gtau
+            opts[O_BREF] = bref
         opts.setflags(write=False)
         for name, val in (("kp", kp), ("lpf_stages", int(ns)), ("lpf_cutoff", wl), ("leak", leak),
                           ("demod_phase", ph), ("bias", bias), ("delay_comp_s", dc),
-                          ("delay_comp_hessian", dh), ("options", opts)):
+                          ("delay_comp_hessian", dh), ("gain_ref", gref), ("gain_power", gpow),
+                          ("gain_tau_s", gtau), ("bounded_ref", bref), ("options", opts)):
             object.__setattr__(self, name, val)
         chan, ratios = _channels(self.channels, self.channel_ratios, n)
         m = ratios.size
@@ -871,6 +1017,9 @@ class EscVsLaw:
                     st[S_W] = params.delay_comp_s * ue
                 else:
                     st[S_W] *= params.delay_comp_s / old.delay_comp_s
+            if params.gain_ref > 0.0 and params.gain_tau_s > 0.0 and not (old.gain_ref > 0.0 and old.gain_tau_s > 0.0):
+                # the slow mean only runs while it is used: seeded with the latest J when switched on
+                st[S_JBAR] = st[S_JPREV]
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""

@@ -110,14 +110,16 @@ Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.c
 
 Run-time parameters
     ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
-    kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, j_timeout_s,
+    kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, gain_ref, gain_power,
+    gain_tau_s, j_timeout_s,
     timeout_action, diagnostics_period_s, diag_*``
     may be changed while running:
     a request is validated as a whole with the full controller config and applied between
     two steps (single-threaded executor); ``rate_hz`` re-creates the timer and updates the
     hold horizon; ``h0``/``uhat0`` apply at the next reset; switching ``kp`` on restarts the
     proportional path's low-pass from zero; switching the delay predictor on seeds its
-    window integral at its steady state. Structural parameters (``axes``, ``lpf_stages``,
+    window integral at its steady state; switching the gain schedule's mean on seeds it with the
+    latest J. Structural parameters (``axes``, ``lpf_stages``, ``bounded_ref``,
     topics, ``trigger``, ``command_type``, ``omega``, ``channels``, ``channel_ratios``,
     ``input_scale``, ``frame_id``, ``start_enabled``) are refused with a reason.
 

@@ -25,6 +25,13 @@ Robust options (:class:`escvs_ros.core.law.EscVsParams`) in the averaged system,
     uhat' = cos(phi) G - leak uhat,           G = -(k/2) grad_q J . A
     z_1'  = wl (cos(phi) G - z_1),   z_i' = wl (z_{i-1} - z_i)
 
+Gain schedule (``gain_ref > 0``): the gradient term G is multiplied by
+:func:`schedule_factor` of the slow mean Jbar (an extra state, ``Jbar' = (J - Jbar) / gain_tau_s``)
+or of J itself. At the optimum with J* = 0 the factor is 1: the linearisation is the law's
+without the schedule, and only the far field changes. The bounded update (``bounded_ref``)
+averages, at second order, to the paper's law at every J; at the next order its own ripple
+adds the effective dither ``k J_s C / omega`` (:func:`averaged_gains`).
+
 (phi: demodulation phase; the quadrature part of the demodulated J is taken to average to zero
 at this order, an assumption the simulations check only at phi = 0 and pi). For one
 configuration direction with curvature, linearised ``x'' = -d x' + c u`` and ``G = -g x / c``
@@ -104,6 +111,22 @@ RHS_SCRATCH_ROWS = 6
 
 
 @njit(cache=True, nogil=True)
+def schedule_factor(x: float, j_ref: float, power: float, product: bool) -> float:
+    """Averaged factor of the gradient under the gain schedule ``g = (1 + |x|/j_ref)^-power``.
+
+    ``product`` (the schedule on J itself with no high-pass filter): the demodulated signal is
+    ``g(J) J``, whose average gradient is ``d(J g)/dJ grad J``, i.e.
+    ``(1 + (1 - p) J/j_ref) / (1 + J/j_ref)^(p + 1)`` (J >= 0); else (on the slow mean, or with
+    the filter removing J's mean) the factor is g itself.
+    """
+    y = abs(x) / j_ref
+    g = (1.0 + y) ** (-power)
+    if product:
+        return g * (1.0 + (1.0 - power) * y) / (1.0 + y)
+    return g
+
+
+@njit(cache=True, nogil=True)
 def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray, aeffs: np.ndarray, k: float,
                       opt: np.ndarray, beff: np.ndarray, nst: int, out: np.ndarray, tmp: np.ndarray,
                       base: np.ndarray) -> None:
@@ -111,10 +134,12 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray,
     z = [g, qd, uhat_0..uhat_{m-1}, z chain of channel 0 (nst), ..., (w_0..w_{m-1})].
 
     ``ceffs`` / ``aeffs`` (m, nq): each channel's effective gains (:func:`channel_effective_gains`);
-    ``opt`` = (kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat); ``beff`` the
+    ``opt`` = (kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat, gain_ref, gain_power,
+    gain_tau_s, 1 if e = 0 else 0) (:func:`_option_vector`); ``beff`` the
     effective bias; ``tmp`` scratch of at least :data:`RHS_SCRATCH_ROWS` rows of len(z), ``base``
     of len(x) + 1; ``nst`` the number of filter stages carried per channel (0 when kp = 0); the
-    delay predictor's window integrals w_g come last when D_hat > 0. Channels at distinct,
+    delay predictor's window integrals w_g follow when D_hat > 0, and the gain schedule's mean
+    Jbar comes last when gain_ref > 0 and gain_tau_s > 0. Channels at distinct,
     non-resonant frequencies average separately: each adds ``C_g (uhat_g + kp z_g) + M22_g A_g / 4``
     to qd' (cross-channel products average out) and follows its own gradient
     ``-(k/2) grad_q J . A_g``. With one channel and every option off this is :func:`averaged_rhs`.
@@ -122,12 +147,21 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray,
     m = ceffs.shape[0]
     dcomp = opt[4]
     nw = 1 if dcomp > 0.0 else 0
-    nx = z.shape[0] - m * (1 + nst + nw)
+    nj = 1 if opt[6] > 0.0 and opt[8] > 0.0 else 0
+    nx = z.shape[0] - m * (1 + nst + nw) - nj
     ng = pk.config_size(pid)
     kp = opt[0]
     wl = opt[1]
     leak = opt[2]
     cphi = opt[3]
+    if opt[6] > 0.0:
+        # gain schedule: on the slow mean (its own state, last), or on J itself
+        jx = pk.objective(pid, z[:nx], p)
+        if nj:
+            cphi *= schedule_factor(z[z.shape[0] - 1], opt[6], opt[7], False)
+            out[z.shape[0] - 1] = (jx - z[z.shape[0] - 1]) / opt[8]
+        else:
+            cphi *= schedule_factor(jx, opt[6], opt[7], opt[9] != 0.0)
     zz = tmp[4, :nx + 1]        # [x, uhat_g] for averaged_rhs (which uses rows 0-3)
     for i in range(nx):
         zz[i] = z[i]
@@ -162,7 +196,7 @@ def averaged_rhs_opts(pid: int, z: np.ndarray, p: np.ndarray, ceffs: np.ndarray,
 @njit(cache=True, nogil=True)
 def _integrate(pid, z, p, ceff, aeff, k, opt, beff, nst, dt, n_steps, record_every, rec):
     nz = z.shape[0]
-    nx = nz - ceff.shape[0] * (1 + nst + (1 if opt[4] > 0.0 else 0))
+    nx = nz - ceff.shape[0] * (1 + nst + (1 if opt[4] > 0.0 else 0)) - (1 if opt[6] > 0.0 and opt[8] > 0.0 else 0)
     k1 = np.zeros(nz)
     k2 = np.zeros(nz)
     k3 = np.zeros(nz)
@@ -231,6 +265,30 @@ def channel_effective_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     return sc @ G.T, sa @ G.T
 
 
+def averaged_gains(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """(m, nq) gains of the averaged system: :func:`channel_effective_gains`, with the bounded
+    update's effective dither ``A_g + (k J_s / omega_g) C_g`` per channel.
+
+    In the bounded update the ripple of uhat, ``k J_s cos(omega t - psi)``, is in phase with the
+    dither ``A omega cos(omega t - psi)`` (the paper's ripple ``k J sin(omega t)`` is in
+    quadrature with its carrier and averages out): fed through C it displaces the body like a
+    dither of amplitude ``k J_s C / omega`` more, so the averaged gradient is taken along
+    ``A + k J_s C / omega`` (and the dither's second-order term M22 too). The ripple follows the
+    demodulation phase phi while the gradient term is scaled by cos(phi), so the term is
+    ``A + cos(phi) k J_s C / omega`` (exact for phi = 0 or pi): with phi = pi (the unicycle's
+    spin mode) the extra term opposes the descent. Harmless when ``k J_s |C| << omega |A|``;
+    otherwise the extra term is the paper's averaged loop (no s term) with a larger gain.
+    """
+    ceffs, aeffs = channel_effective_gains(exp)
+    lp = exp.controller.law
+    if lp.bounded_ref > 0.0:
+        # the ripple follows the carrier's phase phi, the gradient term is scaled by cos(phi):
+        # A + cos(phi) (k J_s / omega) C gives both (exact for cos(phi) = +-1)
+        cphi = math.cos(lp.demod_phase - lp.omega * lp.delay_comp_s)
+        aeffs = aeffs + (cphi * lp.k * lp.bounded_ref / np.asarray(lp.omegas))[:, None] * ceffs
+    return ceffs, aeffs
+
+
 def _effective_bias(exp: Experiment) -> np.ndarray:
     """G (B * bias): the generalized bias input the plant receives (zeros when off)."""
     plant = exp.plant()
@@ -244,9 +302,17 @@ def _effective_bias(exp: Experiment) -> np.ndarray:
 
 
 def _option_vector(lp: Any) -> np.ndarray:
-    """(kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat) for :func:`averaged_rhs_opts`."""
+    """(kp, wl, leak, cos(demod_phase - omega D_hat), D_hat, H_hat, gain_ref, gain_power, gain_tau_s,
+    1 if e = 0 else 0) for :func:`averaged_rhs_opts`. The bounded update (``bounded_ref``) is not
+    in it: it enters through the effective dither (:func:`averaged_gains`)."""
     return np.array([lp.kp, lp.lpf_cutoff, lp.leak, math.cos(lp.demod_phase - lp.omega * lp.delay_comp_s),
-                     lp.delay_comp_s, lp.delay_comp_hessian if lp.delay_comp_s > 0 else 0.0])
+                     lp.delay_comp_s, lp.delay_comp_hessian if lp.delay_comp_s > 0 else 0.0,
+                     lp.gain_ref, lp.gain_power, lp.gain_tau_s, 1.0 if lp.e == 0.0 else 0.0])
+
+
+def _has_mean(lp: Any) -> bool:
+    """True if the averaged state carries the gain schedule's mean Jbar."""
+    return lp.gain_ref > 0.0 and lp.gain_tau_s > 0.0
 
 
 def initial_averaged_state(exp: Experiment) -> np.ndarray:
@@ -264,7 +330,7 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     interpolated at those times.
     """
     plant = exp.plant()
-    ceff, aeff = channel_effective_gains(exp)
+    ceff, aeff = averaged_gains(exp)
     dur = exp.duration_s if duration_s is None else float(duration_s)
     if t_eval is not None and len(t_eval):
         dur = max(dur, float(np.max(t_eval)))
@@ -273,7 +339,8 @@ def simulate_averaged(exp: Experiment, t_eval: np.ndarray | None = None, *, dt_s
     nst = lp.lpf_stages if lp.kp != 0.0 else 0
     opt = _option_vector(lp)
     m = lp.n_channels
-    z = np.concatenate([initial_averaged_state(exp), np.zeros(m * nst), np.zeros(m) if lp.delay_comp_s > 0 else []])
+    z = np.concatenate([initial_averaged_state(exp), np.zeros(m * nst), np.zeros(m) if lp.delay_comp_s > 0 else [],
+                        [plant.objective(plant.x0)] if _has_mean(lp) else []])
     rec = np.full((n_steps + 1, z.size), np.nan)
     nr = _integrate(plant.PLANT_ID, z, plant.p, ceff, aeff, lp.k, opt, _effective_bias(exp), nst, dt_s,
                     n_steps, 1, rec)
@@ -330,7 +397,7 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     asymptotically stable, and J need not converge to its minimum.
     """
     plant = exp.plant()
-    ceffs, aeffs = channel_effective_gains(exp)
+    ceffs, aeffs = averaged_gains(exp)
     lp = exp.controller.law
     beff = _effective_bias(exp)
     m = lp.n_channels
@@ -344,7 +411,8 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     zc0 = plant.to_chart(gstar)
     nc = zc0.size
     nq = nx - ng
-    nlaw = m * (1 + nz + nw)
+    nj = 1 if _has_mean(lp) else 0
+    nlaw = m * (1 + nz + nw) + nj
 
     def field(w: np.ndarray) -> np.ndarray:
         g = plant.from_chart(w[:nc])
@@ -361,6 +429,9 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
     if v0.shape != (nq,):
         raise ValueError(f"qd0 has shape {v0.shape}: the {plant.NAME} has {nq} generalized velocities")
     w0 = np.concatenate([zc0, v0, np.zeros(nlaw)])
+    if nj:      # the mean at its equilibrium J*
+        xs = np.concatenate([gstar, v0])
+        w0[-1] = plant.objective(np.ascontiguousarray(xs))
     f0 = field(w0)
     n = w0.size
     Jm = np.zeros((n, n))
@@ -374,7 +445,7 @@ def linearise_at_optimum(exp: Experiment, *, eps: float = 1e-6, tol: float = 1e-
         names = ["Q1", "Q2", "Q3"]
     sfx = [""] if m == 1 else [f".{g}" for g in range(m)]
     coords = (names + list(plant.STATE_NAMES[ng:]) + [f"uhat{x}" for x in sfx]
-              + [f"z{i + 1}{x}" for x in sfx for i in range(nz)] + [f"w{x}" for x in sfx] * nw)
+              + [f"z{i + 1}{x}" for x in sfx for i in range(nz)] + [f"w{x}" for x in sfx] * nw + ["Jbar"] * nj)
     scale = max(1.0, float(np.max(np.abs(ev))))
     return Linearisation(system=plant.NAME, coordinates=coords, jacobian=Jm, eigenvalues=ev,
                          residual=float(np.linalg.norm(f0)),

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.core.health import HealthThresholds
-from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_LPF_STAGES, EscVsParams
+from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
 from escvs_ros.core.safety import TIMEOUT_ACTIONS
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length
@@ -142,6 +142,23 @@ CONTROLLER_SCHEMA = Schema(
                   "delay predictor: Hessian estimate H_hat [1/s^2] (negative for a minimum: "
                   "-(k/2) A' hess(J) (-df/dqd)^-1 C, see README 'Delay predictor'); used when "
                   "delay_comp_s > 0", min=-1.0e9, max=1.0e9, dynamic=True),
+        ParamSpec("gain_ref", "double", 0.0,
+                  "gain schedule on J: k_eff = k*(1 + |X|/gain_ref)^-gain_power with X = J (gain_tau_s = 0) "
+                  "or its slow mean Jbar (gain_tau_s > 0: the normalised update k*gain_ref*(J - e*h)/(Jbar "
+                  "+ gain_ref) for power 1); unit of J; 0 = off", min=0.0, max=1.0e12, dynamic=True),
+        ParamSpec("gain_power", "double", 1.0,
+                  "exponent p of the gain schedule (1: normalised; 0.5: unit gradient for a quadratic J); "
+                  "used when gain_ref > 0", min=1.0e-3, max=MAX_GAIN_POWER, dynamic=True,
+                  check=lambda v: None if v > 0 else "must be > 0"),
+        ParamSpec("gain_tau_s", "double", 0.0,
+                  "time constant of the slow mean Jbar of J the gain schedule uses [s] (Jbar' = (J - Jbar)/tau, "
+                  "seeded with the latest J when switched on); 0 = schedule on the J sample itself; "
+                  "used when gain_ref > 0", min=0.0, max=1.0e6, dynamic=True),
+        ParamSpec("bounded_ref", "double", 0.0,
+                  "bounded (Scheinker-type) update: J_s [unit of J]; u = C*uhat + A*omega*cos(omega t - psi), "
+                  "uhat' = -k*J_s*omega*sin(omega t - psi), psi = (J - e*h)/J_s: |uhat'| <= k*J_s*omega at any J, "
+                  "averaged the paper's gradient law; 0 = off. Structural (it re-phases the dither): not "
+                  "changeable at run time", min=0.0, max=1.0e12),
         ParamSpec("channels", "integer_array", [],
                   "channel of each entry of C/A (0..m-1, each used): each channel has its own "
                   "estimate uhat_g and dither frequency omega*channel_ratios[g]; entries driven by one "
@@ -284,7 +301,9 @@ class ControllerConfig:
                           kp=v["kp"], lpf_stages=v["lpf_stages"], lpf_cutoff=v["lpf_cutoff"],
                           leak=v["leak"], demod_phase=v["demod_phase"], bias=np.array(v["bias"]),
                           delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"],
-                          channels=v["channels"], channel_ratios=v["channel_ratios"])
+                          channels=v["channels"], channel_ratios=v["channel_ratios"],
+                          gain_ref=v["gain_ref"], gain_power=v["gain_power"], gain_tau_s=v["gain_tau_s"],
+                          bounded_ref=v["bounded_ref"])
         omega_max = law.omega_max
         samples = v["rate_hz"] * 2.0 * math.pi / omega_max
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:

@@ -296,7 +296,21 @@ DEFAULT_RULES: dict[str, Any] = {
     "lpf_cutoff": lambda v, base: {"low": 0.05, "high": 5.0, "log": True},
     "leak": lambda v, base: {"low": 1e-3, "high": 1.0, "log": True, "off": 0.0},
     "demod_phase": lambda v, base: {"low": -math.pi / 2, "high": math.pi / 2, "off": 0.0},
+    # J-scaling options (issue 17): the references are in units of J, which only the plant knows:
+    # around the config's value when it switches the option on, else six decades
+    "gain_ref": lambda v, base: _j_scale_rule(v),
+    "gain_power": lambda v, base: {"low": 0.25, "high": 1.5},
+    "gain_tau_s": lambda v, base: {"low": max(v / 10.0, 0.1) if v > 0 else 0.1, "high": max(v * 10.0, 100.0),
+                                   "log": True, "off": 0.0},
+    "bounded_ref": lambda v, base: _j_scale_rule(v),
 }
+
+
+def _j_scale_rule(v: float) -> dict[str, Any]:
+    """Range of a reference value of J: v/30..30 v when the config sets one (v > 0), else 1e-3..1e3."""
+    if v > 0:
+        return {"low": v / 30.0, "high": v * 30.0, "log": True, "off": 0.0}
+    return {"low": 1e-3, "high": 1e3, "log": True, "off": 0.0}
 
 #: The paper's law: the default space without the variants (``--paper-law``).
 PAPER_LAW = ("k", "omega", "A", "e")
