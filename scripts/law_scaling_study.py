@@ -6,7 +6,7 @@
 Usage::
 
     .venv/bin/python scripts/law_scaling_study.py [--body quad|unicycle|both] [--starts 16]
-        [--seed 17] [--averaged] [--out FILE.md]
+        [--seed 17] [--averaged] [--only LABEL ...] [--out FILE.md]
 
 Offline (compiled simulator), the same starts for every variant:
 
@@ -76,7 +76,7 @@ def variants(body: str, k: float) -> list[tuple[str, dict[str, Any]]]:
     if body == "quad":
         refs, taus, brefs, kfs = (0.05, 0.15, 0.5), (1.0,), (0.01, 0.02, 0.05, 0.15, 0.5), (1.0, 2.0)
     else:
-        refs, taus, brefs, kfs = (2.0, 8.0, 30.0), (10.0,), (0.005, 0.02, 0.1, 0.5), (1.0, 1.5)
+        refs, taus, brefs, kfs = (2.0, 4.0, 8.0, 30.0), (10.0,), (0.005, 0.02, 0.1, 0.5), (1.0, 1.25, 1.5)
     out: list[tuple[str, dict[str, Any]]] = [("base", {})]
     for kf in kfs:
         for r in refs:
@@ -91,8 +91,8 @@ def variants(body: str, k: float) -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
-def run_body(body: str, n: int, seed: int, averaged: bool) -> list[str]:
-    """Table rows of one body."""
+def run_body(body: str, n: int, seed: int, averaged: bool, only: list[str] | None = None) -> list[str]:
+    """Table rows of one body (``only``: just the variants with these labels)."""
     if body == "quad":
         base = Experiment.from_files(QUAD, duration_s=60.0)
         starts = quad_starts(n, seed)
@@ -102,6 +102,8 @@ def run_body(body: str, n: int, seed: int, averaged: bool) -> list[str]:
     rows = []
     best: dict[str, tuple[int, str, dict[str, Any]]] = {}
     for label, ov in variants(body, float(base.controller.law.k)):
+        if only and label not in only:
+            continue
         t0 = time.perf_counter()
         ok = 0
         lost = 0
@@ -140,13 +142,14 @@ def main() -> int:
     ap.add_argument("--starts", type=int, default=16)
     ap.add_argument("--seed", type=int, default=17)
     ap.add_argument("--averaged", action="store_true")
+    ap.add_argument("--only", nargs="+", metavar="LABEL", help="run only these variants (labels as printed)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args()
     head = ["| body | variant | passed | lost | median J_end/J0 | wall |", "|---|---|---|---|---|---|"]
     print("\n".join(head), flush=True)
     rows = []
     for body in (("quad", "unicycle") if a.body == "both" else (a.body,)):
-        rows += run_body(body, a.starts, a.seed, a.averaged)
+        rows += run_body(body, a.starts, a.seed, a.averaged, a.only)
     if a.out:
         a.out.write_text("\n".join(head + rows) + "\n")
     return 0
