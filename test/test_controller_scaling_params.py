@@ -10,10 +10,11 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from conftest import QUAD_CONTROLLER  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
-from test_controller_node import MODULE, NODE, _state, connect  # noqa: E402
+from support.controller import MODULE, NODE, connect  # noqa: E402
+from support.controller import state_dict as _state  # noqa: E402
+from support.params import QUAD_CONTROLLER  # noqa: E402
 
 from escvs_ros.ros.qos import STATE_QOS  # noqa: E402
 

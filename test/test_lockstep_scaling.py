@@ -11,7 +11,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from test_lockstep import QUAD, assert_same_as_offline, run_lockstep  # noqa: E402
+from support.lockstep import assert_same_as_offline, run_lockstep  # noqa: E402
+from support.params import QUAD_YAML as QUAD  # noqa: E402
 
 from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
 
