@@ -55,6 +55,7 @@ import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError
 from escvs_ros.schemas.params import ParamSpec, Schema
+from plant_sims import mujoco_perturb
 from plant_sims.base import COMMON_SPECS, Plant, finite
 from plant_sims.mujoco_objectives import TERMS, Objective, Term
 
@@ -124,6 +125,7 @@ SCHEMA = Schema(
                   "empty: from keyframe / model)", allow_empty=True, check=finite),
         ParamSpec("qvel0", "double_array", [], "initial qvel (nv entries; empty: from keyframe / "
                   "zero)", allow_empty=True, check=finite),
+        *mujoco_perturb.SPECS,
         *COMMON_SPECS,
     ),
 )
@@ -180,6 +182,8 @@ class MujocoPlant(Plant):
         m.opt.timestep = self.dt_s
         self.model = m
         self.data = mujoco.MjData(m)
+        if mujoco_perturb.apply_model(self, v):     # masses, inertias, damping, gains by name
+            mujoco.mj_setConst(m, self.data)
         self._scratch = mujoco.MjData(m)
         self.STATE_NAMES = self._state_names()
         self.STATE_UNITS = tuple("" for _ in self.STATE_NAMES)
@@ -197,16 +201,17 @@ class MujocoPlant(Plant):
     # ------------------------------------------------------------------ set-up
     def _id(self, kind: str, name: str, param: str) -> int:
         mj = self._mj
-        obj = {"body": mj.mjtObj.mjOBJ_BODY, "site": mj.mjtObj.mjOBJ_SITE,
+        obj = {"body": mj.mjtObj.mjOBJ_BODY, "site": mj.mjtObj.mjOBJ_SITE, "joint": mj.mjtObj.mjOBJ_JOINT,
                "actuator": mj.mjtObj.mjOBJ_ACTUATOR, "keyframe": mj.mjtObj.mjOBJ_KEY}[kind]
         i = mj.mj_name2id(self.model, obj, name) if name else -1
         if i < 0:
-            count = {"body": self.model.nbody, "site": self.model.nsite,
+            count = {"body": self.model.nbody, "site": self.model.nsite, "joint": self.model.njnt,
                      "actuator": self.model.nu, "keyframe": self.model.nkey}[kind]
             names = [mj.mj_id2name(self.model, obj, k) for k in range(count)]
             names = [n for n in names if n]
             raise ConfigError(f"parameter '{NODE_NAME}.{param}': {kind} {name!r} does not exist in "
-                              f"{self.model_path.name} ({kind}s: {', '.join(names) or 'none'})",
+                              f"{self.model_path.name} ({'bodies' if kind == 'body' else kind + 's'}: "
+                              f"{', '.join(names) or 'none'})",
                               parameter=param)
         return i
 
@@ -319,6 +324,7 @@ class MujocoPlant(Plant):
                     raise ConfigError(f"parameter '{NODE_NAME}.{key}': {len(v[key])} entries, the model "
                                       f"{self.model_path.name} has {size}", parameter=key)
                 arr[:] = v[key]
+        mujoco_perturb.apply_initial(self, v)       # initial qpos / qvel by joint name
         mj.mj_normalizeQuat(m, d.qpos)
         d.time = 0.0
         mj.mj_kinematics(m, d)
@@ -374,9 +380,10 @@ class MujocoPlant(Plant):
         f6[:] = 0.0
         f6[self._xfrc_cols] = tau
         if not self._xfrc_world:
-            R = d.xmat[self._body].reshape(3, 3)         # body -> world, at the start of the step
-            f6[0:3] = R @ f6[0:3]
-            f6[3:6] = R @ f6[3:6]
+            # body -> world with xmat at the start of the step (the compiled loop's kernel)
+            from plant_sims.mujoco_kernels import rotate_to_world
+
+            rotate_to_world(d.xmat[self._body], f6)
         d.xfrc_applied[self._body] = f6
 
     def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
@@ -399,13 +406,17 @@ class MujocoPlant(Plant):
             bad = x
             self._write_state(d, self.x)
             mj.mj_kinematics(m, d)
-            raise NonFiniteStateError(
-                f"mujoco: the state became non-finite (or MuJoCo flagged a bad qpos/qvel/qacc) in the "
-                f"step starting at t = {self.t_s:.6f} s: "
-                f"{dict(zip(self.STATE_NAMES, np.round(bad, 6).tolist()))}", t_s=self.t_s)
+            raise self.nonfinite_error(self.t_s, bad)
         mj.mj_kinematics(m, d)
         self.x = x
         self.t_s += dt
+
+    def nonfinite_error(self, t_s: float, bad: np.ndarray) -> NonFiniteStateError:
+        """The error of a bad step starting at ``t_s`` that gave the state ``bad``."""
+        return NonFiniteStateError(
+            f"mujoco: the state became non-finite (or MuJoCo flagged a bad qpos/qvel/qacc) in the "
+            f"step starting at t = {t_s:.6f} s: "
+            f"{dict(zip(self.STATE_NAMES, np.round(bad, 6).tolist()))}", t_s=t_s)
 
     def objective(self, x: np.ndarray | None = None) -> float:
         """J of the current state (or of ``x``, computed on a scratch copy)."""

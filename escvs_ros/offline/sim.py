@@ -39,7 +39,7 @@ from escvs_ros.schemas.files import load_params_files, node_params
 from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, NOISE_NODE, NOISE_SCHEMA
 from escvs_ros.util.jitcache import depend_on
 from escvs_ros.util.timeconv import s_to_ns
-from plant_sims import PLANTS, Plant, plant_class_for_sections
+from plant_sims import PLANTS, MujocoPlant, Plant, plant_class_for_sections
 from plant_sims import kernels as pk
 
 
@@ -367,9 +367,14 @@ def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:
     return np.array(law.raw_state)
 
 
+def _is_mujoco(plant: Plant) -> bool:
+    """True for a MuJoCo plant: its closed loop is :mod:`escvs_ros.offline.mujoco_loop`."""
+    return isinstance(plant, MujocoPlant)
+
+
 def _require_kernel_plant(plant: Plant) -> None:
-    """ConfigError for a plant without a compiled kernel (the MuJoCo plant runs only as a node)."""
-    if plant.PLANT_ID not in pk.DIMS:
+    """ConfigError for a plant without a compiled kernel or loop (runs only as a node)."""
+    if plant.PLANT_ID not in pk.DIMS and not _is_mujoco(plant):
         raise ConfigError(f"the {plant.NAME} plant ({plant.NODE_NAME}) has no compiled kernel and runs "
                           "only as a ROS node: use escvs-run (over DDS), not the offline simulator")
 
@@ -390,12 +395,19 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     noise, period = _noise_array(exp, n_steps)
     dcap = int(math.ceil(exp.delay_s / exp.dt_s)) + 4
     lstate = _initial_law_state(cfg)
-    x = plant.x.copy()
-    status, kfail, nr = _closed_loop(
-        plant.PLANT_ID, x, plant.p, exp.dt_ns, n_steps, lstate, *_law_args(cfg, exp.dt_s), exp.input_map,
-        exp.delay_s, np.zeros(dcap), np.zeros(dcap), np.zeros(2), noise, period, record_every,
-        rec["t"], rec["j"], rec["jm"], rec["uhat"], rec["h"], rec["x"], rec["cmd"])
-    error = None
+    if _is_mujoco(plant):
+        from escvs_ros.offline import mujoco_loop
+
+        nr, _, error = mujoco_loop.run(plant, n_steps, exp.dt_ns, lstate, _law_args(cfg, exp.dt_s), exp.input_map,
+                                       exp.delay_s, noise, period, record_every, rec)
+        status = pk.OK
+    else:
+        x = plant.x.copy()
+        status, kfail, nr = _closed_loop(
+            plant.PLANT_ID, x, plant.p, exp.dt_ns, n_steps, lstate, *_law_args(cfg, exp.dt_s), exp.input_map,
+            exp.delay_s, np.zeros(dcap), np.zeros(dcap), np.zeros(2), noise, period, record_every,
+            rec["t"], rec["j"], rec["jm"], rec["uhat"], rec["h"], rec["x"], rec["cmd"])
+        error = None
     if status != pk.OK:
         t_fail = (kfail * exp.dt_ns) / 1e9
         try:
@@ -445,6 +457,15 @@ def simulate_batch(exp: Experiment, seeds: Iterable[int], *, record_every: int =
     for i, (arr, _) in enumerate(rows):
         noise[i, :arr.size] = arr
     dcap = int(math.ceil(exp.delay_s / exp.dt_s)) + 4
+    if _is_mujoco(plant):
+        from escvs_ros.offline import mujoco_loop
+
+        plants = [plant, *(exp.plant() for _ in seeds[1:])]       # one model and data per run
+        rec_j, status = mujoco_loop.run_batch(plants, cfg.n, n_steps, exp.dt_ns, _initial_law_state(cfg),
+                                              _law_args(cfg, exp.dt_s), exp.input_map, exp.delay_s, noise, period,
+                                              record_every)
+        t = (np.arange(nrec) * record_every * exp.dt_ns) / 1e9
+        return BatchResult(experiment=exp, seeds=seeds, t=t, J=rec_j, status=status)
     rec_j = np.zeros((len(seeds), nrec))
     status = np.zeros(len(seeds), dtype=np.int64)
     _closed_loop_batch(plant.PLANT_ID, plant.x.copy(), plant.p, exp.dt_ns, n_steps, _initial_law_state(cfg),
