@@ -38,8 +38,9 @@ NONFINITE = 2
 
 #: Slots of the integer header ``ints`` of :func:`plant_step`.
 I_MODEL, I_DATA, I_STEP, I_KIN, I_MODE, I_BODY, I_WORLD = range(7)
-#: ``ints[I_MODE]``: inputs into ``ctrl`` of actuators, or into ``xfrc_applied`` of a body.
-MODE_ACTUATORS, MODE_BODY = 0, 1
+#: ``ints[I_MODE]``: inputs into ``ctrl`` of actuators, into ``xfrc_applied`` of a body, or through a
+#: mixer into ``ctrl`` of actuators.
+MODE_ACTUATORS, MODE_BODY, MODE_MIXER = 0, 1, 2
 
 
 @intrinsic
@@ -108,13 +109,22 @@ def write_state(x: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, act: np.ndarr
 
 @njit(cache=True, nogil=True)
 def apply_input(ints: np.ndarray, ids: np.ndarray, tau: np.ndarray, ctrl: np.ndarray, xfrc: np.ndarray,
-                xmat: np.ndarray, f6: np.ndarray) -> None:
-    """Write the plant inputs ``tau``: ``ctrl[ids[j]] = tau[j]`` (actuators), or ``f6[ids[j]] = tau[j]``
-    (wrench components), rotated to the world frame with the body's ``xmat`` unless world-frame,
-    into ``xfrc_applied[body]``."""
-    if ints[I_MODE] == MODE_ACTUATORS:
+                xmat: np.ndarray, f6: np.ndarray, mixer: np.ndarray, mix_off: np.ndarray) -> None:
+    """Write the plant inputs ``tau``: ``ctrl[ids[j]] = tau[j]`` (actuators); ``ctrl[ids[j]] =
+    mix_off[j] + sum_i mixer[j, i] tau[i]`` (mixer, summed in input order); or ``f6[ids[j]] =
+    tau[j]`` (wrench components), rotated to the world frame with the body's ``xmat`` unless
+    world-frame, into ``xfrc_applied[body]``."""
+    mode = ints[I_MODE]
+    if mode == MODE_ACTUATORS:
         for j in range(ids.shape[0]):
             ctrl[ids[j]] = tau[j]
+        return
+    if mode == MODE_MIXER:
+        for j in range(ids.shape[0]):
+            c = mix_off[j]
+            for i in range(tau.shape[0]):
+                c += mixer[j, i] * tau[i]
+            ctrl[ids[j]] = c
         return
     b = ints[I_BODY]
     f6[:] = 0.0
@@ -128,9 +138,9 @@ def apply_input(ints: np.ndarray, ids: np.ndarray, tau: np.ndarray, ctrl: np.nda
 
 @njit(cache=True, nogil=True)
 def plant_step(ints: np.ndarray, ids: np.ndarray, tau: np.ndarray, ctrl: np.ndarray, xfrc: np.ndarray,
-               xmat: np.ndarray, f6: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, act: np.ndarray,
-               warn: np.ndarray, warn_idx: np.ndarray, warn_counts: np.ndarray, x: np.ndarray,
-               bad: np.ndarray) -> int:
+               xmat: np.ndarray, f6: np.ndarray, mixer: np.ndarray, mix_off: np.ndarray, qpos: np.ndarray,
+               qvel: np.ndarray, act: np.ndarray, warn: np.ndarray, warn_idx: np.ndarray, warn_counts: np.ndarray,
+               x: np.ndarray, bad: np.ndarray) -> int:
     """One RK4 step of the plant with ``tau`` held (:meth:`MujocoPlant.step`).
 
     ``x`` holds the state before the step and receives the state after it. On a bad step
@@ -139,7 +149,7 @@ def plant_step(ints: np.ndarray, ids: np.ndarray, tau: np.ndarray, ctrl: np.ndar
     kinematics, and NONFINITE is returned.
     """
     m, d = ints[I_MODEL], ints[I_DATA]
-    apply_input(ints, ids, tau, ctrl, xfrc, xmat, f6)
+    apply_input(ints, ids, tau, ctrl, xfrc, xmat, f6, mixer, mix_off)
     call_mj(ints[I_STEP], m, d)
     changed = False
     for i in range(warn_idx.shape[0]):
@@ -175,6 +185,8 @@ class StepPack:
     xfrc: np.ndarray
     xmat: np.ndarray
     f6: np.ndarray
+    mixer: np.ndarray
+    mix_off: np.ndarray
     qpos: np.ndarray
     qvel: np.ndarray
     act: np.ndarray
@@ -192,7 +204,8 @@ class StepPack:
     def step_args(self) -> tuple:
         """``(ints, ids)``, then (after ``tau``) the rest of :func:`plant_step`'s arguments but
         ``x`` and ``bad``."""
-        return (self.ints, self.ids, self.ctrl, self.xfrc, self.xmat, self.f6, self.qpos, self.qvel,
+        return (self.ints, self.ids, self.ctrl, self.xfrc, self.xmat, self.f6, self.mixer, self.mix_off,
+                self.qpos, self.qvel,
                 self.act, self.warn, self.warn_idx, self.warn_counts)
 
     def objective_args(self) -> tuple:
@@ -206,13 +219,17 @@ def step_pack(plant: Any) -> StepPack:
     m, d = plant.model, plant.data
     f_step, f_kin = mj_functions()
     body = int(getattr(plant, "_body", -1))
-    mode = MODE_ACTUATORS if plant.input_mode == "actuators" else MODE_BODY
+    mixer = getattr(plant, "_mixer", None)
+    mode = (MODE_BODY if plant.input_mode != "actuators" else MODE_ACTUATORS if mixer is None else MODE_MIXER)
     world = 1 if getattr(plant, "_xfrc_world", False) else 0
     ints = np.array([m._address, d._address, f_step, f_kin, mode, body, world], dtype=np.int64)
-    ids = plant._act_ids if mode == MODE_ACTUATORS else plant._xfrc_cols
+    ids = plant._xfrc_cols if mode == MODE_BODY else plant._act_ids
     obj = plant.objective_fn
     return StepPack(ints=ints, ids=np.ascontiguousarray(ids, dtype=np.int64), ctrl=d.ctrl, xfrc=d.xfrc_applied,
-                    xmat=d.xmat, f6=np.zeros(6), qpos=d.qpos, qvel=d.qvel, act=d.act, warn=d.warning.number,
+                    xmat=d.xmat, f6=np.zeros(6),
+                    mixer=np.zeros((0, 0)) if mixer is None else mixer,
+                    mix_off=np.zeros(0) if mixer is None else plant._mix_off,
+                    qpos=d.qpos, qvel=d.qvel, act=d.act, warn=d.warning.number,
                     warn_idx=np.array(plant._warn, dtype=np.int64),
                     warn_counts=np.array(plant._warn_counts, dtype=np.int32),
                     xquat=d.xquat, site_xpos=d.site_xpos, obj_kinds=obj.kinds, obj_weights=obj.weights,

@@ -88,7 +88,13 @@ SCHEMA = Schema(
                   "how the command is applied: 'actuators' (ctrl of the named actuators) or "
                   "'body' (xfrc_applied of the named body)", choices=("actuators", "body")),
         ParamSpec("actuators", "string_array", [], "input 'actuators': actuator driven by each "
-                  "entry of input_axes, same order", allow_empty=True, check=_distinct),
+                  "entry of input_axes, same order (with a mixer: the mixer's actuators, one per row)",
+                  allow_empty=True, check=_distinct),
+        ParamSpec("mixer", "double_array", [], "input 'actuators': ctrl of actuator j = mixer_offset[j] + "
+                  "sum_i mixer[j, i] * input i, row-major (len(actuators) x len(input_axes)); empty: "
+                  "one actuator per input", allow_empty=True, check=finite),
+        ParamSpec("mixer_offset", "double_array", [], "with a mixer: constant ctrl of each of its actuators "
+                  "(e.g. the hover thrust of a rotor; empty: 0)", allow_empty=True, check=finite),
         ParamSpec("body", "string", "", "input 'body': the body that receives xfrc_applied"),
         ParamSpec("xfrc_frame", "string", "body",
                   "input 'body': frame of the command's vectors: 'world' (exact) or 'body' (the "
@@ -249,7 +255,13 @@ class MujocoPlant(Plant):
             if not names:
                 raise ConfigError(f"parameter '{NODE_NAME}.actuators' is empty: input 'actuators' "
                                   "needs one actuator per entry of input_axes", parameter="actuators")
-            if len(names) != len(axes):
+            self._mixer: np.ndarray | None = None
+            if v["mixer"]:
+                self._setup_mixer(v, len(names), len(axes))
+            elif v["mixer_offset"]:
+                raise ConfigError(f"parameter '{NODE_NAME}.mixer_offset' is set without a mixer",
+                                  parameter="mixer_offset")
+            elif len(names) != len(axes):
                 raise ConfigError(f"parameter '{NODE_NAME}.actuators': {len(names)} actuators for "
                                   f"{len(axes)} input_axes {list(axes)}: one actuator per axis",
                                   parameter="actuators")
@@ -263,6 +275,20 @@ class MujocoPlant(Plant):
             self._xfrc_world = v["xfrc_frame"] == "world"
             self._f6 = np.zeros(6)
             self.input_names = tuple(f"{v['body']}.{a}" for a in axes)
+
+    def _setup_mixer(self, v: Mapping[str, Any], n_act: int, n_in: int) -> None:
+        mix, off = list(v["mixer"]), list(v["mixer_offset"]) or [0.0] * n_act
+        if len(mix) != n_act * n_in:
+            raise ConfigError(f"parameter '{NODE_NAME}.mixer': {len(mix)} entries, {n_act} actuators x {n_in} "
+                              f"input_axes need {n_act * n_in}", parameter="mixer")
+        if len(off) != n_act:
+            raise ConfigError(f"parameter '{NODE_NAME}.mixer_offset': {len(off)} entries for {n_act} actuators",
+                              parameter="mixer_offset")
+        self._mixer = np.array(mix, dtype=np.float64).reshape(n_act, n_in)
+        self._mix_off = np.array(off, dtype=np.float64)
+        self._tau = np.zeros(n_in)
+        self._mix_ints = np.array([0, 0, 0, 0, 2, -1, 0], dtype=np.int64)    # mujoco_kernels.MODE_MIXER
+        self._f6 = np.zeros(6)
 
     def _check_moves(self, body: int, param: str, *, rotational: bool) -> None:
         """ConfigError unless ``body`` can move (rotate, if ``rotational``) relative to the world."""
@@ -374,6 +400,13 @@ class MujocoPlant(Plant):
         """Write the physical inputs (``INPUT_AXES`` order) into ctrl or xfrc_applied."""
         d = self.data
         if self.input_mode == "actuators":
+            if self._mixer is not None:          # the compiled loop's kernel, same rounding
+                from plant_sims.mujoco_kernels import apply_input
+
+                self._tau[:] = tau
+                apply_input(self._mix_ints, self._act_ids, self._tau, d.ctrl, d.xfrc_applied, d.xmat, self._f6,
+                            self._mixer, self._mix_off)
+                return
             d.ctrl[self._act_ids] = tau
             return
         f6 = self._f6

@@ -6,6 +6,9 @@
   controller's ``~/state`` of a ``mujoco_sim`` run with delay and noise equal the offline loop's
   series exactly, for both shipped models; ``escvs-run`` writes the metrics of ``escvs-sim``.
 * Batches: each run of a (threaded) batch equals the single run with its seed.
+* The rotor quadcopter (plant_sims/models/quadcopter_rotors.xml: four lagged, bounded rotor
+  thrusts through a mixer): its MuJoCo physics against an independent ODE within the RK4
+  tolerance, its mixer, and its lockstep run over DDS (mixer and actuator states included).
 * Perturbations by element name, read back from ``MjModel``; a bad name is one line that lists
   the valid ones.
 """
@@ -28,11 +31,12 @@ from plant_sims import MujocoPlant  # noqa: E402
 
 MJ_QUAD = REPO / "config" / "mujoco_quad.yaml"
 MJ_SAT = REPO / "config" / "mujoco_satellite.yaml"
-CONFIGS = {"quad": MJ_QUAD, "satellite": MJ_SAT}
+MJ_ROTORS = REPO / "config" / "mujoco_quad_rotors.yaml"
+CONFIGS = {"quad": MJ_QUAD, "satellite": MJ_SAT, "rotors": MJ_ROTORS}
 
 
 # ------------------------------------------------------------------ over DDS
-@pytest.mark.parametrize("model", ["quad", "satellite"])
+@pytest.mark.parametrize("model", ["quad", "satellite", "rotors"])
 def test_lockstep_mujoco_equals_offline_with_delay_and_noise(spawn, ros_probe, tmp_path, model):
     """Every sample of x, J, J_used, uhat, h and the command, bit for bit (a J processed at the
     wrong clock time, a different objective or a different MuJoCo step sequence would differ)."""
@@ -79,9 +83,10 @@ def test_batch_runs_equal_single_runs():
     assert not np.array_equal(b.J[0], b.J[1])
 
 
-def test_plant_failure_ends_the_run_with_the_node_error():
+def test_plant_failure_ends_the_run_with_the_node_error(tmp_path, monkeypatch):
     """A bad velocity (MuJoCo's mjWARN_BADQVEL at the first step) ends the run with the plant
     node's error text and keeps the last good state."""
+    monkeypatch.chdir(tmp_path)                     # MuJoCo writes its warning to MUJOCO_LOG.TXT
     exp = Experiment.from_files([MJ_QUAD], duration_s=1.0, plant={"qvel0": [0.0, 0.0, 0.0, 1e11, 0.0, 0.0]})
     r = simulate(exp)
     assert not r.completed
@@ -167,3 +172,38 @@ def test_bad_element_name_is_one_line_listing_the_valid_ones(over, listed):
 def test_bad_perturbation_values_are_refused(over, text):
     with pytest.raises(ConfigError, match=text):
         _quad_plant(**over)
+
+
+# ------------------------------------------------------------------ the rotor quadcopter
+def test_rotor_quadcopter_physics_agrees_with_its_ode_within_integrator_tolerance():
+    """MuJoCo's rotor model against the ODE written out (escvs_ros.offline.crosscheck.RotorQuadReference)
+    under the closed loop's torque sequence: a wrong sign in the mixer, the lag or the rotor
+    geometry is far outside the tolerance (a rotor position 1 % off: checked below)."""
+    from escvs_ros.offline import crosscheck as cc
+
+    c = cc.compare_rotor_quad(str(MJ_ROTORS), 0.3)
+    assert 3.5 < c.order_ps < 4.5 and 3.5 < c.order_mj < 4.5, (c.order_ps, c.order_mj)
+    assert c.diff <= c.tolerance, (c.diff, c.tolerance)
+    assert c.diff_fine < c.diff
+    # the same check rejects a reference with one rotor 1 % farther out
+    tau, dt = cc.torque_sequence(str(MJ_ROTORS), 0.3)
+    from test_mujoco_plant import mj_values
+
+    ref = cc.RotorQuadReference(MujocoPlant(mj_values(MJ_ROTORS)))
+    ref.r[0] *= 1.01
+    wrong = cc.run_open_loop(ref, tau, dt, 1)
+    assert np.max(np.abs(wrong - c.x_ps)) > 100 * c.tolerance
+
+
+def test_mixer_maps_torques_to_rotor_thrusts():
+    from test_mujoco_plant import mj_values
+
+    p = MujocoPlant(mj_values(MJ_ROTORS))
+    p.apply_input(np.array([0.01, 0.0, 0.0]))
+    np.testing.assert_allclose(p.data.ctrl[:4], [1.24625, 1.20625, 1.24625, 1.20625], rtol=0, atol=1e-15)
+    p.apply_input(np.array([0.0, 0.0, 0.01]))
+    np.testing.assert_allclose(p.data.ctrl[:4], [1.38625, 1.06625, 1.06625, 1.38625], rtol=0, atol=1e-15)
+    with pytest.raises(ConfigError, match="12 entries, 4 actuators x 2 input_axes need 8"):
+        MujocoPlant(mj_values(MJ_ROTORS, input_axes=["torque.x", "torque.y"]))
+    with pytest.raises(ConfigError, match="mixer_offset' is set without a mixer"):
+        MujocoPlant(mj_values(MJ_QUAD, mixer_offset=[1.0]))

@@ -90,16 +90,14 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         # the node paths: the controller's law, the plant node's step and objective
         warm_up(exp.controller.law)
         plant = exp.plant()
-        if plant.PLANT_ID not in pk.DIMS:       # MuJoCo: no compiled plant, no offline loop
-            t = stage(f"{name}: law", t)
-            continue
         plant.step(np.zeros(plant.n_inputs))
         plant.objective()
         t = stage(f"{name}: law and plant", t)
         # the offline paths (escvs-sim, escvs-run's comparison, escvs-tune's batches)
         simulate(exp.with_overrides(delay_s=0.002, noise_std=1e-4, seed=1))
         simulate_batch(exp, [0, 1])
-        simulate_averaged(exp)            # escvs-tune's report, escvs-sim's averaged prediction
+        if plant.PLANT_ID in pk.DIMS:      # MuJoCo plants have no averaged system
+            simulate_averaged(exp)        # escvs-tune's report, escvs-sim's averaged prediction
         t = stage(f"{name}: offline loop, batch and averaged system", t)
     # the injectors' models
     DelayLine(0.01)(0.0, 1.0)

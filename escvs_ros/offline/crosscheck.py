@@ -159,8 +159,103 @@ def summary(c: Comparison) -> dict[str, Any]:
             "max_J_diff": float(np.max(np.abs(c.j_mj - c.j_ps)))}
 
 
-__all__ = ["Comparison", "compare", "mujoco_initial", "run_open_loop", "summary", "to_plant_sims",
-           "torque_sequence"]
+class RotorQuadReference:
+    """An independent model of ``plant_sims/models/quadcopter_rotors.xml``: its rigid-body ODE
+    written out and integrated by RK4 in numpy (state in the MuJoCo layout ``[p, q (w, x, y, z),
+    v (world), W (body), f (the four thrusts)]``)::
+
+        p' = v,   q' = q (x) (0, W) / 2,   m v' = R(q) (0, 0, sum f) + m g,
+        I W' = tau(f) - W x I W - k_r W,   f' = (clip(ctrl, 0, f_max) - f) / tau_m,
+        tau(f) = sum_j r_j x (0, 0, f_j) + (0, 0, s_j k_m f_j),   ctrl = mixer_offset + mixer tau_cmd
+
+    The physical values (mass, inertia, rotor positions and gears, lag, thrust range, drag) are
+    read from the compiled ``MjModel`` of the plant, so the check is on the dynamics, not on a
+    transcription of the numbers.
+    """
+
+    def __init__(self, plant: MujocoPlant) -> None:
+        m = plant.model
+        mj = plant._mj
+        b = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, plant.values["objective_body"])
+        self.mass = float(m.body_mass[b])
+        self.inertia = np.array(m.body_inertia[b])
+        self.gravity = np.array(m.opt.gravity)
+        ids = plant._act_ids
+        self.r = np.array([m.site_pos[m.actuator_trnid[a, 0]] for a in ids])
+        self.km = np.array([m.actuator_gear[a, 5] for a in ids])
+        self.tau_m = np.array([m.actuator_dynprm[a, 0] for a in ids])
+        self.fmax = np.array([m.actuator_ctrlrange[a, 1] for a in ids])
+        self.fmin = np.array([m.actuator_ctrlrange[a, 0] for a in ids])
+        drag = [a for a in range(m.nu) if a not in set(ids.tolist())]
+        self.kr = np.zeros(3)
+        for a in drag:                                   # -k_r W about the axis of the gear
+            self.kr += -m.actuator_biasprm[a, 2] * np.abs(m.actuator_gear[a, 3:6])
+        if plant._mixer is None:
+            raise ValueError("RotorQuadReference needs a plant with a mixer (config/mujoco_quad_rotors.yaml)")
+        self.mixer: np.ndarray = plant._mixer
+        self.offset: np.ndarray = plant._mix_off
+        self.x = plant.x0.copy()
+
+    def deriv(self, x: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
+        """dx/dt at ``x`` with the rotor commands ``ctrl`` (already clipped)."""
+        q, v, w, f = x[3:7], x[7:10], x[10:13], x[13:17]
+        qw, qx, qy, qz = q
+        wx, wy, wz = w
+        dq = 0.5 * np.array([-qx * wx - qy * wy - qz * wz, qw * wx + qy * wz - qz * wy,
+                             qw * wy - qx * wz + qz * wx, qw * wz + qx * wy - qy * wx])
+        R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+                      [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+                      [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)]])
+        nq = float(q @ q)
+        dv = R @ np.array([0.0, 0.0, f.sum()]) / (self.mass * nq) + self.gravity
+        tau = np.zeros(3)
+        for j in range(4):
+            tau += np.cross(self.r[j], [0.0, 0.0, f[j]]) + np.array([0.0, 0.0, self.km[j] * f[j]])
+        Iw = self.inertia * w
+        dw = (tau - np.cross(w, Iw) - self.kr * w) / self.inertia
+        df = (ctrl - f) / self.tau_m
+        return np.concatenate([v, dq, dv, dw, df])
+
+    def step(self, tau: np.ndarray, h: float) -> None:
+        """One RK4 step of ``h`` with the torque command ``tau`` held."""
+        ctrl = np.clip(self.offset + self.mixer @ np.asarray(tau, dtype=np.float64), self.fmin, self.fmax)
+        x = self.x
+        k1 = self.deriv(x, ctrl)
+        k2 = self.deriv(x + 0.5 * h * k1, ctrl)
+        k3 = self.deriv(x + 0.5 * h * k2, ctrl)
+        k4 = self.deriv(x + h * k3, ctrl)
+        self.x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def compare_rotor_quad(config: str, duration_s: float = 10.0) -> Comparison:
+    """The MuJoCo rotor quadcopter against :class:`RotorQuadReference` under the closed-loop
+    torque sequence of ``config`` (escvs-sim on the MuJoCo model itself), as :func:`compare`.
+    The quaternion of the reference is normalised for the comparison (RK4 in R^4 drifts off
+    the unit sphere at the order of its error)."""
+    from escvs_ros.schemas.files import load_params_files, node_params
+
+    tau, dt = torque_sequence(config, duration_s)
+    mvals = dict(node_params(load_params_files([config]), MujocoPlant.NODE_NAME))
+
+    def unit(x: np.ndarray) -> np.ndarray:
+        y = x.copy()
+        y[3:7] /= np.linalg.norm(y[3:7])
+        return y
+
+    ref = [run_open_loop(RotorQuadReference(MujocoPlant(mvals)), tau, dt, s, unit) for s in (1, 2, 4)]  # type: ignore[arg-type]
+    mj = [run_open_loop(MujocoPlant(mvals), tau, dt, s) for s in (1, 2, 4)]
+    err_ref, p_ref = _richardson(*ref)
+    err_mj, p_mj = _richardson(*mj)
+    mp = MujocoPlant(mvals)
+    j_ref = np.array([mp.objective(np.ascontiguousarray(x)) for x in ref[0]])
+    j_mj = np.array([mp.objective(np.ascontiguousarray(x)) for x in mj[0]])
+    return Comparison(system="quadcopter_rotors", dt_s=dt, t=np.arange(len(tau) + 1) * dt, x_ps=ref[0], x_mj=mj[0],
+                      diff=float(np.max(np.abs(mj[0] - ref[0]))), diff_fine=float(np.max(np.abs(mj[2] - ref[2]))),
+                      err_ps=err_ref, err_mj=err_mj, order_ps=p_ref, order_mj=p_mj, j_ps=j_ref, j_mj=j_mj)
+
+
+__all__ = ["Comparison", "RotorQuadReference", "compare", "compare_rotor_quad", "mujoco_initial", "run_open_loop",
+           "summary", "to_plant_sims", "torque_sequence"]
 
 
 def _main(argv: Sequence[str] | None = None) -> None:  # pragma: no cover - manual use

@@ -41,7 +41,8 @@ from plant_sims import mujoco_objectives as mo
 
 
 @njit(cache=True, nogil=True)
-def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, qpos, qvel, act, warn, warn_idx, warn_counts,
+def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, qvel, act, warn, warn_idx,
+                        warn_counts,
                         ok, ow, oi, ot, osingle, xquat, site_xpos, x, bad,
                         dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
                         hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
@@ -110,8 +111,8 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, qpos, qvel, act, warn, 
             for i in range(n):
                 rec_cmd[r, i] = cmd[i]
             r += 1
-        status = mk.plant_step(ints, ids, tau, ctrl, xfrc, xmat, f6, qpos, qvel, act, warn, warn_idx,
-                               warn_counts, x, bad)
+        status = mk.plant_step(ints, ids, tau, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, qvel, act, warn,
+                               warn_idx, warn_counts, x, bad)
         if status != mk.OK:
             return status, kk, r
     return 0, n_steps, r
