@@ -28,6 +28,9 @@ Input (``input``)
         ``ctrl`` of actuator ``actuators[i]``, held over the step; body-frame torques and motor
         torques are exact this way (a site or joint transmission is re-evaluated inside every
         RK4 stage).
+        With a ``mixer`` (``len(actuators)`` x ``len(input_axes)``, row-major) and ``mixer_offset``,
+        actuator ``j`` gets ``mixer_offset[j] + sum_i mixer[j, i] * input i`` instead (e.g. the four
+        rotor thrusts of a body torque, :file:`models/quadcopter_rotors.xml`).
     ``body``: the command components ``input_axes`` (``force.*`` [N], ``torque.*`` [N m]) go
         to ``xfrc_applied`` of ``body`` (applied at its centre of mass). ``xfrc_frame: world``:
         the vectors are world-frame and exact. ``xfrc_frame: body``: the vectors are in the
@@ -37,6 +40,10 @@ Input (``input``)
         actuator for an exact body-frame torque.
 
 Objective: :mod:`plant_sims.mujoco_objectives` (``objective`` terms, ``objective_weights``).
+
+Model values by element name (masses, inertias, joint damping, actuator gains, initial qpos /
+qvel by joint, random orientations): :mod:`plant_sims.mujoco_perturb`. The compiled step of the
+offline loop: :mod:`plant_sims.mujoco_kernels`.
 
 Bad input fails in the constructor with one :class:`~escvs_ros.errors.ConfigError` line that
 names it: an MJCF that does not load, a body, site, actuator or keyframe name that does not

@@ -50,6 +50,10 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
                         rec_cmd):
     """Compiled closed loop on a MuJoCo plant; returns (status, failing step, records).
 
+    The arguments from ``dt_ns`` on are those of :func:`escvs_ros.offline.sim._closed_loop` (the
+    law's come from :func:`escvs_ros.offline.sim._law_args` in the same order): a law argument
+    added there is added here too, and passed on to ``law_step_channels`` the same way.
+
     ``x`` is the plant state ``[qpos, qvel, act]`` (kept in step with the data), ``bad``
     receives the state of a failed step. The controller side (delay, noise, input guard, law,
     command by axis) is the sequence of :func:`escvs_ros.offline.sim._closed_loop`."""
