@@ -7,8 +7,10 @@ and of scenario files, which override plant parameters). Each value array is emp
 (the model's own values); otherwise it has one entry (or one block) per named element:
 
 ``bodies`` + ``body_mass`` [kg] (one per body) and / or ``body_inertia`` [kg m^2] (3 per body:
-    the principal inertia, ``MjModel.body_inertia``; positive and obeying the triangle
-    inequality, as MuJoCo's compiler requires).
+    the principal inertia, ``MjModel.body_inertia``; > 0). The triangle inequality that MuJoCo's
+    compiler enforces is not required: the equations of motion hold for any positive principal
+    inertia, and a scenario's independent factors on a near-flat body (the paper's quadcopter:
+    0.0075 + 0.0075 vs 0.013) would break it, as they do for the plant_sims ``inertia``.
 ``damping_joints`` + ``joint_damping`` [N m s/rad or N s/m]: one value per degree of freedom of
     each named joint in order (free joint 6, ball 3, hinge / slide 1), ``MjModel.dof_damping``.
 ``gain_actuators`` + ``actuator_gain``: ``MjModel.actuator_gainprm[:, 0]`` of each named actuator
@@ -136,10 +138,9 @@ def apply_model(plant: Any, v: Mapping[str, Any]) -> bool:
         blocks = _blocks(v["body_inertia"], [3] * len(ids), "body_inertia", "bodies", node, bodies,
                          "3 principal inertias per body")
         for name, b, (a1, a2, a3) in zip(bodies, ids, blocks):
-            if min(a1, a2, a3) <= 0 or a1 + a2 < a3 or a1 + a3 < a2 or a2 + a3 < a1:
-                raise ConfigError(f"parameter '{node}.body_inertia': {[a1, a2, a3]} of body {name!r} is not a "
-                                  "physical inertia (positive, each <= the sum of the other two)",
-                                  parameter="body_inertia")
+            if min(a1, a2, a3) <= 0:
+                raise ConfigError(f"parameter '{node}.body_inertia': {[a1, a2, a3]} of body {name!r}: every "
+                                  "principal inertia must be > 0", parameter="body_inertia")
             m.body_inertia[b] = (a1, a2, a3)
         changed = True
     joints = list(v["damping_joints"])

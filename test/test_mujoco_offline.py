@@ -165,7 +165,7 @@ def test_bad_element_name_is_one_line_listing_the_valid_ones(over, listed):
 
 @pytest.mark.parametrize("over,text", [
     ({"bodies": ["quadcopter"], "body_mass": [1.0, 2.0]}, "2 entries"),
-    ({"bodies": ["quadcopter"], "body_inertia": [1.0, 1.0, 3.0]}, "not a physical inertia"),
+    ({"bodies": ["quadcopter"], "body_inertia": [1.0, 0.0, 3.0]}, "must be > 0"),
     ({"body_mass": [1.0]}, "'mujoco_sim.bodies' is empty"),
     ({"random_orientation_joints": ["nope"]}, "joints: root"),
 ])
@@ -207,3 +207,23 @@ def test_mixer_maps_torques_to_rotor_thrusts():
         MujocoPlant(mj_values(MJ_ROTORS, input_axes=["torque.x", "torque.y"]))
     with pytest.raises(ConfigError, match="mixer_offset' is set without a mixer"):
         MujocoPlant(mj_values(MJ_QUAD, mixer_offset=[1.0]))
+
+
+def test_scenario_file_perturbations_reach_mjmodel():
+    """escvs-tune's scenario batch (perturb: relative factors on plant parameters) on a MuJoCo
+    config that lists the nominal values: every drawn plant carries them into MjModel."""
+    from escvs_ros.tuning.scenarios import build_scenarios, spec_from_mapping
+
+    nominal = {"bodies": ["quadcopter"], "body_inertia": [0.0075, 0.0075, 0.013],
+               "gain_actuators": ["rotor_fl", "rotor_fr", "rotor_rl", "rotor_rr"], "actuator_gain": [1.0] * 4}
+    exp = Experiment.from_files([MJ_ROTORS], duration_s=0.2, plant=nominal)
+    spec = spec_from_mapping({"count": 4, "perturb": {"body_inertia": 0.3, "actuator_gain": 0.1}})
+    scenarios = build_scenarios(spec, exp.plant_cls, exp.plant_values, 0.14)
+    assert len(scenarios) == 4
+    for sc in scenarios[1:]:
+        e = exp.with_overrides(plant=sc.plant)
+        m = e.plant().model
+        np.testing.assert_array_equal(m.body_inertia[1], sc.plant["body_inertia"])
+        np.testing.assert_array_equal(m.actuator_gainprm[:4, 0], sc.plant["actuator_gain"])
+        assert not np.array_equal(m.body_inertia[1], nominal["body_inertia"])
+        assert simulate(e).completed
