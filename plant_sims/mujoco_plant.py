@@ -53,6 +53,7 @@ site that cannot move, wrong lengths), an initial state of the wrong size.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -161,6 +162,28 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
+#: Compiled models by (file, size, mtime): a plant gets a copy (mj_copyModel, exact), so the
+#: offline tools, which build many plants of one model, compile each MJCF once per process.
+_MODELS: dict[tuple[str, int, int], Any] = {}
+
+
+def _load_model(mujoco: Any, path: Path) -> Any:
+    """A fresh ``MjModel`` of the MJCF ``path`` (ConfigError if it does not load)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    m = _MODELS.get(key)
+    if m is None:
+        try:
+            m = mujoco.MjModel.from_xml_path(str(path))
+        except Exception as exc:  # noqa: BLE001 - every load failure is a config error
+            raise ConfigError(f"parameter '{NODE_NAME}.model': MJCF {str(path)!r} does not "
+                              f"load: {_one_line(exc)}", parameter="model") from None
+        if len(_MODELS) > 16:
+            _MODELS.clear()
+        _MODELS[key] = m
+    return copy.copy(m)
+
+
 class MujocoPlant(Plant):
     """A plant on a MuJoCo model (see the module docstring).
 
@@ -186,18 +209,14 @@ class MujocoPlant(Plant):
         v = self.values
         self.dt_s = float(v["dt"])
         self.model_path = resolve_model_path(v["model"])
-        try:
-            m = mujoco.MjModel.from_xml_path(str(self.model_path))
-        except Exception as exc:  # noqa: BLE001 - every load failure is a config error
-            raise ConfigError(f"parameter '{NODE_NAME}.model': MJCF {str(self.model_path)!r} does not "
-                              f"load: {_one_line(exc)}", parameter="model") from None
+        m = _load_model(mujoco, self.model_path)
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
         m.opt.timestep = self.dt_s
         self.model = m
         self.data = mujoco.MjData(m)
         if mujoco_perturb.apply_model(self, v):     # masses, inertias, damping, gains by name
             mujoco.mj_setConst(m, self.data)
-        self._scratch = mujoco.MjData(m)
+        self._scratch: Any = None                  # MjData for objective(x), made on first use
         self.STATE_NAMES = self._state_names()
         self.STATE_UNITS = tuple("" for _ in self.STATE_NAMES)
         self._setup_input(v)
@@ -462,6 +481,8 @@ class MujocoPlant(Plant):
         """J of the current state (or of ``x``, computed on a scratch copy)."""
         if x is None or x is self.x:
             return self.objective_fn(self.data)
+        if self._scratch is None:
+            self._scratch = self._mj.MjData(self.model)
         s = self._scratch
         self._write_state(s, np.asarray(x, dtype=np.float64))
         self._mj.mj_kinematics(self.model, s)
