@@ -13,7 +13,10 @@ For the MuJoCo quadcopter and satellite (RK4 at the config's dt), in the same ru
 then ratios (closed loop / rollout, closed loop / numba plant), and a batch of runs in 1 and 2
 threads and in 2 processes.
 
-    python bench/bench_mujoco_offline.py [--duration S] [--batch N]
+    python bench/bench_mujoco_offline.py [--duration S] [--repeat N] [--batch N]
+
+Each figure is the best of ``--repeat`` interleaved measurements (on a shared machine the load
+only ever slows a measurement down).
 """
 
 from __future__ import annotations
@@ -117,22 +120,27 @@ def batch_rates(cfg: Path, dur: float, runs: int) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--duration", type=float, default=20.0, help="run length [s] (default 20)")
+    ap.add_argument("--duration", type=float, default=10.0, help="run length [s] (default 10)")
+    ap.add_argument("--repeat", type=int, default=3, help="measurements per figure, best kept (default 3)")
     ap.add_argument("--batch", type=int, default=16, help="runs in the batch measurement (default 16; 0: skip)")
     ap.add_argument("--batch-duration", type=float, default=5.0, help="run length in the batch [s]")
     a = ap.parse_args()
-    print(f"load average {os.getloadavg()[0]:.1f}, {os.cpu_count()} cores; {a.duration:g} s runs")
+    print(f"load average {os.getloadavg()[0]:.1f}, {os.cpu_count()} cores; {a.duration:g} s runs, best of {a.repeat}")
     for name, mcfg, pcfg in CASES:
         mexp = Experiment.from_files([ROOT / "config" / mcfg], duration_s=a.duration, delay_s=0.002, noise_std=1e-4)
         pexp = Experiment.from_files([ROOT / "config" / pcfg], duration_s=a.duration, delay_s=0.002, noise_std=1e-4)
         n = mexp.n_steps
-        roll = rollout_rate(mexp.plant(), n)
-        py = python_rate(mexp.plant(), n)
-        loop, whole = loop_rate(mexp)
         simulate(pexp.with_overrides(duration_s=0.01))
-        t0 = time.perf_counter()
-        simulate(pexp)
-        numba_plant = n / (time.perf_counter() - t0)
+        best = {"roll": 0.0, "py": 0.0, "loop": 0.0, "whole": 0.0, "numba": 0.0}
+        for _ in range(a.repeat):       # interleaved, best of N: a busy machine only slows a measurement
+            best["roll"] = max(best["roll"], rollout_rate(mexp.plant(), n))
+            best["py"] = max(best["py"], python_rate(mexp.plant(), n))
+            lr, wr = loop_rate(mexp)
+            best["loop"], best["whole"] = max(best["loop"], lr), max(best["whole"], wr)
+            t0 = time.perf_counter()
+            simulate(pexp)
+            best["numba"] = max(best["numba"], n / (time.perf_counter() - t0))
+        roll, py, loop, whole, numba_plant = (best[k] for k in ("roll", "py", "loop", "whole", "numba"))
         print(f"{name}: steps/s  mj_step C rollout {roll:,.0f} | mj_step Python loop {py:,.0f} | "
               f"closed loop (loop) {loop:,.0f} | simulate() {whole:,.0f} | numba plant simulate() {numba_plant:,.0f}")
         print(f"{name}: rollout / closed loop = {roll / loop:.2f}x; numba plant / MuJoCo closed loop = "
