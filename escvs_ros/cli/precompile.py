@@ -94,10 +94,18 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         plant.objective()
         t = stage(f"{name}: law and plant", t)
         # the offline paths (escvs-sim, escvs-run's comparison, escvs-tune's batches)
+        if plant.PLANT_ID not in pk.DIMS:  # MuJoCo: the offline loop, unless the config is node-only
+            try:
+                simulate(exp.with_overrides(delay_s=0.002, noise_std=1e-4, seed=1))
+                simulate_batch(exp, [0, 1])
+            except ConfigError as exc:
+                t = stage(f"{name}: no offline loop ({exc})", t)
+                continue
+            t = stage(f"{name}: offline loop and batch", t)
+            continue
         simulate(exp.with_overrides(delay_s=0.002, noise_std=1e-4, seed=1))
         simulate_batch(exp, [0, 1])
-        if plant.PLANT_ID in pk.DIMS:      # MuJoCo plants have no averaged system
-            simulate_averaged(exp)        # escvs-tune's report, escvs-sim's averaged prediction
+        simulate_averaged(exp)            # escvs-tune's report, escvs-sim's averaged prediction
         t = stage(f"{name}: offline loop, batch and averaged system", t)
     # the injectors' models
     DelayLine(0.01)(0.0, 1.0)
