@@ -34,6 +34,8 @@ CONSOLE_SCRIPTS = {
     'delay_injector': 'escvs_ros.nodes.delay_injector:main',
     'noise_injector': 'escvs_ros.nodes.noise_injector:main',
     'recorder': 'escvs_ros.nodes.recorder:main',
+    'objective': 'escvs_ros.nodes.objective:main',
+    'lifecycle_controller': 'escvs_ros.nodes.controller_lifecycle:main',
     'satellite_sim': 'plant_sims.nodes:satellite_main',
     'quadcopter_sim': 'plant_sims.nodes:quadcopter_main',
     'unicycle_sim': 'plant_sims.nodes:unicycle_main',
@@ -43,6 +45,7 @@ CONSOLE_SCRIPTS = {
     'escvs-analyze': 'escvs_ros.cli.analyze:main',
     'escvs-sweep': 'escvs_ros.cli.sweep:main',
     'escvs-tune': 'escvs_ros.cli.tune:main',
+    'escvs-verify': 'escvs_ros.cli.verify:main',
 }
 
 # What the colcon workspace gets: the package source as it would be checked out in src/.
@@ -66,6 +69,7 @@ def _ros_env(**extra):
 def _source_data_files():
     """Files setup.py must install under share/escvs_ros (relative to that folder)."""
     files = sorted(ROOT.glob('config/*.yaml')) + sorted(ROOT.glob('config/*.xml'))
+    files += sorted(ROOT.glob('config/regions/*.yaml'))
     files += sorted(ROOT.glob('launch/*.launch.py'))
     return [p.relative_to(ROOT) for p in files]
 

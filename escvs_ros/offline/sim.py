@@ -150,12 +150,17 @@ class Experiment:
     def input_map(self) -> np.ndarray:
         """For each plant input, the controller entry that drives it (-1: none)."""
         cfg = self.controller
-        if cfg.command_type == "float64_multi_array":
+        if cfg.command_type == "float64_multi_array" and not self.plant_values.get("actuator_array_topic"):
             raise ConfigError(f"parameter '{CONTROLLER_NODE}.command_type' = 'float64_multi_array': the "
                               "plant simulators take a stamped WrenchStamped/Vector3Stamped (lockstep "
-                              "matches commands by stamp); float64_multi_array is for ros2_control robots",
+                              "matches commands by stamp); float64_multi_array is for ros2_control robots "
+                              "(or a realtime mujoco_sim with actuator_array_topic)",
                               parameter="command_type")
         plant_axes = self.plant().INPUT_AXES
+        if cfg.command_type == "float64_multi_array" and [a for _, a in cfg.published_axes] != list(plant_axes):
+            raise ConfigError(f"parameter '{CONTROLLER_NODE}.axes': a float64_multi_array command is read "
+                              f"by position: the published axes must be the plant's inputs in order "
+                              f"({', '.join(plant_axes)})", parameter="axes")
         idx = np.full(len(plant_axes), -1, dtype=np.int64)
         for i, axis in cfg.published_axes:
             if axis not in plant_axes:
@@ -305,6 +310,8 @@ class SimResult:
     axes: tuple[str, ...]
     error: str | None = None
     counters: dict[str, int] = field(default_factory=dict)
+    #: time [s] of the step whose integration failed (None: completed, or not known)
+    failed_at_s: float | None = None
 
     @property
     def completed(self) -> bool:
@@ -312,17 +319,25 @@ class SimResult:
         return self.error is None
 
     def metrics(self) -> dict[str, Any]:
-        """Metrics (see :mod:`escvs_ros.core.metrics`)."""
-        from escvs_ros.core.metrics import compute_metrics
+        """Metrics (see :mod:`escvs_ros.core.metrics`) + ``diverged``.
 
+        A run the plant stopped (``error``) has its metrics over the part before the failure
+        (``failed_at_s``: the failing step's time, else the last sample's) and is ``diverged``
+        (:func:`escvs_ros.core.metrics.flag_divergence`)."""
+        from escvs_ros.core.metrics import compute_metrics, flag_divergence
+
+        fail = None
+        if self.error is not None:
+            fail = self.failed_at_s if self.failed_at_s is not None else (float(self.t[-1]) if len(self.t) else 0.0)
         m = compute_metrics(self.t, self.J, self.uhat, self.command, axes=self.axes,
-                            duration_s=self.experiment.duration_s,
+                            duration_s=self.experiment.duration_s, failed_at_s=fail,
                             final_state=dict(zip(self.state_names, map(float, self.x[-1]))) if len(self.t) else {})
         m["system"] = self.experiment.system
         m["completed"] = self.completed
         m["error"] = self.error
         m["experiment"] = self.experiment.describe()
         m["counters"] = dict(self.counters)
+        flag_divergence(m, J=self.J)
         return m
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -395,12 +410,15 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     noise, period = _noise_array(exp, n_steps)
     dcap = int(math.ceil(exp.delay_s / exp.dt_s)) + 4
     lstate = _initial_law_state(cfg)
+    t_fail = None
     if _is_mujoco(plant):
         from escvs_ros.offline import mujoco_loop
 
-        nr, _, error = mujoco_loop.run(plant, n_steps, exp.dt_ns, lstate, _law_args(cfg, exp.dt_s), exp.input_map,
-                                       exp.delay_s, noise, period, record_every, rec)
+        nr, kdone, error = mujoco_loop.run(plant, n_steps, exp.dt_ns, lstate, _law_args(cfg, exp.dt_s),
+                                           exp.input_map, exp.delay_s, noise, period, record_every, rec)
         status = pk.OK
+        if error is not None:
+            t_fail = (kdone * exp.dt_ns) / 1e9
     else:
         x = plant.x.copy()
         status, kfail, nr = _closed_loop(
@@ -419,7 +437,8 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     sl = slice(0, nr)
     return SimResult(experiment=exp, t=rec["t"][sl], J=rec["j"][sl], J_measured=rec["jm"][sl],
                      uhat=rec["uhat"][sl], h=rec["h"][sl], x=rec["x"][sl], command=rec["cmd"][sl],
-                     state_names=plant.STATE_NAMES, axes=cfg.axes, error=error, counters=counters)
+                     state_names=plant.STATE_NAMES, axes=cfg.axes, error=error, counters=counters,
+                     failed_at_s=t_fail if error is not None else None)
 
 
 @dataclass
@@ -433,11 +452,30 @@ class BatchResult:
     status: np.ndarray     # per run, 0 = completed
 
     def metrics(self) -> list[dict[str, Any]]:
-        """Per-run J metrics (same definitions as single runs; no command/uhat)."""
-        from escvs_ros.core.metrics import j_metrics
+        """Per-run J metrics (same definitions as single runs; no command/uhat) + ``completed``,
+        ``status`` and ``diverged``.
 
-        return [j_metrics(self.t, self.J[i][np.isfinite(self.J[i])], duration_s=self.experiment.duration_s)
-                for i in range(len(self.seeds))]
+        A run that did not complete (``status`` != 0: the plant stopped it) is measured over
+        the samples it recorded (up to its last finite one), ``failed_at_s`` being the time of
+        the last recorded sample (the failing step's with ``record_every = 1``), and is
+        ``diverged`` (:func:`escvs_ros.core.metrics.flag_divergence`)."""
+        from escvs_ros.core.metrics import flag_divergence, j_metrics
+
+        out = []
+        for i in range(len(self.seeds)):
+            J = self.J[i]
+            status = int(self.status[i])
+            fail = None
+            n = J.size
+            if status != 0:
+                finite = np.flatnonzero(np.isfinite(J))
+                n = int(finite[-1]) + 1 if finite.size else 0
+                fail = float(self.t[n - 1]) if n else 0.0
+            m = j_metrics(self.t[:n], J[:n], duration_s=self.experiment.duration_s, failed_at_s=fail)
+            m.update(seed=self.seeds[i], status=status, completed=status == 0)
+            flag_divergence(m, J=J[:n])
+            out.append(m)
+        return out
 
 
 def simulate_batch(exp: Experiment, seeds: Iterable[int], *, record_every: int = 1) -> BatchResult:
