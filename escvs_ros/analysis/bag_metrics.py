@@ -432,7 +432,7 @@ def averaged_prediction(run: BagRun) -> tuple[dict[str, np.ndarray] | None, str]
     """The averaged-system prediction for a run whose config is known.
 
     Returns (columns, note), or (None, why) when it does not apply (config of the run unknown,
-    no samples).
+    no samples, a plant without an averaged system: MuJoCo).
 
     Raises:
         AveragedPredictionError: the averaged system failed (the message names the cause).
@@ -441,6 +441,11 @@ def averaged_prediction(run: BagRun) -> tuple[dict[str, np.ndarray] | None, str]
         return None, "averaged prediction not drawn: config of the run unknown"
     if run.t.size == 0:
         return None, "averaged prediction not drawn: no samples"
+    from plant_sims import kernels as pk
+
+    if run.experiment.plant_cls.PLANT_ID not in pk.DIMS:
+        return None, (f"averaged prediction not drawn: the {run.experiment.system} plant has no averaged system "
+                      "(it needs a plant_sims kernel)")
     t_eval = np.linspace(float(run.t[0]), float(run.t[-1]), min(run.t.size, AVERAGED_SAMPLES))
     try:
         from escvs_ros.offline.averaging import simulate_averaged
