@@ -163,10 +163,12 @@ def region_columns(entries: Sequence[RegionEntry], resolved: Mapping[str, Any]) 
 
 
 def uniform_quaternion(u1: float, u2: float, u3: float) -> list[float]:
-    """Shoemake's uniform unit quaternion from three numbers in [0, 1)."""
-    a, b = math.sqrt(1.0 - u1), math.sqrt(u1)
-    t2, t3 = 2.0 * math.pi * u2, 2.0 * math.pi * u3
-    return [a * math.sin(t2), a * math.cos(t2), b * math.sin(t3), b * math.cos(t3)]
+    """Shoemake's uniform unit quaternion (x, y, z, w) from three numbers in [0, 1)
+    (:func:`plant_sims.mujoco_perturb.uniform_quat_wxyz`, reordered)."""
+    from plant_sims.mujoco_perturb import uniform_quat_wxyz
+
+    w, x, y, z = uniform_quat_wxyz(u1, u2, u3)
+    return [float(x), float(y), float(z), float(w)]
 
 
 def ball_point(u: Sequence[float], radius: float) -> list[float]:
