@@ -28,6 +28,9 @@ Input (``input``)
         ``ctrl`` of actuator ``actuators[i]``, held over the step; body-frame torques and motor
         torques are exact this way (a site or joint transmission is re-evaluated inside every
         RK4 stage).
+        With a ``mixer`` (``len(actuators)`` x ``len(input_axes)``, row-major) and ``mixer_offset``,
+        actuator ``j`` gets ``mixer_offset[j] + sum_i mixer[j, i] * input i`` instead (e.g. the four
+        rotor thrusts of a body torque, :file:`models/quadcopter_rotors.xml`).
     ``body``: the command components ``input_axes`` (``force.*`` [N], ``torque.*`` [N m]) go
         to ``xfrc_applied`` of ``body`` (applied at its centre of mass). ``xfrc_frame: world``:
         the vectors are world-frame and exact. ``xfrc_frame: body``: the vectors are in the
@@ -38,6 +41,10 @@ Input (``input``)
 
 Objective: :mod:`plant_sims.mujoco_objectives` (``objective`` terms, ``objective_weights``).
 
+Model values by element name (masses, inertias, joint damping, actuator gains, initial qpos /
+qvel by joint, random orientations): :mod:`plant_sims.mujoco_perturb`. The compiled step of the
+offline loop: :mod:`plant_sims.mujoco_kernels`.
+
 Bad input fails in the constructor with one :class:`~escvs_ros.errors.ConfigError` line that
 names it: an MJCF that does not load, a body, site, actuator or keyframe name that does not
 exist, an objective that does not fit the model (a term on a body that cannot rotate or a
@@ -46,6 +53,7 @@ site that cannot move, wrong lengths), an initial state of the wrong size.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -55,6 +63,7 @@ import numpy as np
 
 from escvs_ros.errors import ConfigError, NonFiniteStateError
 from escvs_ros.schemas.params import ParamSpec, Schema
+from plant_sims import mujoco_perturb
 from plant_sims.base import COMMON_SPECS, Plant, finite
 from plant_sims.mujoco_objectives import TERMS, Objective, Term
 
@@ -87,7 +96,13 @@ SCHEMA = Schema(
                   "how the command is applied: 'actuators' (ctrl of the named actuators) or "
                   "'body' (xfrc_applied of the named body)", choices=("actuators", "body")),
         ParamSpec("actuators", "string_array", [], "input 'actuators': actuator driven by each "
-                  "entry of input_axes, same order", allow_empty=True, check=_distinct),
+                  "entry of input_axes, same order (with a mixer: the mixer's actuators, one per row)",
+                  allow_empty=True, check=_distinct),
+        ParamSpec("mixer", "double_array", [], "input 'actuators': ctrl of actuator j = mixer_offset[j] + "
+                  "sum_i mixer[j, i] * input i, row-major (len(actuators) x len(input_axes)); empty: "
+                  "one actuator per input", allow_empty=True, check=finite),
+        ParamSpec("mixer_offset", "double_array", [], "with a mixer: constant ctrl of each of its actuators "
+                  "(e.g. the hover thrust of a rotor; empty: 0)", allow_empty=True, check=finite),
         ParamSpec("body", "string", "", "input 'body': the body that receives xfrc_applied"),
         ParamSpec("xfrc_frame", "string", "body",
                   "input 'body': frame of the command's vectors: 'world' (exact) or 'body' (the "
@@ -127,6 +142,7 @@ SCHEMA = Schema(
                   "empty: from keyframe / model)", allow_empty=True, check=finite),
         ParamSpec("qvel0", "double_array", [], "initial qvel (nv entries; empty: from keyframe / "
                   "zero)", allow_empty=True, check=finite),
+        *mujoco_perturb.SPECS,
         *COMMON_SPECS,
     ),
 )
@@ -147,6 +163,28 @@ def resolve_model_path(name: str) -> Path:
 
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
+
+
+#: Compiled models by (file, size, mtime): a plant gets a copy (mj_copyModel, exact), so the
+#: offline tools, which build many plants of one model, compile each MJCF once per process.
+_MODELS: dict[tuple[str, int, int], Any] = {}
+
+
+def _load_model(mujoco: Any, path: Path) -> Any:
+    """A fresh ``MjModel`` of the MJCF ``path`` (ConfigError if it does not load)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    m = _MODELS.get(key)
+    if m is None:
+        try:
+            m = mujoco.MjModel.from_xml_path(str(path))
+        except Exception as exc:  # noqa: BLE001 - every load failure is a config error
+            raise ConfigError(f"parameter '{NODE_NAME}.model': MJCF {str(path)!r} does not "
+                              f"load: {_one_line(exc)}", parameter="model") from None
+        if len(_MODELS) > 16:
+            _MODELS.clear()
+        _MODELS[key] = m
+    return copy.copy(m)
 
 
 class MujocoPlant(Plant):
@@ -174,16 +212,14 @@ class MujocoPlant(Plant):
         v = self.values
         self.dt_s = float(v["dt"])
         self.model_path = resolve_model_path(v["model"])
-        try:
-            m = mujoco.MjModel.from_xml_path(str(self.model_path))
-        except Exception as exc:  # noqa: BLE001 - every load failure is a config error
-            raise ConfigError(f"parameter '{NODE_NAME}.model': MJCF {str(self.model_path)!r} does not "
-                              f"load: {_one_line(exc)}", parameter="model") from None
+        m = _load_model(mujoco, self.model_path)
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
         m.opt.timestep = self.dt_s
         self.model = m
         self.data = mujoco.MjData(m)
-        self._scratch = mujoco.MjData(m)
+        if mujoco_perturb.apply_model(self, v):     # masses, inertias, damping, gains by name
+            mujoco.mj_setConst(m, self.data)
+        self._scratch: Any = None                  # MjData for objective(x), made on first use
         self.STATE_NAMES = self._state_names()
         self.STATE_UNITS = tuple("" for _ in self.STATE_NAMES)
         self._setup_input(v)
@@ -200,16 +236,17 @@ class MujocoPlant(Plant):
     # ------------------------------------------------------------------ set-up
     def _id(self, kind: str, name: str, param: str) -> int:
         mj = self._mj
-        obj = {"body": mj.mjtObj.mjOBJ_BODY, "site": mj.mjtObj.mjOBJ_SITE,
+        obj = {"body": mj.mjtObj.mjOBJ_BODY, "site": mj.mjtObj.mjOBJ_SITE, "joint": mj.mjtObj.mjOBJ_JOINT,
                "actuator": mj.mjtObj.mjOBJ_ACTUATOR, "keyframe": mj.mjtObj.mjOBJ_KEY}[kind]
         i = mj.mj_name2id(self.model, obj, name) if name else -1
         if i < 0:
-            count = {"body": self.model.nbody, "site": self.model.nsite,
+            count = {"body": self.model.nbody, "site": self.model.nsite, "joint": self.model.njnt,
                      "actuator": self.model.nu, "keyframe": self.model.nkey}[kind]
             names = [mj.mj_id2name(self.model, obj, k) for k in range(count)]
             names = [n for n in names if n]
             raise ConfigError(f"parameter '{NODE_NAME}.{param}': {kind} {name!r} does not exist in "
-                              f"{self.model_path.name} ({kind}s: {', '.join(names) or 'none'})",
+                              f"{self.model_path.name} ({'bodies' if kind == 'body' else kind + 's'}: "
+                              f"{', '.join(names) or 'none'})",
                               parameter=param)
         return i
 
@@ -247,7 +284,13 @@ class MujocoPlant(Plant):
             if not names:
                 raise ConfigError(f"parameter '{NODE_NAME}.actuators' is empty: input 'actuators' "
                                   "needs one actuator per entry of input_axes", parameter="actuators")
-            if len(names) != len(axes):
+            self._mixer: np.ndarray | None = None
+            if v["mixer"]:
+                self._setup_mixer(v, len(names), len(axes))
+            elif v["mixer_offset"]:
+                raise ConfigError(f"parameter '{NODE_NAME}.mixer_offset' is set without a mixer",
+                                  parameter="mixer_offset")
+            elif len(names) != len(axes):
                 raise ConfigError(f"parameter '{NODE_NAME}.actuators': {len(names)} actuators for "
                                   f"{len(axes)} input_axes {list(axes)}: one actuator per axis",
                                   parameter="actuators")
@@ -261,6 +304,20 @@ class MujocoPlant(Plant):
             self._xfrc_world = v["xfrc_frame"] == "world"
             self._f6 = np.zeros(6)
             self.input_names = tuple(f"{v['body']}.{a}" for a in axes)
+
+    def _setup_mixer(self, v: Mapping[str, Any], n_act: int, n_in: int) -> None:
+        mix, off = list(v["mixer"]), list(v["mixer_offset"]) or [0.0] * n_act
+        if len(mix) != n_act * n_in:
+            raise ConfigError(f"parameter '{NODE_NAME}.mixer': {len(mix)} entries, {n_act} actuators x {n_in} "
+                              f"input_axes need {n_act * n_in}", parameter="mixer")
+        if len(off) != n_act:
+            raise ConfigError(f"parameter '{NODE_NAME}.mixer_offset': {len(off)} entries for {n_act} actuators",
+                              parameter="mixer_offset")
+        self._mixer = np.array(mix, dtype=np.float64).reshape(n_act, n_in)
+        self._mix_off = np.array(off, dtype=np.float64)
+        self._tau = np.zeros(n_in)
+        self._mix_ints = np.array([0, 0, 0, 0, 2, -1, 0], dtype=np.int64)    # mujoco_kernels.MODE_MIXER
+        self._f6 = np.zeros(6)
 
     def _check_moves(self, body: int, param: str, *, rotational: bool) -> None:
         """ConfigError unless ``body`` can move (rotate, if ``rotational``) relative to the world."""
@@ -322,6 +379,7 @@ class MujocoPlant(Plant):
                     raise ConfigError(f"parameter '{NODE_NAME}.{key}': {len(v[key])} entries, the model "
                                       f"{self.model_path.name} has {size}", parameter=key)
                 arr[:] = v[key]
+        mujoco_perturb.apply_initial(self, v)       # initial qpos / qvel by joint name
         mj.mj_normalizeQuat(m, d.qpos)
         d.time = 0.0
         mj.mj_kinematics(m, d)
@@ -371,15 +429,23 @@ class MujocoPlant(Plant):
         """Write the physical inputs (``INPUT_AXES`` order) into ctrl or xfrc_applied."""
         d = self.data
         if self.input_mode == "actuators":
+            if self._mixer is not None:          # the compiled loop's kernel, same rounding
+                from plant_sims.mujoco_kernels import apply_input
+
+                self._tau[:] = tau
+                apply_input(self._mix_ints, self._act_ids, self._tau, d.ctrl, d.xfrc_applied, d.xmat, self._f6,
+                            self._mixer, self._mix_off)
+                return
             d.ctrl[self._act_ids] = tau
             return
         f6 = self._f6
         f6[:] = 0.0
         f6[self._xfrc_cols] = tau
         if not self._xfrc_world:
-            R = d.xmat[self._body].reshape(3, 3)         # body -> world, at the start of the step
-            f6[0:3] = R @ f6[0:3]
-            f6[3:6] = R @ f6[3:6]
+            # body -> world with xmat at the start of the step (the compiled loop's kernel)
+            from plant_sims.mujoco_kernels import rotate_to_world
+
+            rotate_to_world(d.xmat[self._body], f6)
         d.xfrc_applied[self._body] = f6
 
     def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
@@ -402,18 +468,24 @@ class MujocoPlant(Plant):
             bad = x
             self._write_state(d, self.x)
             mj.mj_kinematics(m, d)
-            raise NonFiniteStateError(
-                f"mujoco: the state became non-finite (or MuJoCo flagged a bad qpos/qvel/qacc) in the "
-                f"step starting at t = {self.t_s:.6f} s: "
-                f"{dict(zip(self.STATE_NAMES, np.round(bad, 6).tolist()))}", t_s=self.t_s)
+            raise self.nonfinite_error(self.t_s, bad)
         mj.mj_kinematics(m, d)
         self.x = x
         self.t_s += dt
+
+    def nonfinite_error(self, t_s: float, bad: np.ndarray) -> NonFiniteStateError:
+        """The error of a bad step starting at ``t_s`` that gave the state ``bad``."""
+        return NonFiniteStateError(
+            f"mujoco: the state became non-finite (or MuJoCo flagged a bad qpos/qvel/qacc) in the "
+            f"step starting at t = {t_s:.6f} s: "
+            f"{dict(zip(self.STATE_NAMES, np.round(bad, 6).tolist()))}", t_s=t_s)
 
     def objective(self, x: np.ndarray | None = None) -> float:
         """J of the current state (or of ``x``, computed on a scratch copy)."""
         if x is None or x is self.x:
             return self.objective_fn(self.data)
+        if self._scratch is None:
+            self._scratch = self._mj.MjData(self.model)
         s = self._scratch
         self._write_state(s, np.asarray(x, dtype=np.float64))
         self._mj.mj_kinematics(self.model, s)
