@@ -54,10 +54,10 @@ class Driver:
     def change(self, transition_id: int) -> bool:
         req = ChangeState.Request()
         req.transition = Transition(id=transition_id)
-        return self.probe._call(ChangeState, f"{NODE}/change_state", req, 20.0).success
+        return self.probe.call(ChangeState, f"{NODE}/change_state", req, 20.0).success
 
     def state(self) -> str:
-        return self.probe._call(GetState, f"{NODE}/get_state", GetState.Request(), 10.0).current_state.label
+        return self.probe.call(GetState, f"{NODE}/get_state", GetState.Request(), 10.0).current_state.label
 
     def lifecycle_status(self) -> list:
         name = f"{self.probe.namespace}/{NODE}: lifecycle"
