@@ -43,29 +43,6 @@ n.value_at_index(n.index(0.0))
 """
 
 
-def _cache_files(d: Path) -> set[str]:
-    return {str(p.relative_to(d)) for p in d.rglob("*") if p.is_file()}
-
-
-def test_precompiled_cache_serves_every_node_path(tmp_path):
-    cache = tmp_path / "numba_cache"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-    r = subprocess.run([sys.executable, "-m", "escvs_ros.cli.precompile"], cwd=REPO, env=env,
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    assert "precompile: done" in r.stdout
-    before = _cache_files(cache)
-    # the kernels the nodes and the offline loop call are there
-    for kernel in ("law_step_channels", "rk4_step", "objective", "delay_push", "delay_query",
-                   "noise_index", "_closed_loop", "_closed_loop_batch", "averaged_rhs_opts", "_integrate"):
-        assert any(f".{kernel}-" in f and f.endswith(".nbi") for f in before), (kernel, sorted(before))
-    # a fresh process running the node paths (other configs, other values) compiles nothing new
-    r = subprocess.run([sys.executable, "-c", NODE_PATHS], cwd=REPO, env=env, capture_output=True,
-                       text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    assert _cache_files(cache) == before, sorted(_cache_files(cache) - before)
-
-
 def test_find_config_resolves_a_shipped_name_without_an_ament_index(monkeypatch):
     monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
     for name in DEFAULT_CONFIGS:
@@ -117,9 +94,15 @@ def test_readme_commands_compile_nothing_after_setup(tmp_path, ros_env, spawn):
     r = subprocess.run([sys.executable, "-m", "escvs_ros.cli.precompile"], cwd=REPO, env=env,
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
+    assert "precompile: done" in r.stdout
     before = _default_cache_files()
-    assert before, "precompile wrote no cache file where the tools look"
+    # the kernels the nodes and the offline loops call are there (on a fresh clone, as in CI,
+    # set-up's precompile compiled them all from an empty cache)
+    for kernel in ("law_step_channels", "rk4_step", "objective", "delay_push", "delay_query",
+                   "noise_index", "_closed_loop", "_closed_loop_batch", "averaged_rhs_opts", "_integrate"):
+        assert any(f".{kernel}-" in Path(f).name and f.endswith(".nbi") for f in before), kernel
     runs = [
+        [sys.executable, "-c", NODE_PATHS],     # the node paths of more configs, other values
         [str(bindir / "escvs-sim"), "config/quad_channels.yaml", "--duration", "0.05", "--no-plots",
          "--out", str(tmp_path / "a")],
         [sys.executable, "-m", "escvs_ros.cli.sim", "config/satellite_robust.yaml", "--duration", "0.05",
