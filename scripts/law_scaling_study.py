@@ -12,8 +12,8 @@ Offline (compiled simulator), the same starts for every variant:
 
 * quadcopter: ``docs/tuning/quad_channels_paper/best.yaml``, each Euler angle uniform in
   +-1.0 rad, 60 s; a run passes when J is below 1 % of J0 from 5 s at the latest to 60 s;
-* unicycle: ``config/unicycle_robust.yaml``, distance uniform in 0.5-10 m from the target in a
-  uniform direction, heading uniform in [-pi, pi), 300 s; a run passes when it ends within 0.1 m.
+* unicycle: ``docs/tuning/unicycle_robust_spin_paper_gains.yaml``, distance uniform in 0.5-10 m
+  from the target in a uniform direction, heading uniform in [-pi, pi), 300 s; a run passes when it ends within 0.1 m.
 
 Variants: the current law (``base``), the gain schedule on J (``gain_ref``, ``gain_power``),
 the normalised update on a slow mean (``gain_ref`` with ``gain_tau_s``) and the bounded update
@@ -38,7 +38,8 @@ from escvs_ros.offline.sim import Experiment, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 QUAD = ROOT / "docs" / "tuning" / "quad_channels_paper" / "best.yaml"
-UNICYCLE = ROOT / "config" / "unicycle_robust.yaml"
+# the set measured in docs/law_scaling.md (config/unicycle_robust.yaml until its certification)
+UNICYCLE = ROOT / "docs" / "tuning" / "unicycle_robust_spin_paper_gains.yaml"
 
 
 def quad_starts(n: int, seed: int) -> list[dict[str, Any]]:

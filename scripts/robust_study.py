@@ -26,11 +26,19 @@ from escvs_ros.offline.sim import Experiment, simulate
 
 REPO = Path(__file__).resolve().parent.parent
 CFG = REPO / "config"
+# The unicycle rows of this study are of the spin-mode set with the paper's gains, which
+# config/unicycle_robust.yaml held before its certification over config/regions/unicycle.yaml.
+KEPT = {"unicycle_robust": REPO / "docs" / "tuning" / "unicycle_robust_spin_paper_gains.yaml"}
+
+
+def cfg_path(cfg: str) -> Path:
+    """The params file of config name ``cfg`` (the kept earlier set where this study used one)."""
+    return KEPT.get(cfg, CFG / f"{cfg}.yaml")
 QUAD_I = [0.0075, 0.0075, 0.013]
 
 
 def _cmd(cfg: str, duration: float, extra: str = "") -> str:
-    return f"escvs-sim config/{cfg}.yaml --duration {duration:g}{extra} --out /tmp/run"
+    return f"escvs-sim {cfg_path(cfg).relative_to(REPO)} --duration {duration:g}{extra} --out /tmp/run"
 
 
 def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, noise=None, seed=1,
@@ -41,7 +49,7 @@ def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, n
     if noise is not None:
         kw["noise_std"] = noise
         kw["seed"] = seed
-    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], duration_s=duration, controller=controller or {},
+    exp = Experiment.from_files([cfg_path(cfg)], duration_s=duration, controller=controller or {},
                                 plant=plant or {}, **kw)
     res = simulate(exp, record_every=record_every)
     m = res.metrics()
@@ -71,7 +79,7 @@ def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, n
 
 
 def eig(cfg: str, controller=None):
-    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], controller=controller or {})
+    exp = Experiment.from_files([cfg_path(cfg)], controller=controller or {})
     lin = linearise_at_optimum(exp)
     s = lin.summary()
     return {"eigenvalues": s["eigenvalues"], "n_zero": s["n_zero"], "n_unstable": s["n_unstable"],
