@@ -14,9 +14,10 @@ of the ODE plants (:func:`escvs_ros.offline.sim._closed_loop`)::
     tau   = command entries by axis        (-1: 0)
     x_k+1 = mj_step with tau held; mj_kinematics   plant_sims.mujoco_kernels.plant_step
 
-The law, the delay line, the noise index, the objective and the plant step are the compiled
-functions the nodes call, inlined here; MuJoCo runs through its C entry points on the plant's
-own ``mjData``. So a lockstep run over DDS and this loop agree bit for bit.
+The controller side (delay to record) is :func:`escvs_ros.offline.loop_step.controller_step`,
+the one of the ODE plants' loop too; the law, the delay line, the noise index, the objective
+and the plant step are the compiled functions the nodes call; MuJoCo runs through its C entry
+points on the plant's own ``mjData``. So a lockstep run over DDS and this loop agree bit for bit.
 
 Batches run one loop per thread (the loop holds no GIL; MuJoCo runs in C).
 """
@@ -34,7 +35,7 @@ from numba import njit
 
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
-from escvs_ros.core.measurement import TIME_TOL_S, delay_push, delay_query, noise_index
+from escvs_ros.offline import loop_step as ls
 from escvs_ros.util.jitcache import depend_on
 from plant_sims import mujoco_kernels as mk
 from plant_sims import mujoco_objectives as mo
@@ -51,70 +52,22 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     """Compiled closed loop on a MuJoCo plant; returns (status, failing step, records).
 
     The arguments from ``dt_ns`` on are those of :func:`escvs_ros.offline.sim._closed_loop` (the
-    law's come from :func:`escvs_ros.offline.sim._law_args` in the same order): a law argument
-    added there is added here too, and passed on to ``law_step_channels`` the same way.
+    law's come from :func:`escvs_ros.offline.sim._law_args` in the same order), passed on to
+    :func:`escvs_ros.offline.loop_step.controller_step`, the controller side of both loops
+    (delay, noise, input guard, law, command by axis, record).
 
     ``x`` is the plant state ``[qpos, qvel, act]`` (kept in step with the data), ``bad``
-    receives the state of a failed step. The controller side (delay, noise, input guard, law,
-    command by axis) is the sequence of :func:`escvs_ros.offline.sim._closed_loop`."""
-    nx = x.shape[0]
-    n = c.shape[0]
-    nu = in_index.shape[0]
-    u = np.zeros(n)
-    cmd = np.zeros(n)
-    u_tmp = np.zeros(n)
-    cmd_tmp = np.zeros(n)
-    uhat_axis = np.zeros(n)
-    tau = np.zeros(nu)
-    has_noise = noise.shape[0] > 0
+    receives the state of a failed step."""
+    ctl = np.zeros((ls.WORK_ROWS, c.shape[0]))
+    guard = np.zeros(ls.GUARD_SIZE, dtype=np.int64)
+    tau = np.zeros(in_index.shape[0])
     r = 0
-    ref_ns = 0                  # time of the last finite J (0 before the first)
-    had_good = False
-    stale = False
-    resume = False
     for kk in range(n_steps):
-        t_ns = kk * dt_ns
-        t = t_ns / 1e9
         jt = mo.objective_value(ok, ow, oi, ot, osingle, xquat, site_xpos)
-        delay_push(dbuf_t, dbuf_v, dmeta, t, jt)
-        jm = delay_query(dbuf_t, dbuf_v, dmeta, t, delay_s, TIME_TOL_S)
-        if has_noise:
-            ni = noise_index(t, noise_period, TIME_TOL_S)
-            if ni >= noise.shape[0]:
-                ni = noise.shape[0] - 1
-            jm = jm + noise[ni]
-        if not stale and t_ns - ref_ns > j_timeout_ns:
-            stale = True
-        if math.isfinite(jm):
-            resume = stale and had_good
-            stale = False
-            had_good = True
-            ref_ns = t_ns
-        if had_good and not stale:
-            if resume:
-                lawmod.law_resume(lstate, t, jm, e)
-                resume = False
-            lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
-                                     opts, biases, chan, u, cmd, u_tmp, cmd_tmp)
-        elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
-            lawmod.entry_estimates(lstate, chan, uhat_axis)
-            lawmod.hold_estimate_output(uhat_axis, c, scale, cmd_limit, u, cmd)
-        else:
-            u[:] = 0.0
-            cmd[:] = 0.0
-        for j in range(nu):
-            tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
-        if kk % record_every == 0:
-            rec_t[r] = t
-            rec_j[r] = jt
-            rec_jm[r] = jm
-            rec_uhat[r] = lstate[lawmod.S_UHAT]
-            rec_h[r] = lstate[lawmod.S_H]
-            for i in range(nx):
-                rec_x[r, i] = x[i]
-            for i in range(n):
-                rec_cmd[r, i] = cmd[i]
-            r += 1
+        r = ls.controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
+                               opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
+                               dmeta, noise, noise_period, guard, ctl, tau, record_every, r, rec_t, rec_j, rec_jm,
+                               rec_uhat, rec_h, rec_x, rec_cmd)
         status = mk.plant_step(ints, ids, tau, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, qvel, act, warn,
                                warn_idx, warn_counts, x, bad)
         if status != mk.OK:
@@ -122,7 +75,7 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     return 0, n_steps, r
 
 
-depend_on(_mujoco_closed_loop, lawmod, measmod, mk, mo)
+depend_on(_mujoco_closed_loop, ls, lawmod, measmod, mk, mo)
 
 
 def run(plant: Any, n_steps: int, dt_ns: int, lstate: np.ndarray, law_args: Sequence[Any], in_index: np.ndarray,

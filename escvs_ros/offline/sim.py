@@ -30,9 +30,10 @@ from numba import njit, prange
 
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
-from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
+from escvs_ros.core.measurement import NoiseModel
 from escvs_ros.core.safety import j_timeout_ns as guard_timeout_ns
 from escvs_ros.errors import ConfigError
+from escvs_ros.offline import loop_step as ls
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.controller import ControllerConfig
 from escvs_ros.schemas.files import load_params_files, node_params
@@ -188,74 +189,24 @@ class Experiment:
 def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
                  hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
                  noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
-    """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps.
+    """Compiled closed loop; returns (status, failing step, records). Records every ``record_every``
+    steps.
 
-    The controller's input guard as the node applies it in lockstep (one J per step, the clock
-    only going forward; :class:`escvs_ros.core.safety.GuardedLaw`): the J age is the time since
-    the last finite J (since 0 before one); above ``j_timeout_ns`` the controller is stale and
-    the law is not stepped, the output is the safe output (zero, or with ``safe_hold`` the held
-    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`).
-    The law is :func:`escvs_ros.core.law.law_step_channels` (one channel: the paper's layout)."""
-    nx = x.shape[0]
-    n = c.shape[0]
-    nu = in_index.shape[0]
-    work = np.zeros((5, nx))
-    u = np.zeros(n)
-    cmd = np.zeros(n)
-    u_tmp = np.zeros(n)
-    cmd_tmp = np.zeros(n)
-    uhat_axis = np.zeros(n)
-    tau = np.zeros(nu)
+    One step: the plant's objective, the controller side
+    (:func:`escvs_ros.offline.loop_step.controller_step`: delay, noise, input guard, law,
+    command by axis, record), then RK4 with the command held over the step."""
+    work = np.zeros((5, x.shape[0]))
+    ctl = np.zeros((ls.WORK_ROWS, c.shape[0]))
+    guard = np.zeros(ls.GUARD_SIZE, dtype=np.int64)
+    tau = np.zeros(in_index.shape[0])
     dt = dt_ns / 1e9
-    has_noise = noise.shape[0] > 0
     r = 0
-    ref_ns = 0                  # time of the last finite J (0 before the first)
-    had_good = False
-    stale = False
-    resume = False
     for kk in range(n_steps):
-        t_ns = kk * dt_ns
-        t = t_ns / 1e9
         jt = pk.objective(pid, x, p)
-        delay_push(dbuf_t, dbuf_v, dmeta, t, jt)
-        jm = delay_query(dbuf_t, dbuf_v, dmeta, t, delay_s, TIME_TOL_S)
-        if has_noise:
-            ni = noise_index(t, noise_period, TIME_TOL_S)
-            if ni >= noise.shape[0]:
-                ni = noise.shape[0] - 1
-            jm = jm + noise[ni]
-        if not stale and t_ns - ref_ns > j_timeout_ns:
-            stale = True
-        if math.isfinite(jm):
-            resume = stale and had_good
-            stale = False
-            had_good = True
-            ref_ns = t_ns
-        if had_good and not stale:
-            if resume:
-                lawmod.law_resume(lstate, t, jm, e)
-                resume = False
-            lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
-                                     opts, biases, chan, u, cmd, u_tmp, cmd_tmp)
-        elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
-            lawmod.entry_estimates(lstate, chan, uhat_axis)
-            lawmod.hold_estimate_output(uhat_axis, c, scale, cmd_limit, u, cmd)
-        else:
-            u[:] = 0.0
-            cmd[:] = 0.0
-        for j in range(nu):
-            tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
-        if kk % record_every == 0:
-            rec_t[r] = t
-            rec_j[r] = jt
-            rec_jm[r] = jm
-            rec_uhat[r] = lstate[lawmod.S_UHAT]
-            rec_h[r] = lstate[lawmod.S_H]
-            for i in range(nx):
-                rec_x[r, i] = x[i]
-            for i in range(n):
-                rec_cmd[r, i] = cmd[i]
-            r += 1
+        r = ls.controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
+                               opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
+                               dmeta, noise, noise_period, guard, ctl, tau, record_every, r, rec_t, rec_j, rec_jm,
+                               rec_uhat, rec_h, rec_x, rec_cmd)
         status = pk.rk4_step(pid, x, tau, p, dt, work)
         if status != pk.OK:
             return status, kk, r
@@ -290,8 +241,8 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_l
         status_out[rr] = st
 
 
-depend_on(_closed_loop, lawmod, measmod, pk)
-depend_on(_closed_loop_batch, lawmod, measmod, pk)
+depend_on(_closed_loop, ls, lawmod, measmod, pk)
+depend_on(_closed_loop_batch, ls, lawmod, measmod, pk)
 
 
 @dataclass

@@ -1,0 +1,106 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The controller half of one offline closed-loop step, shared by every compiled loop (ROS-free).
+
+Between the plant's clean objective ``J_k`` and the plant step (command held over the step),
+the offline loops do the same thing whatever the plant: :func:`controller_step`::
+
+    Jd_k   = delay line (push, then query)   escvs_ros.core.measurement
+    Jm_k   = Jd_k + noise(t_k)
+    guard, law_step_channels / safe output  escvs_ros.core.law (the controller's input guard)
+    tau_k  = command entries by axis         (-1: 0)
+    record (every record_every steps)
+
+Its callers differ only in the J line and the plant-step line:
+:func:`escvs_ros.offline.sim._closed_loop` (the ODE plants' RK4, also inside the parallel
+:func:`~escvs_ros.offline.sim._closed_loop_batch`) and
+:func:`escvs_ros.offline.mujoco_loop._mujoco_closed_loop` (MuJoCo, also in its thread batch).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from escvs_ros.core import law as lawmod
+from escvs_ros.core import measurement as measmod
+from escvs_ros.core.measurement import TIME_TOL_S, delay_push, delay_query, noise_index
+from escvs_ros.util.jitcache import depend_on
+
+#: Entries of the guard state (an int64 array of :data:`GUARD_SIZE`): the time of the last
+#: finite J [ns] (0 before the first), then flags: a finite J seen, stale, resume at the next step.
+G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME = 0, 1, 2, 3
+GUARD_SIZE = 4
+#: Rows of the controller's work array (float64, shape (:data:`WORK_ROWS`, entries)).
+W_U, W_CMD, W_U_TMP, W_CMD_TMP, W_UHAT_AXIS = 0, 1, 2, 3, 4
+WORK_ROWS = 5
+
+
+@njit(cache=True, nogil=True)
+def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold, opts,
+                    biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
+                    noise_period, guard, work, tau, record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x,
+                    rec_cmd):
+    """Step ``kk`` of the controller side, given the plant's clean objective ``jt`` at ``x``;
+    fills ``tau`` (the plant inputs, held over the plant step) and returns the records written.
+
+    The law arguments (``k`` .. ``safe_hold``) are :func:`escvs_ros.offline.sim._law_args`, in
+    order. ``guard`` (int64, :data:`GUARD_SIZE`, zeros at the start) and ``work`` (float64,
+    (:data:`WORK_ROWS`, entries)) carry the state between steps. Records every
+    ``record_every`` steps at index ``r``.
+
+    The controller's input guard as the node applies it in lockstep (one J per step, the clock
+    only going forward; :class:`escvs_ros.core.safety.GuardedLaw`): the J age is the time since
+    the last finite J (since 0 before one); above ``j_timeout_ns`` the controller is stale and
+    the law is not stepped, the output is the safe output (zero, or with ``safe_hold`` the held
+    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`).
+    The law is :func:`escvs_ros.core.law.law_step_channels` (one channel: the paper's layout)."""
+    u = work[W_U]
+    cmd = work[W_CMD]
+    t_ns = kk * dt_ns
+    t = t_ns / 1e9
+    delay_push(dbuf_t, dbuf_v, dmeta, t, jt)
+    jm = delay_query(dbuf_t, dbuf_v, dmeta, t, delay_s, TIME_TOL_S)
+    if noise.shape[0] > 0:
+        ni = noise_index(t, noise_period, TIME_TOL_S)
+        if ni >= noise.shape[0]:
+            ni = noise.shape[0] - 1
+        jm = jm + noise[ni]
+    if guard[G_STALE] == 0 and t_ns - guard[G_REF_NS] > j_timeout_ns:
+        guard[G_STALE] = 1
+    if math.isfinite(jm):
+        guard[G_RESUME] = 1 if (guard[G_STALE] != 0 and guard[G_HAD_GOOD] != 0) else 0
+        guard[G_STALE] = 0
+        guard[G_HAD_GOOD] = 1
+        guard[G_REF_NS] = t_ns
+    if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0:
+        if guard[G_RESUME] != 0:
+            lawmod.law_resume(lstate, t, jm, e)
+            guard[G_RESUME] = 0
+        lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
+                                 opts, biases, chan, u, cmd, work[W_U_TMP], work[W_CMD_TMP])
+    elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
+        uhat_axis = work[W_UHAT_AXIS]
+        lawmod.entry_estimates(lstate, chan, uhat_axis)
+        lawmod.hold_estimate_output(uhat_axis, c, scale, cmd_limit, u, cmd)
+    else:
+        u[:] = 0.0
+        cmd[:] = 0.0
+    for j in range(in_index.shape[0]):
+        tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
+    if kk % record_every == 0:
+        rec_t[r] = t
+        rec_j[r] = jt
+        rec_jm[r] = jm
+        rec_uhat[r] = lstate[lawmod.S_UHAT]
+        rec_h[r] = lstate[lawmod.S_H]
+        for i in range(x.shape[0]):
+            rec_x[r, i] = x[i]
+        for i in range(cmd.shape[0]):
+            rec_cmd[r, i] = cmd[i]
+        r += 1
+    return r
+
+
+depend_on(controller_step, lawmod, measmod)
