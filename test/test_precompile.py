@@ -57,7 +57,8 @@ def test_precompiled_cache_serves_every_node_path(tmp_path):
     before = _cache_files(cache)
     # the kernels the nodes and the offline loop call are there
     for kernel in ("law_step_channels", "rk4_step", "objective", "delay_push", "delay_query",
-                   "noise_index", "_closed_loop", "_closed_loop_batch", "averaged_rhs_opts", "_integrate"):
+                   "noise_index", "_closed_loop", "_closed_loop_batch", "controller_step", "averaged_rhs_opts",
+                   "_integrate"):
         assert any(f".{kernel}-" in f and f.endswith(".nbi") for f in before), (kernel, sorted(before))
     # a fresh process running the node paths (other configs, other values) compiles nothing new
     r = subprocess.run([sys.executable, "-c", NODE_PATHS], cwd=REPO, env=env, capture_output=True,

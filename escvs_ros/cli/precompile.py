@@ -3,12 +3,13 @@
 """``python -m escvs_ros.cli.precompile [CONFIG ...]``: fill numba's on-disk cache at set-up.
 
 Every compiled kernel (the law, the plants' RK4 step and objective, the delay and noise models,
-the offline closed loop and its parallel batch, the averaged system) is compiled at its first
-call and cached on disk. Without this step the first start of each node after a fresh install
-compiles the kernels it uses itself: measured here, about 3.6 s for the law and 1.6 s for a plant
-on an idle 2-core machine, twice that with a busy core. That delays the first run's start and
-the first tests. ``make setup`` runs it once per install; a later source change recompiles only
-what changed, at its next call.
+the offline closed loops of the ODE and MuJoCo plants, the controller half of a step they share
+and their batches, the averaged system) is compiled at its first call and cached on disk.
+Without this step the first start of each node after a fresh install compiles the kernels it
+uses itself: measured here, about 3.6 s for the law and 1.6 s for a plant on an idle 2-core
+machine, twice that with a busy core. That delays the first run's start and the first tests.
+``make setup`` runs it once per install; a later source change recompiles only what changed, at
+its next call.
 
 Where the cache is: numba's default, the ``__pycache__`` folders beside the package's sources
 (or, where those are read-only, numba's per-user cache), unless ``NUMBA_CACHE_DIR`` is set.
