@@ -27,7 +27,7 @@ WINGS: list[tuple[str, tuple[str, ...]]] = [
     ("schemas", ("escvs_ros.schemas.*",)),
     ("plants", ("plant_sims", "plant_sims.base", "plant_sims.kernels", "plant_sims.satellite",
                 "plant_sims.quadcopter", "plant_sims.unicycle", "plant_sims.mujoco_plant",
-                "plant_sims.mujoco_objectives")),
+                "plant_sims.mujoco_objectives", "plant_sims.mujoco_kernels", "plant_sims.mujoco_perturb")),
     ("offline", ("escvs_ros.offline.*",)),
     ("analysis", ("escvs_ros.analysis.*", "escvs_ros.tuning.*", "escvs_ros.verify.*")),
     ("ros", ("escvs_ros.ros.*",)),

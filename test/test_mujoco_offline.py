@@ -21,7 +21,8 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import REPO, SESSION_DOMAIN_ID, make_ros_env
+from support.harness import REPO, SESSION_DOMAIN_ID, make_ros_env
+from support.params import mj_values
 
 pytest.importorskip("mujoco")
 
@@ -40,7 +41,7 @@ CONFIGS = {"quad": MJ_QUAD, "satellite": MJ_SAT, "rotors": MJ_ROTORS}
 def test_lockstep_mujoco_equals_offline_with_delay_and_noise(spawn, ros_probe, tmp_path, model):
     """Every sample of x, J, J_used, uhat, h and the command, bit for bit (a J processed at the
     wrong clock time, a different objective or a different MuJoCo step sequence would differ)."""
-    from test_lockstep import assert_same_as_offline, run_lockstep
+    from support.lockstep import assert_same_as_offline, run_lockstep
 
     exp = Experiment.from_files([CONFIGS[model]], duration_s=1.5, delay_s=0.004, noise_std=2e-4, seed=7)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
@@ -99,7 +100,6 @@ def test_plant_failure_ends_the_run_with_the_node_error(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------ perturbations
 def _quad_plant(**over):
-    from test_mujoco_plant import mj_values
 
     return MujocoPlant(mj_values(MJ_QUAD, **over))
 
@@ -187,7 +187,6 @@ def test_rotor_quadcopter_physics_agrees_with_its_ode_within_integrator_toleranc
     assert c.diff_fine < c.diff
     # the same check rejects a reference with one rotor 1 % farther out
     tau, dt = cc.torque_sequence(str(MJ_ROTORS), 0.3)
-    from test_mujoco_plant import mj_values
 
     ref = cc.RotorQuadReference(MujocoPlant(mj_values(MJ_ROTORS)))
     ref.r[0] *= 1.01
@@ -196,7 +195,6 @@ def test_rotor_quadcopter_physics_agrees_with_its_ode_within_integrator_toleranc
 
 
 def test_mixer_maps_torques_to_rotor_thrusts():
-    from test_mujoco_plant import mj_values
 
     p = MujocoPlant(mj_values(MJ_ROTORS))
     p.apply_input(np.array([0.01, 0.0, 0.0]))

@@ -26,6 +26,7 @@ import yaml
 from support.escvs import escvs_run
 from support.feed import feed_until_answered
 from support.harness import REPO, make_ros_env
+from support.params import mj_values
 
 pytest.importorskip("mujoco")
 
@@ -42,12 +43,6 @@ SAT = REPO / "config" / "satellite.yaml"
 #: The satellite's I as realised by the MJCF (bus diag(1, 2, 3) + two thin-disc wheel
 #: transverse inertias per axis; see plant_sims/models/satellite_rw.xml).
 SAT_I_MJCF = [1.005, 2.005, 3.005]
-
-
-def mj_values(path: Path, **over) -> dict:
-    v = dict(node_params(load_params_files([path]), "mujoco_sim"))
-    v.update(over)
-    return v
 
 
 # ------------------------------------------------------------------ physics cross-check

@@ -99,7 +99,8 @@ def test_readme_commands_compile_nothing_after_setup(tmp_path, ros_env, spawn):
     # the kernels the nodes and the offline loops call are there (on a fresh clone, as in CI,
     # set-up's precompile compiled them all from an empty cache)
     for kernel in ("law_step_channels", "rk4_step", "objective", "delay_push", "delay_query",
-                   "noise_index", "_closed_loop", "_closed_loop_batch", "averaged_rhs_opts", "_integrate"):
+                   "noise_index", "_closed_loop", "_closed_loop_batch", "controller_step", "averaged_rhs_opts",
+                   "_integrate"):
         assert any(f".{kernel}-" in Path(f).name and f.endswith(".nbi") for f in before), kernel
     runs = [
         [sys.executable, "-c", NODE_PATHS],     # the node paths of more configs, other values

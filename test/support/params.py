@@ -39,3 +39,16 @@ def write_params(path: Path, sections: Mapping[str, Mapping[str, Any]]) -> Path:
     doc = {(k if k.startswith("/") else f"/**/{k}"): {"ros__parameters": dict(v)} for k, v in sections.items()}
     path.write_text(yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
     return path
+
+
+def section_values(path: Path, node: str, **over: Any) -> dict[str, Any]:
+    """The ``node`` section of a params file as a dict, with ``over`` replacing some values
+    (e.g. a MuJoCo plant's values for :class:`plant_sims.MujocoPlant`)."""
+    v = dict(node_params(load_params_files([path]), node))
+    v.update(over)
+    return v
+
+
+def mj_values(path: Path, **over: Any) -> dict[str, Any]:
+    """The ``mujoco_sim`` section of a params file, with ``over`` replacing some values."""
+    return section_values(path, "mujoco_sim", **over)
