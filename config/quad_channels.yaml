@@ -10,6 +10,11 @@
 # This is a starting point for escvs-tune (docs/tuning/quad_channels_space.yaml); with these
 # gains it does NOT converge: the beat between two channels (0.18 omega = 4.5 rad/s) is not
 # fast against the loop (README "Channels").
+# Safe by default (issue 17): uhat_limit 1 (C uhat <= 32 rad/s^2 on any axis) and command_limit 1 N m
+# per axis (about a 0.25 m arm x 4 N of differential thrust on this 0.0075 kg m^2 airframe), as in
+# config/quad_robust.yaml. It still does not converge from the paper's start (60 s offline): without
+# the limits uhat reached 4.3e3 and the command 1.5e3 N m before the Euler singularity ended the run;
+# with them uhat and the torques are held at their bounds, the body spins (J 1.9e5 at 60 s) and the run completes.
 escvs_controller:
   ros__parameters:
     C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3
@@ -28,6 +33,8 @@ escvs_controller:
     lpf_cutoff: 0.7                         # [rad/s] per stage
     channels: [0, 1, 2]
     channel_ratios: [1.0, 1.18, 1.73]
+    uhat_limit: 1.0                         # |uhat| bound (anti-windup)
+    command_limit: [1.0, 1.0, 1.0]          # [N m] per-axis torque bound
 
 quadcopter_sim:
   ros__parameters:

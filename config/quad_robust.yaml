@@ -1,54 +1,68 @@
-# Quadcopter attitude ESC-VS, ROBUST law: the paper's Table 2 (plant and law values exactly as in
-# config/quad.yaml) plus the proportional path of escvs_ros/core/law.py:
-#   u = C*(uhat + kp*z) + A*omega*cos(omega t),  z = 3-stage low-pass (0.7 rad/s) of uhat's rate.
-# Why: the paper's averaged loop s^2 (s + d) + k a c has no s term (a marginal pair of poles);
-# kp supplies it (kp * k a c * s). The low-pass keeps the dither ripple (amplitude ~ k J omega at
-# omega) out of that path: each stage passes about wl/omega of it, so one stage leaves a ripple
-# of ~ k J wl in z (measured: kp = 10 with one stage at 0.7 rad/s diverges), three stages
-# ~ k J omega (wl/omega)^3. kp is bounded above by the filter's lag (kp = 30 at 0.5 rad/s is
-# unstable in the averaged system and in simulation; see README "Robust law").
-# No leak: leak = 0.2 1/s lowers the 60 s tail (6e-6 J0) but J re-rises to 13 % of J0 after its
-# first 1 % crossing, and in real time over DDS it ended at 29 % of J0 (README table).
-# Searched with escvs-tune (README "Tuning the quadcopter robust config"), worst case over the
-# whole inertia x0.7..x1.3 (docs/tuning/quad_inertia_scenarios.yaml), e.g.
-#   escvs-tune config/quad_robust.yaml --out /tmp/quad_rt --space docs/tuning/quad_robust_space_rt.yaml \
-#     --scenarios docs/tuning/quad_inertia_scenarios.yaml --objective settle --max-tail 1e-3 \
-#     --duration 60 --timeout 300 --jobs 1 --seed 5
-# These values are KEPT. The set that met every inertia target offline (omega 185 rad/s, kp 52,
-# docs/tuning/quad_fast_offline.yaml) reached the Euler singularity in real time at 0.86 s and
-# has a 0.54 J0 tail at 0.5 % noise; the best set with omega <= 30 (docs/tuning/quad_lowomega.yaml:
-# tails <= 5.7e-4 J0 over x0.7..x1.3) crosses 1 % only at 3.35 s nominal, settles at 12-30 s,
-# has a 0.11 J0 tail max at 0.5 % noise and diverged in real time (at 12.9 s; at load 3 it stayed
-# above 1 % from 3.35 s on). This set, in real time: load 3, 1 % at 1.92 s (tail 8.6e-4 J0);
-# load 5, 1 % at 0.87 s then the singularity at 2.8 s (650 of 1000 steps/s achieved).
-# Missed here: settling (below 1 % only from 32 s) and inertia x1.3 (tail 0.11 J0).
-# One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
+# Quadcopter attitude ESC-VS, ROBUST law, certified over a region (issue 17): the paper's plant
+# (Table 2, as in config/quad.yaml) with the channels law (one estimate and dither per axis,
+# omega_g = omega [1, 1.18, 1.73]), Scheinker's bounded update (bounded_ref = J_s), the proportional
+# path (kp, 3 low-pass stages) and a leak; e = 0. Started from docs/tuning/quad_channels_paper/best.yaml
+# (3.5 % of this region; with bounded_ref 0.05 alone 4/24 on a first short verify).
+# Region: config/regions/quad.yaml: yaw and roll uniform in +-150 deg, pitch +-75 deg, body rates up to
+# 0.5 rad/s, +-30 % inertia and k_r, delay 0-20 ms, noise std up to 0.1 % of J0; pass = J below 1 %
+# of J0 within 5 s and staying below to 60 s; target 95 % of runs.
+# Verified (offline, compiled simulator, the region's seed 0, 190 s wall on a shared 2-core machine):
+#   escvs-verify config/quad_robust.yaml --region config/regions/quad.yaml --count 200 --jobs 1 --out DIR
+#   159/200 passed (79.5 %), 95 % Wilson [73.4 %, 84.5 %] (Clopper-Pearson [73.2 %, 84.9 %]):
+#   target NOT met; verdicts: pass 159, not_settled 32 (settled at 5.1-25.6 s), diverged 8, plant_error 1
+#   (the Euler singularity at 0.35 s); none non-finite. Report docs/verify/quad_robust.md, basin map
+#   docs/figures/quad_robust_basin.png.
+# Averaged system (escvs_ros/offline/averaging.py simulate_averaged, the same 200 draws, 60 s): 197
+#   pass, so 40 of the 41 failures are NOT in the first-order average (it settles them in 0.7-4.2 s):
+#   what loses them lies beyond it: the torque saturation (every one of the 200 runs reaches
+#   command_limit; the average knows no limit) and the measurement delay (the 8 diverged runs and
+#   the plant error: mean delay 15 ms against 9.7 ms for the passed runs; the average has no delay).
+#   A diverged run ends with |euler| = 19-60 rad: the body turns over and keeps turning, and the
+#   unwrapped J = |euler|^2 counts every turn as error (an attitude J cannot unwind).
+# Tuned (the region's distributions, 12 draws on seed 1, other than the verification's):
+#   escvs-tune config/quad_robust.yaml --out DIR --space docs/tuning/quad_robust_region_space.yaml \
+#     --scenarios docs/tuning/quad_region12_scenarios.yaml --objective settle --quantile 0.9 \
+#     --max-tail 0.01 --duration 60 --timeout 900 --trials 600 --jobs 1 --seed 17
+#   (the base: quad_channels_paper/best.yaml + bounded_ref 0.05 + the limits below; stopped after 135
+#   trials, 14 min; best trial 120, settle quantile 0.9 = 2.79 s, worst t_1pct 6.82 s, 12/12 converged.
+#   A second study on 24 draws (seed 2) from this set found nothing better in its budget.)
+# Safe by default (issue 17 item 4): uhat_limit 1 (C uhat <= 32 rad/s^2 on any axis, 3x the largest
+#   uhat of the 200 runs, 0.31) and command_limit 1 N m per axis: about a 0.25 m arm x 4 N of
+#   differential thrust on this 0.0075 kg m^2 airframe (133 rad/s^2 in roll and pitch). A real yaw
+#   actuator (rotor drag torque) is usually weaker; tune again with its own rating. The tuned dither
+#   uses the torque bound (peak command 1 N m), so the set is tuned and verified WITH the limits on.
+# The previous robust set (kp = 10 s, 3 stages at 0.7 rad/s), whose figures the README's "Robust
+# law" and "Tuning" sections report, is kept as docs/tuning/quad_robust_kp10.yaml.
+# One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad_robust.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.
 escvs_controller:
   ros__parameters:
-    # u = C*uhat + A*omega*cos(omega t), generalized accelerations (paper: c_i = c'_i / b_i)
-    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3
-    A: [6.6667e-4, 1.0e-3, 6.5385e-4]      # [rad/s]                a1, a2, a3
-    k: 3.95                                 # learning gain
-    omega: 25.0                             # dither frequency [rad/s]
-    e: 4.0                                  # high-pass filter gain [1/s]
+    C: [20.5333, 31.6, 14.2308]
+    A: [0.9142645219451767, 1.3713899259681355, 0.8966833030942652]
+    k: 0.19108439118307116
+    omega: 47.91695450857654
+    e: 0.0
     h0: 0.0
     uhat0: 0.0
-    axes: [torque.x, torque.y, torque.z]    # entry i drives this wrench component
-    input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]: torque = B*u
+    axes: [torque.x, torque.y, torque.z]
+    input_scale: [0.0075, 0.0075, 0.013]
     rate_hz: 1000.0
     frame_id: base_link
-    # robust options (off in config/quad.yaml)
-    kp: 10.0                                # proportional path gain [s]
-    lpf_stages: 3                           # low-pass stages on the demodulated signal
-    lpf_cutoff: 0.7                         # [rad/s] per stage
-
+    channels: [0, 1, 2]
+    channel_ratios: [1.0, 1.18, 1.73]
+    kp: 5.476098834145406
+    lpf_cutoff: 26.35893270326291
+    lpf_stages: 3
+    leak: 0.21010058281364138
+    bounded_ref: 0.1313184344964602
+    uhat_limit: 1.0
+    command_limit: [1.0, 1.0, 1.0]
 quadcopter_sim:
   ros__parameters:
-    inertia: [0.0075, 0.0075, 0.013]        # Ixx, Iyy, Izz [kg m^2]
-    k_r: [0.1, 0.1, 0.15]                   # kr1, kr2, kr3 [N m s/rad]
-    euler0: [0.1745, 0.2618, 0.2094]        # psi(0), theta(0), phi(0) [rad]
-    euler_desired: [0.0, 0.0, 0.0]          # psi_d, theta_d, phi_d [rad]
-    omega0: [0.0, 0.0, 0.0]                 # W(0) [rad/s]
-    dt: 0.001                               # RK4 step [s]
-    duration_s: 200.0                       # default run length [s] (not in the paper)
+    inertia: [0.0075, 0.0075, 0.013]
+    k_r: [0.1, 0.1, 0.15]
+    euler0: [0.1745, 0.2618, 0.2094]
+    euler_desired: [0.0, 0.0, 0.0]
+    omega0: [0.0, 0.0, 0.0]
+    dt: 0.001
+    duration_s: 200.0

@@ -24,7 +24,8 @@ from pathlib import Path
 from escvs_ros.offline.averaging import predictor_hessian
 from escvs_ros.offline.sim import Experiment, simulate
 
-CFG = Path(__file__).resolve().parent.parent / "config" / "quad_robust.yaml"
+#: the kp = 10 s robust set studied here (was config/quad_robust.yaml until issue 17)
+CFG = Path(__file__).resolve().parent.parent / "docs" / "tuning" / "quad_robust_kp10.yaml"
 FACTORS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0, -10.0)
 
 

@@ -12,7 +12,7 @@ from escvs_ros.offline.averaging import linearise_at_optimum
 from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
-QUAD_ROBUST = REPO / "config" / "quad_robust.yaml"
+QUAD_ROBUST = REPO / "docs" / "tuning" / "quad_robust_kp10.yaml"   # the kp = 10 s set (was config/quad_robust.yaml)
 
 
 def _top(lin):

@@ -20,6 +20,8 @@ from escvs_ros.schemas.controller import ControllerConfig
 
 K, OMEGA = 2.0, 30.0
 CONFIG = Path(__file__).resolve().parent.parent / "config"
+#: the kp = 10 s robust set these tests were written on (was config/quad_robust.yaml; issue 17 moved it)
+QUAD_KP10 = Path(__file__).resolve().parent.parent / "docs" / "tuning" / "quad_robust_kp10.yaml"
 ROBUST = dict(kp=3.0, lpf_stages=3, lpf_cutoff=2.0, leak=0.2, demod_phase=0.3)
 
 
@@ -163,12 +165,12 @@ def test_schema_carries_the_predictor():
 
 
 def test_known_delay_quadcopter_run_with_the_predictor_converges():
-    """Quadcopter robust config, measurement delay 0.05 s, dither-period rule omega = 2 pi / D
+    """Quadcopter robust kp = 10 s set, measurement delay 0.05 s, dither-period rule omega = 2 pi / D
     and the predictor with the model's H_hat: J_tail <= 1 % J0 at 60 s (escvs-sim kernels)."""
     from escvs_ros.offline.averaging import predictor_hessian
     from escvs_ros.offline.sim import Experiment, simulate
 
-    exp = Experiment.from_files([CONFIG / "quad_robust.yaml"], duration_s=60.0, delay_s=0.05)
+    exp = Experiment.from_files([QUAD_KP10], duration_s=60.0, delay_s=0.05)
     h_hat = predictor_hessian(exp)
     # Closed form: at the optimum the averaged gradient is G = -(k/2) sum_i A_i dJ/dq_i with
     # J = |q|^2 (hess J = 2 I) and the 3-2-1 kinematics a permutation (dq_i/dt = W_i up to the
@@ -191,7 +193,7 @@ def test_averaged_system_carries_the_predictor():
     from escvs_ros.offline.averaging import linearise_at_optimum, simulate_averaged
     from escvs_ros.offline.sim import Experiment
 
-    quad = CONFIG / "quad_robust.yaml"
+    quad = QUAD_KP10
     d_hat = 0.05
     omega = 2 * math.pi / d_hat
     ref = linearise_at_optimum(Experiment.from_files([quad], controller={"omega": omega}))

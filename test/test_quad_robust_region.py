@@ -1,0 +1,47 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""config/quad_robust.yaml, certified over config/regions/quad.yaml (issue 17): two of the
+certification's own draws rerun to their recorded verdicts, and the quadcopter configs that are
+not paper reproductions are bounded (finite uhat_limit and command_limit, item 4)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.verify.region import load_region
+from escvs_ros.verify.runs import Plan, run_one
+
+REPO = Path(__file__).resolve().parent.parent
+QUAD_ROBUST = REPO / "config" / "quad_robust.yaml"
+REGION = REPO / "config" / "regions" / "quad.yaml"
+
+
+def test_certification_draws_rerun_to_their_verdicts():
+    """Draws 0 and 1 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
+    (results.json there: draw 0 diverged, the body turning over with finite states; draw 1 passed,
+    t_settle 1.65 s). A change of the set or of the sampler shows here."""
+    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=2))
+    lost, won = (run_one(plan, sc) for sc in plan.scenarios)
+    assert won["kind"] == "pass" and won["t_settle_s"] <= 5.0, won
+    assert lost["kind"] == "diverged", lost
+    assert math.isfinite(lost["J_final"]) and lost["command_peak_max"] <= 1.0 + 1e-12, lost
+
+
+@pytest.mark.parametrize("name", ["quad_robust", "quad_channels"])
+def test_quadcopter_configs_are_bounded(name):
+    """Finite limits in the file, and from the paper's start (where quad_channels does not converge
+    and without limits reached uhat 4.3e3) uhat and the torques stay within them."""
+    exp = Experiment.from_files([REPO / "config" / f"{name}.yaml"], duration_s=5.0)
+    lp = exp.controller.law
+    lim = np.asarray(lp.command_limit, dtype=float)
+    assert math.isfinite(lp.uhat_limit) and lim.size == 3 and np.all(np.isfinite(lim))
+    r = simulate(exp, record_every=10)
+    m = r.metrics()
+    assert r.completed and np.all(np.isfinite(r.command)), m
+    assert m["uhat_peak"] <= lp.uhat_limit + 1e-12
+    assert np.max(np.abs(r.command)) <= np.max(lim) * (1.0 + 1e-9)
