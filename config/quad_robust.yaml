@@ -17,6 +17,8 @@
 #   what loses them lies beyond it: the torque saturation (every one of the 200 runs reaches
 #   command_limit; the average knows no limit) and the measurement delay (the 8 diverged runs and
 #   the plant error: mean delay 15 ms against 9.7 ms for the passed runs; the average has no delay).
+#   The delay turns channel g's demodulated gradient by omega_g D (an inference): at 20 ms the yaw
+#   channel (82.9 rad/s) has cos(omega_g D) = -0.09, i.e. no descent.
 #   A diverged run ends with |euler| = 19-60 rad: the body turns over and keeps turning, and the
 #   unwrapped J = |euler|^2 counts every turn as error (an attitude J cannot unwind).
 # Tuned (the region's distributions, 12 draws on seed 1, other than the verification's):
