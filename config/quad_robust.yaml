@@ -27,7 +27,8 @@
 #     --max-tail 0.01 --duration 60 --timeout 900 --trials 600 --jobs 1 --seed 17
 #   (the base: quad_channels_paper/best.yaml + bounded_ref 0.05 + the limits below; stopped after 135
 #   trials, 14 min; best trial 120, settle quantile 0.9 = 2.79 s, worst t_1pct 6.82 s, 12/12 converged.
-#   A second study on 24 draws (seed 2) from this set found nothing better in its budget.)
+#   A second study from this set on 24 draws (seed 2) was stopped after 3 trials: with the default
+#   prune factor one diverging draw prunes every trial, and without pruning a trial took 1 min.)
 # Safe by default (issue 17 item 4): uhat_limit 1 (C uhat <= 32 rad/s^2 on any axis, 3x the largest
 #   uhat of the 200 runs, 0.31) and command_limit 1 N m per axis: about a 0.25 m arm x 4 N of
 #   differential thrust on this 0.0075 kg m^2 airframe (133 rad/s^2 in roll and pitch). A real yaw
