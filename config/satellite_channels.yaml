@@ -15,6 +15,10 @@
 #   e, leak      high-pass filter and leak of the tuned single-estimate set
 #                (docs/tuning/satellite_hpf/best.yaml); k x0.607, omega x1.58 and A x3.52 of that
 #                set, found by a random search of 26 sets over its 8-run default tuning batch.
+# Limits (safe by default, issue 17 item 4): uhat_limit = 3 (C_i * 3 = 10.1, 10.3, 6.9 rad/s^2 of body
+# acceleration; the nominal run's |uhat| peaks at 0.32) and command_limit [12, 24, 24] N m per wheel
+# (entries 4-6: the same torques) = the body inertia times those accelerations plus margin, as in
+# config/satellite_robust.yaml; they do not bind in the nominal run (the same run with and without).
 # The tuned set of this law is docs/tuning/satellite_channels/best.yaml (README "Tuning").
 # Reading of the six-entry C and A: as in config/satellite_robust.yaml (entries 4-6 follow from
 # the physics, u_4..6 = -(I/I_RW) u_1..3, and are computed but not published).
@@ -34,6 +38,9 @@ escvs_controller:
     leak: 0.23065                            # [1/s]
     channels: [0, 1, 2, 0, 1, 2]
     channel_ratios: [1.0, 1.21, 1.4641]
+    # limits (issue 17 item 4), the same wheels as config/satellite_robust.yaml: see the header
+    uhat_limit: 3.0
+    command_limit: [12.0, 24.0, 24.0, 12.0, 24.0, 24.0]   # [N m]
 
 satellite_sim:
   ros__parameters:

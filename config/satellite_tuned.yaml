@@ -4,6 +4,15 @@
 # ends with J_tail_mean = 0.8 % of J0 and J_tail_max = 1 % of J0, wheels below 1800 rad/s.
 # Its transient is poor: uhat peaks at 24 (body torques up to ~80 N m) and J first falls below
 # 10 % of J0 only after ~91 s. Everything else as in config/satellite.yaml.
+# Limits (safe by default, issue 17 item 4): this set needs large torques, so they are sized to it:
+# uhat_limit = 30 (the nominal run's |uhat| peaks at 24.4) and command_limit [105, 210, 210] N m per
+# wheel = the body inertia times the accelerations C_i * 30 (101, 205, 207 N m) plus margin; they do
+# not bind in the nominal run. With a 10 ms delay (escvs-sim ... --delay 0.01) the set diverges:
+# without limits the state went non-finite at 43.6 s (wheels ~7e5 rad/s); with them it still diverges and goes
+# non-finite later, at 108.6 s: a bounded torque (<= 210 N m on 0.005 kg m^2) still spins the wheels
+# up without bound (to ~6.5e5 rad/s) until the integration fails. Limits small enough to keep that
+# run finite (config/satellite_robust.yaml's: uhat 3, 12/24/24 N m; wheels <= 214 rad/s) stop this
+# set from converging at all (J stays at J0 in the nominal run), so they are not used here.
 # Reading of the six-entry C and A (see README "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
@@ -24,6 +33,9 @@ escvs_controller:
     input_scale: [1.0, 2.0, 3.0, -0.005, -0.005, -0.005]
     rate_hz: 1000.0
     frame_id: base_link
+    # limits (issue 17 item 4): see the header
+    uhat_limit: 30.0
+    command_limit: [105.0, 210.0, 210.0, 105.0, 210.0, 210.0]   # [N m]
 
 satellite_sim:
   ros__parameters:

@@ -26,11 +26,17 @@ from escvs_ros.offline.sim import Experiment, simulate
 
 REPO = Path(__file__).resolve().parent.parent
 CFG = REPO / "config"
+#: configs kept outside config/ (the previous satellite_robust set, moved when the file was certified)
+MOVED = {"satellite_robust_kp7": "docs/tuning"}
 QUAD_I = [0.0075, 0.0075, 0.013]
 
 
+def _path(cfg: str) -> Path:
+    return REPO / MOVED.get(cfg, "config") / f"{cfg}.yaml"
+
+
 def _cmd(cfg: str, duration: float, extra: str = "") -> str:
-    return f"escvs-sim config/{cfg}.yaml --duration {duration:g}{extra} --out /tmp/run"
+    return f"escvs-sim {MOVED.get(cfg, 'config')}/{cfg}.yaml --duration {duration:g}{extra} --out /tmp/run"
 
 
 def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, noise=None, seed=1,
@@ -41,7 +47,7 @@ def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, n
     if noise is not None:
         kw["noise_std"] = noise
         kw["seed"] = seed
-    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], duration_s=duration, controller=controller or {},
+    exp = Experiment.from_files([_path(cfg)], duration_s=duration, controller=controller or {},
                                 plant=plant or {}, **kw)
     res = simulate(exp, record_every=record_every)
     m = res.metrics()
@@ -71,7 +77,7 @@ def run(cfg: str, duration: float, *, controller=None, plant=None, delay=None, n
 
 
 def eig(cfg: str, controller=None):
-    exp = Experiment.from_files([CFG / f"{cfg}.yaml"], controller=controller or {})
+    exp = Experiment.from_files([_path(cfg)], controller=controller or {})
     lin = linearise_at_optimum(exp)
     s = lin.summary()
     return {"eigenvalues": s["eigenvalues"], "n_zero": s["n_zero"], "n_unstable": s["n_unstable"],
@@ -177,19 +183,19 @@ def main() -> int:
             add(f"quad noise {100 * frac:g} % J0", law, cfg, 60.0, f" --noise-std {frac * j0:.6g} --seed 1",
                 noise=frac * j0, fig="quad_noise" if frac in (0.005, 0.25) else None)
     # satellite, unicycle
-    for law, cfg in (("paper", "satellite"), ("robust", "satellite_robust")):
+    for law, cfg in (("paper", "satellite"), ("robust", "satellite_robust_kp7")):
         add("satellite", law, cfg, 100.0, fig="satellite")
     # satellite beyond 100 s: the slow pair damped (config) against the previous options
     # (kp = 1 s, weakly unstable) and each damping option alone
     sat_kp1 = {"e": 0.0, "k": 5.0, "kp": 1.0, "lpf_stages": 3, "lpf_cutoff": 0.5}
     for label, cfg, extra, ctrl in (
-            ("satellite 300 s", "satellite_robust", "", {}),
+            ("satellite 300 s", "satellite_robust_kp7", "", {}),
             ("satellite 300 s, previous options e=0 k=5 kp=1", "satellite",
              "e 0.0, k 5.0, kp 1.0, lpf_stages 3, lpf_cutoff 0.5", sat_kp1),
             ("satellite 300 s, previous options + leak 0.05", "satellite",
              "e 0.0, k 5.0, kp 1.0, lpf_stages 3, lpf_cutoff 0.5, leak 0.05", dict(sat_kp1, leak=0.05)),
-            ("satellite 300 s, kp=7 without leak", "satellite_robust", "leak 0.0", {"leak": 0.0}),
-            ("satellite 300 s, kp=1 with leak", "satellite_robust", "kp 1.0", {"kp": 1.0})):
+            ("satellite 300 s, kp=7 without leak", "satellite_robust_kp7", "leak 0.0", {"leak": 0.0}),
+            ("satellite 300 s, kp=1 with leak", "satellite_robust_kp7", "kp 1.0", {"kp": 1.0})):
         ev = eig(cfg, ctrl)
         word = "stable" if ev["n_unstable"] == 0 else "unstable"
         r = add(f"{label} (averaged: {word})", "robust", cfg, 300.0,
@@ -199,7 +205,7 @@ def main() -> int:
         r["averaged"] = ev
     # satellite: plant error, delay and noise (J0 = 0.97472)
     for s in (0.7, 1.3):
-        add(f"satellite 300 s, inertia x{s}", "robust", "satellite_robust", 300.0,
+        add(f"satellite 300 s, inertia x{s}", "robust", "satellite_robust_kp7", 300.0,
             f"  # + satellite_sim.inertia x{s}", plant={"inertia": [s, 2 * s, 3 * s]})
     sat_j0 = 0.97472
     lowripple = {"k": 0.2, "e": 1.0, "A": [20 * a for a in (3.3336e-5, 5.0e-5, 4.44e-5, -6.64e-3, -2.0e-3, -2.64e-3)]}
@@ -208,12 +214,12 @@ def main() -> int:
         label = f"satellite 200 s, delay {tau * 1e3:g} ms, noise {100 * frac:g} % J0"
         for law, ctrl, note in (("robust", {}, ""),
                                 ("robust", lowripple, "  # + escvs_controller.k 0.2, e 1.0, A x20")):
-            add(label + (", k 0.2, e 1, A x20" if ctrl else ""), law, "satellite_robust", 200.0, extra + note,
+            add(label + (", k 0.2, e 1, A x20" if ctrl else ""), law, "satellite_robust_kp7", 200.0, extra + note,
                 controller=ctrl, delay=tau or None, noise=frac * sat_j0 if frac else None)
     # which part of that helps: the small ripple (k 0.2, A x20) without the filter, the filter alone
     for label, ctrl, note in (("k 0.2, A x20, e 0", dict(lowripple, e=0.0), "k 0.2, e 0.0, A x20"),
                               ("e 1 (k 4)", {"e": 1.0}, "e 1.0")):
-        add(f"satellite 200 s, delay 10 ms, {label}", "robust", "satellite_robust", 200.0,
+        add(f"satellite 200 s, delay 10 ms, {label}", "robust", "satellite_robust_kp7", 200.0,
             f" --delay 0.01  # + escvs_controller.{note}", controller=ctrl, delay=0.01)
     for law, cfg in (("paper", "unicycle"), ("robust", "unicycle_robust")):
         add("unicycle", law, cfg, 200.0, fig="unicycle")
@@ -227,7 +233,7 @@ def main() -> int:
         add(f"unicycle spin demod_phase={ph:.2f}", "robust", "unicycle_robust", 200.0,
             f"  # + escvs_controller.demod_phase {ph:.4f}", controller={"demod_phase": ph})
     eigs = {}
-    for cfg in ("quad", "quad_robust", "satellite", "satellite_robust", "unicycle", "unicycle_robust"):
+    for cfg in ("quad", "quad_robust", "satellite", "satellite_robust_kp7", "unicycle", "unicycle_robust"):
         try:
             eigs[cfg] = eig(cfg)
         except Exception as exc:  # noqa: BLE001 - reported, not hidden

@@ -120,7 +120,9 @@ def test_simulated_averaged_system_carries_the_options():
 
 
 SAT = REPO / "config" / "satellite.yaml"
-SAT_ROBUST = REPO / "config" / "satellite_robust.yaml"
+#: the single-estimate robust set (kp = 7 s, leak 0.045) these tests are about; it was
+#: config/satellite_robust.yaml until that file was certified over the satellite's region (issue 17)
+SAT_ROBUST = REPO / "docs" / "tuning" / "satellite_robust_kp7.yaml"
 #: the previous satellite_robust options on the paper's config: e = 0, k = 5, kp = 1 s, 3 stages at 0.5
 SAT_KP1 = {"e": 0.0, "k": 5.0, "kp": 1.0, "lpf_stages": 3, "lpf_cutoff": 0.5}
 

@@ -149,10 +149,13 @@ def test_help_documents_the_exit_codes(capsys):
 def test_non_finite_stop_is_reported_as_failed_and_diverged(tmp_path, capsys):
     """The issue's case: the tuned satellite with a 10 ms delay goes non-finite at 43.566 s. Its
     summary said J_tail_mean/J0 = 0 and 'diverged: no' (the tail of [160, 200] s had no sample,
-    so the last one, J = 0 of the blown-up state, stood for it)."""
+    so the last one, J = 0 of the blown-up state, stood for it). The config's limits (issue 17,
+    item 4) are switched off by a later file: with them the same run fails later, at 108.6 s."""
     out = tmp_path / 'sat'
-    code, stdout, err = _run(capsys, ROOT / 'config' / 'satellite_tuned.yaml', '--delay', 0.01, '--duration', 60,
-                             '--no-plots', '--out', out)
+    unlimited = tmp_path / 'no_limits.yaml'
+    unlimited.write_text('escvs_controller:\n  ros__parameters:\n    uhat_limit: .inf\n    command_limit: []\n')
+    code, stdout, err = _run(capsys, ROOT / 'config' / 'satellite_tuned.yaml', unlimited, '--delay', 0.01,
+                             '--duration', 60, '--no-plots', '--out', out)
     assert code == EXIT_PLANT
     m = json.loads((out / 'metrics.json').read_text())
     assert m['completed'] is False and m['diverged'] is True
