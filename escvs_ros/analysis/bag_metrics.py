@@ -56,19 +56,26 @@ import numpy as np
 from escvs_ros.analysis.bags import BagError, BagReader, TopicData, read_state_batches, read_topics
 from escvs_ros.analysis.cdr import WRENCH_AXES
 from escvs_ros.analysis.runs import (
+    COMMAND_ARRAY_TYPE,
     RunTopics,
     _by_stamp,
     _dedupe,
     _hold,
     _plants,
+    add_coverage,
     clean_j_topic,
+    controller_start_seen,
+    counts_run_ends,
+    coverage_labels,
     estimate_delay,
     identify_topics,
+    is_sim_time,
     loop_latency,
     missing_samples,
     period_stats,
     read_run_end,
     read_run_info,
+    recording_coverage,
     topic_completeness,
 )
 from escvs_ros.core.metrics import compute_metrics
@@ -226,12 +233,24 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     if roles.command:
         cm = topics[roles.command]
         c_ns, idx = _by_stamp(cm)
-        is_wrench = cm.msgtype.endswith("WrenchStamped")
-        if not axes:
-            axes = [a for a in (WRENCH_AXES if is_wrench else ("torque.x", "torque.y", "torque.z"))
-                    if np.any(_cmd_col(cm, a, is_wrench)[idx] != 0)]
-        command = np.column_stack([_cmd_col(cm, a, is_wrench)[idx] if a != "none" else np.zeros(idx.size)
-                                   for a in axes]) if axes else np.zeros((idx.size, 0))
+        if cm.msgtype == COMMAND_ARRAY_TYPE:
+            # ros2_control shape: entry i is the command of axis i (the controller's axes, as its
+            # ~/state cmd.<axis> entries or the run's config name them; else "data.i")
+            n_data = sum(1 for k in cm.cols if k.startswith("data."))
+            if not axes:
+                axes = [f"data.{i}" for i in range(n_data)]
+                notes.append(f"{roles.command}: axes unknown (no controller state, no config): "
+                             "command entries named data.<i>")
+            command = np.column_stack([cm.cols[f"data.{i}"][idx] if (a != "none" and f"data.{i}" in cm.cols)
+                                       else np.zeros(idx.size) for i, a in enumerate(axes)]) \
+                if axes else np.zeros((idx.size, 0))
+        else:
+            is_wrench = cm.msgtype.endswith("WrenchStamped")
+            if not axes:
+                axes = [a for a in (WRENCH_AXES if is_wrench else ("torque.x", "torque.y", "torque.z"))
+                        if np.any(_cmd_col(cm, a, is_wrench)[idx] != 0)]
+            command = np.column_stack([_cmd_col(cm, a, is_wrench)[idx] if a != "none" else np.zeros(idx.size)
+                                       for a in axes]) if axes else np.zeros((idx.size, 0))
         for i, a in enumerate(axes):
             if a != "none":
                 cols[f"cmd.{a}"] = _hold(c_ns, command[:, i], j_ns)
@@ -379,10 +398,16 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
             steps_expected = last // run_dt + 1
             notes.append(f"plant error: samples counted up to the last step published "
                          f"({steps_expected} steps)")
+    series: dict[str, np.ndarray] = {}
     for name, td in topics.items():
         st = _by_stamp(td)[0] if td.stamp_ns is not None else _dedupe(td.log_ns)[0]
         if name in clock_topics:
             st = np.unique(td.cols.get("clock", td.log_ns)).astype(np.int64)
+        series[name] = st
+    coverage = _coverage(series, topics, clock_topics, roles, exp, end, info, ctrl_ns, ctrl_flags,
+                         steps_expected=steps_expected if (end is not None or plant_error) else None,
+                         dt_ns=run_dt)
+    for name, st in series.items():
         gaps[name] = missing_samples(st)
         if lockstep:
             lost[name] = topic_completeness(st, steps_expected, run_dt)
@@ -392,7 +417,16 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
             lost[name] = int(rec_lost.get(name, 0))
         else:
             lost[name] = gaps[name]
+        # the spans before the first / after the last recorded sample the count does not cover
+        if not (lockstep and counts_run_ends(st, steps_expected, run_dt)):
+            lost[name] = add_coverage(lost[name], (coverage["topics"].get(name) or {}))
     m["missing_samples"] = lost
+    m["recording_coverage"] = coverage
+    m["metric_labels"] = coverage_labels(coverage, {
+        "J": clean_topic, "controller_state": roles.controller_state, "command": roles.command,
+        "plant_state": roles.plant_state})
+    for k, why in m["metric_labels"].items():
+        notes.append(f"{k}: {why}")
     m["period_gaps"] = gaps
     m["steps_expected"] = steps_expected
     m["plant_error"] = plant_error
@@ -415,6 +449,53 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     return BagRun(path=path, metrics=m, t=t, cols=cols, system=system, experiment=exp,
                   error=f"plant error: {plant_error}" if plant_error else None,
                   run_info=info, topics=topics, roles=roles, clean_topic=clean_topic)
+
+
+def _coverage(series: dict[str, np.ndarray], topics: Mapping[str, TopicData], clock_topics: Sequence[str],
+              roles: RunTopics, exp: Any, end: Mapping[str, Any] | None, info: Mapping[str, Any] | None,
+              ctrl_ns: np.ndarray, ctrl_flags: np.ndarray | None, *, steps_expected: int | None,
+              dt_ns: int | None) -> dict[str, Any]:
+    """:func:`recording_coverage` of a bag: simulated or wall time from the stamps, the run's start
+    (lockstep: step 0; real time: the controller's first output when the bag holds it), its end
+    (lockstep: the steps of the run-end record; real time: the run-end record's duration).
+
+    In a lockstep bag written by a tool that logs on the wall clock (``ros2 bag record``), the
+    un-stamped topics (J) are put on simulated time through /clock (the latest clock received
+    before each sample); without /clock they are left out (unknown)."""
+    stamped = [series[n] for n, td in topics.items() if td.stamp_ns is not None or n in clock_topics]
+    sim = any(is_sim_time(s) for s in stamped) if stamped else \
+        any(is_sim_time(s) for s in series.values())
+    on_grid = dict(series)
+    if sim:
+        ck = next((topics[c] for c in clock_topics if "clock" in topics[c].cols), None)
+        for name, st in series.items():
+            if is_sim_time(st) or not st.size:
+                continue
+            if ck is None:
+                on_grid.pop(name)
+                continue
+            o = np.argsort(ck.log_ns, kind="stable")
+            held = _hold(ck.log_ns[o], ck.cols["clock"][o].astype(np.float64), st)
+            held = held[np.isfinite(held)].astype(np.int64)
+            on_grid[name] = np.unique(held)
+    start_seen = None
+    run_start = None
+    if not sim and roles.controller_state and ctrl_ns.size:
+        cs = topics[roles.controller_state]
+        phase = cs.cols.get("position.phase")
+        if phase is not None:
+            idx = _by_stamp(cs)[1]
+            per = float(np.median(np.diff(ctrl_ns))) / 1e9 if ctrl_ns.size > 1 else None
+            omega = float(exp.controller.law.omega) if exp is not None else None
+            start_seen = controller_start_seen(phase[idx], ctrl_flags, omega=omega, period_s=per)
+            run_start = int(ctrl_ns[0])
+    duration = float(end["duration_s"]) if (end is not None and end.get("duration_s")) else None
+    cov = recording_coverage(on_grid, sim_time=sim, dt_ns=dt_ns, steps_expected=steps_expected,
+                             duration_s=duration, run_start_ns=run_start, start_seen=start_seen)
+    cov["time"] = "simulated (lockstep step grid)" if sim else "wall clock (real time)"
+    if not sim and start_seen is None:
+        cov["why_unknown"] = "no controller ~/state in the bag: the run's first J cannot be located"
+    return cov
 
 
 def _cmd_col(td: TopicData, axis: str, is_wrench: bool) -> np.ndarray:

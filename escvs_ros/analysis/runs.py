@@ -25,8 +25,12 @@ from escvs_ros.analysis.bags import STATE_BATCH_TYPE, BagError, BagReader, Topic
 from escvs_ros.core.safety import FLAG_DISABLED, FLAG_NOT_STARTED, FLAG_STALE
 from escvs_ros.schemas.recorder import CUSTOM_DATA_RUN, RUN_END_NAME, SIDECAR_NAME
 
-
 # ============================================================================= run analysis
+#: The command in the ros2_control shape (``command_type: float64_multi_array``): one entry per
+#: joint on ``/<controller>/commands``, as a forward_command_controller takes it.
+COMMAND_ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
+
+
 def _last(name: str) -> str:
     return name.rstrip("/").rsplit("/", 1)[-1]
 
@@ -74,6 +78,8 @@ def identify_topics(topics: Mapping[str, TopicInfo], plant_names: Mapping[str, S
         elif last == "command" and ti.msgtype in ("geometry_msgs/msg/WrenchStamped",
                                                   "geometry_msgs/msg/Vector3Stamped") and rt.command is None:
             rt.command = name
+        elif ti.msgtype == COMMAND_ARRAY_TYPE and last == "commands" and rt.command is None:
+            rt.command = name                  # ros2_control shape: /<controller>/commands
         elif ti.msgtype == "rosgraph_msgs/msg/Clock" and rt.clock is None:
             rt.clock = name
         elif ti.msgtype == "sensor_msgs/msg/JointState" and last == "state":
@@ -302,14 +308,194 @@ def read_run_end(path: str | Path) -> dict[str, Any] | None:
     return d if isinstance(d, dict) else None
 
 
+def counts_run_ends(t_ns: np.ndarray, steps: int | None, dt_ns: int | None) -> bool:
+    """True when :func:`topic_completeness` counts a topic against the run's steps (so its count
+    includes the steps before the first and after the last sample): a lockstep run of known
+    length and a topic published every step."""
+    if not (steps and dt_ns and t_ns.size >= 2):
+        return False
+    per = float(np.median(np.diff(t_ns)))
+    return abs(per - dt_ns) <= 0.01 * dt_ns
+
+
 def topic_completeness(t_ns: np.ndarray, steps: int | None, dt_ns: int | None) -> int | None:
     """Missing samples of one topic: in a lockstep run of known length, the steps without a sample
     (``steps`` - distinct stamps) for a topic published every step; otherwise gaps in the series
     (:func:`missing_samples`; a decimated topic is judged against its own period)."""
-    if steps and dt_ns and t_ns.size >= 2:
-        per = float(np.median(np.diff(t_ns)))
-        if abs(per - dt_ns) <= 0.01 * dt_ns:
-            return max(0, int(steps) - int(np.unique(t_ns).size))
+    if counts_run_ends(t_ns, steps, dt_ns):
+        return max(0, int(steps or 0) - int(np.unique(t_ns).size))
     if steps and t_ns.size < 2:
         return int(steps) - int(t_ns.size)
     return missing_samples(t_ns)
+
+
+# ============================================================================= recording coverage
+#: Header stamps below this are simulated time (a lockstep run's step grid starts at t = 0 on
+#: /clock); above it they are wall-clock time (a real-time run). 10^15 ns is about 11.6 days.
+SIM_TIME_LIMIT_NS = 10**15
+#: Real time: a topic whose first sample comes this much later than the run's start (the
+#: controller's first output), or whose last comes this much earlier than the run's end, lacks
+#: that span: the larger of this [s] and 5 of its own periods (transport and start-up latency).
+REALTIME_SLACK_S = 0.5
+#: Metrics that need the first samples of the run / the last ones, by the topic role they read.
+START_METRICS = {"J": ("J0", "t_10pct_s", "t_1pct_s", "duration_s", "samples"),
+                 "controller_state": ("uhat_peak",), "command": ("command_peak",)}
+END_METRICS = {"J": ("J_tail_mean", "J_tail_max", "J_final", "duration_s", "samples", "completed"),
+               "controller_state": ("uhat_peak",), "command": ("command_peak",),
+               "plant_state": ("final_state",)}
+
+
+def is_sim_time(stamps_ns: Sequence[int] | np.ndarray) -> bool:
+    """True when the stamps are simulated time (lockstep step grid from 0), see SIM_TIME_LIMIT_NS."""
+    a = np.asarray(stamps_ns)
+    return bool(a.size) and int(a.max()) < SIM_TIME_LIMIT_NS
+
+
+def controller_start_seen(phase: np.ndarray, flags: np.ndarray | None, *, omega: float | None,
+                          period_s: float | None) -> bool | None:
+    """Whether a controller ``~/state`` series begins at the controller's first J (real time).
+
+    The law restarts its dither phase ``omega (t - t0)`` at 0 with its first J, and the outputs
+    before a J carry the ``not_started`` flag. So the recording saw the start of the run when the
+    first recorded output is not started yet, or its phase is within 1.5 output periods of 0
+    (without omega or the period: 0.2 rad). None: no sample.
+    """
+    if phase.size == 0:
+        return None
+    if flags is not None and flags.size and np.isfinite(flags[0]) and int(flags[0]) & FLAG_NOT_STARTED:
+        return True
+    thr = 1.5 * omega * period_s if (omega and period_s) else 0.2
+    p0 = float(phase[0])
+    return bool(math.isfinite(p0) and p0 <= thr)
+
+
+def _floor_periods(span_ns: float, period_ns: float) -> int:
+    return max(0, int(math.floor(span_ns / period_ns + 0.01))) if period_ns > 0 else 0
+
+
+def recording_coverage(series: Mapping[str, np.ndarray], *, sim_time: bool, dt_ns: int | None,
+                       steps_expected: int | None, duration_s: float | None,
+                       run_start_ns: int | None, start_seen: bool | None) -> dict[str, Any]:
+    """Per topic, the span of the run before its first and after its last recorded sample.
+
+    ``series``: the sorted distinct sample times [ns] of each topic (header stamps; /clock's
+    clock). Lockstep (``sim_time``): the run's first step is t = 0 and its last
+    ``(steps_expected - 1) dt`` (the run-end record or the run description; without them the
+    end is unknown). Real time: the run starts with the controller's first output
+    (``run_start_ns``) when ``start_seen`` says the recording saw it (:func:`controller_start_seen`);
+    it ends ``duration_s`` (the run-end record) after the earliest recorded sample (the plant
+    publishes before the first J has gone round the loop), within :data:`REALTIME_SLACK_S`. A topic's
+    missing samples count its own periods (median spacing; a decimated topic is judged against
+    its own rate).
+
+    Returns ``{"start": "recorded" | "missed" | "unknown", "end": ..., "topics": {name: {...}}}``;
+    each topic has ``first_s``/``last_s`` (from the run's start when known, else from the bag's
+    first sample), ``period_s``, ``start_missing_s``/``_samples`` and ``end_missing_s``/
+    ``_samples`` (0 when covered, None when unknown).
+    """
+    firsts = [int(s[0]) for s in series.values() if s.size]
+    if not firsts:
+        return {"start": "unknown", "end": "unknown", "topics": {}}
+    if sim_time:
+        t_run0: int | None = 0
+        t_run1: int | None = (int(steps_expected) - 1) * int(dt_ns) if (steps_expected and dt_ns) else None
+        slack = 0.0
+    else:
+        t_run0 = int(run_start_ns) if (start_seen and run_start_ns is not None) else None
+        # the run lasts duration_s from the plant's start, which may precede the controller's
+        # first output (the plant publishes before the first J has gone round the loop)
+        t_run1 = min(min(firsts), t_run0) + int(round(duration_s * 1e9)) \
+            if (t_run0 is not None and duration_s) else None
+        slack = REALTIME_SLACK_S * 1e9
+    origin = t_run0 if t_run0 is not None else min(firsts)
+    topics: dict[str, dict[str, Any]] = {}
+    any_start = any_end = False
+    for name, st in series.items():
+        if st.size == 0:
+            continue
+        per = float(np.median(np.diff(st))) if st.size > 1 else float(dt_ns or 0)
+        tol = max(slack, 5 * per) if not sim_time else 0.5 * per
+        rec: dict[str, Any] = {"first_s": (int(st[0]) - origin) / 1e9, "last_s": (int(st[-1]) - origin) / 1e9,
+                               "period_s": per / 1e9 if per else None}
+        if t_run0 is None:
+            rec["start_missing_s"], rec["start_missing_samples"] = None, None
+            if not sim_time and start_seen is False:
+                rec["start_missed"] = True        # span unknown: the run's start is not in the bag
+                any_start = True
+        else:
+            gap = int(st[0]) - t_run0
+            if gap > tol:
+                rec["start_missing_s"], rec["start_missing_samples"] = gap / 1e9, _floor_periods(gap, per)
+                any_start = True
+            else:
+                rec["start_missing_s"], rec["start_missing_samples"] = 0.0, 0
+        if t_run1 is None:
+            rec["end_missing_s"], rec["end_missing_samples"] = None, None
+        else:
+            gap = t_run1 - int(st[-1])
+            if gap > tol:
+                rec["end_missing_s"], rec["end_missing_samples"] = gap / 1e9, _floor_periods(gap, per)
+                any_end = True
+            else:
+                rec["end_missing_s"], rec["end_missing_samples"] = 0.0, 0
+        topics[name] = rec
+    start = "missed" if any_start else ("recorded" if t_run0 is not None else "unknown")
+    end = "missed" if any_end else ("recorded" if t_run1 is not None else "unknown")
+    return {"start": start, "end": end, "topics": topics,
+            "run_start": "step 0 (t = 0)" if sim_time else
+            ("the controller's first output" if t_run0 is not None else None)}
+
+
+def coverage_labels(coverage: Mapping[str, Any], roles: Mapping[str, str | None]) -> dict[str, str]:
+    """Label of every metric that needs a part of the run the bag lacks (or may lack).
+
+    ``roles`` maps ``J``, ``controller_state``, ``command``, ``plant_state`` to the topic the
+    metrics read. A metric is "recorded span ..." when its topic misses a known span at the
+    needed end (the value is computed over what the bag holds, not over the run), "coverage
+    unknown ..." when the bag cannot tell (no run-end record, no controller state), and absent
+    from the result when its topics cover the run.
+    """
+    out: dict[str, str] = {}
+    topics = coverage.get("topics") or {}
+    for side, table in (("start", START_METRICS), ("end", END_METRICS)):
+        for role, keys in table.items():
+            name = roles.get(role)
+            rec = topics.get(name) if name else None
+            if rec is None:
+                continue
+            miss = rec.get(f"{side}_missing_s")
+            if miss is None:
+                why = (f"coverage unknown: the bag cannot tell whether {name} holds the run's {side}"
+                       if coverage.get(side) != "missed" else
+                       f"recorded span only: {name} lacks the run's {side} (span unknown)")
+            elif miss > 0:
+                why = f"recorded span only: {name} lacks the first {miss:.3f} s" if side == "start" else \
+                      f"recorded span only: {name} lacks the last {miss:.3f} s"
+            else:
+                continue
+            for k in keys:
+                if k in out:
+                    if why not in out[k]:
+                        out[k] += "; " + why
+                else:
+                    out[k] = why
+    return out
+
+
+def add_coverage(count: int | None, rec: Mapping[str, Any]) -> int | None:
+    """A topic's missing-sample count plus the samples of its uncovered start and end spans
+    (:func:`recording_coverage`); None when a span the bag lacks has an unknown length, or the
+    count itself is unknown. A topic without a coverage record keeps its count."""
+    if not rec:
+        return count
+    if count is None:
+        return None
+    total = int(count)
+    for side in ("start", "end"):
+        n = rec.get(f"{side}_missing_samples")
+        if n is None:
+            if rec.get(f"{side}_missing_s") is None and rec.get(f"{side}_missed"):
+                return None
+            continue
+        total += int(n)
+    return total

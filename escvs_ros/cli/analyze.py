@@ -182,8 +182,41 @@ def summary_row(label: str, m: dict[str, Any]) -> dict[str, Any]:
             "metrics_span": span_text(m).removeprefix("over "), "uhat_peak": m.get("uhat_peak"),
             "controller_rate_hz": m.get("controller_rate_hz"), "measured_delay_s": m.get("measured_delay_s"),
             "measured_noise_std": m.get("measured_noise_std"),
-            "missing": sum(v for v in lost.values() if v), "completed": m.get("completed"),
+            "missing": _missing_total(lost), "completed": m.get("completed"),
             "failed_at_s": m.get("failed_at_s"), "diverged": m.get("diverged")}
+
+
+def _missing_total(lost: dict[str, Any]) -> int | str:
+    """Sum of the missing samples per topic; "unknown (>= n)" when a topic's count is unknown
+    (a span the bag lacks of unknown length): never 0 for a bag that lacks part of the run."""
+    total = sum(v for v in lost.values() if v)
+    if any(v is None for v in lost.values()):
+        return f"unknown (>= {total})"
+    return total
+
+
+def coverage_text(m: dict[str, Any]) -> str:
+    """One line on the recording's coverage of the run: start/end, the spans each topic lacks,
+    and the metrics computed over the recorded span only (escvs_ros.analysis.runs)."""
+    cov = m.get("recording_coverage") or {}
+    parts = [f"start {cov.get('start', 'unknown')}, end {cov.get('end', 'unknown')}"]
+    spans = []
+    for name, rec in sorted((cov.get("topics") or {}).items()):
+        a, b = rec.get("start_missing_s"), rec.get("end_missing_s")
+        if rec.get("start_missed") and a is None:
+            spans.append(f"{name} lacks its start (span unknown)")
+        elif a:
+            spans.append(f"{name} lacks the first {a:.3f} s ({rec.get('start_missing_samples')} samples)")
+        if b:
+            spans.append(f"{name} lacks the last {b:.3f} s ({rec.get('end_missing_samples')} samples)")
+    if spans:
+        parts.append("; ".join(spans))
+    labels = m.get("metric_labels") or {}
+    if labels:
+        parts.append("recorded span only / unknown coverage: " + ", ".join(sorted(labels)))
+    if cov.get("why_unknown"):
+        parts.append(str(cov["why_unknown"]))
+    return "; ".join(parts)
 
 
 def _cell(v: Any) -> str:
@@ -294,6 +327,7 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
              + "; missing samples per topic: "
              + (", ".join(f"{t} {_cell(v)}" for t, v in sorted(lost.items())) or "-")
              + (f"; recorder lost (sequence gaps): {m['recorder_lost']}" if m.get("recorder_lost") else ""))
+    progress(f"{path}: recording coverage: {coverage_text(m)}")
     return m, run
 
 

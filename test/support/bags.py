@@ -160,8 +160,10 @@ def run_streams(res, *, namespace: str = "", with_odom: bool = True, duplicates_
     cfg = exp.controller
     scale = np.asarray(cfg.law.scale, dtype=np.float64)
     u = np.where(scale != 0, res.command / np.where(scale != 0, scale, 1.0), 0.0)
+    # the law's dither phase omega (t - t0), wrapped (t0: the first J): 0 at the run's first step
+    phase = np.mod(float(cfg.law.omega) * (res.t - res.t[0]), 2.0 * np.pi) if n else np.zeros(0)
     ctrl = np.column_stack([res.J_measured, res.J_measured - cfg.law.e * res.h, res.uhat, res.h,
-                            np.zeros(n), np.zeros(n), u, res.command])
+                            phase, np.zeros(n), u, res.command])
     wrench = np.zeros((n, 6))
     wax = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
     for i, a in enumerate(axes):
@@ -321,3 +323,63 @@ def sim_metrics(res) -> dict[str, Any]:
     m["record_every"] = 1
     m["samples"] = int(res.t.size)
     return m
+
+
+def array_command_stream(res, topic: str = "/forward_torque_controller/commands"):
+    """The command of ``res`` as a ros2_control controller's std_msgs/Float64MultiArray (one entry
+    per axis, no stamp; logged at the step time), as (topic, msgtype, log_ns, rows)."""
+    ts = typestore()
+    M = ts.types["std_msgs/msg/Float64MultiArray"]
+    L = ts.types["std_msgs/msg/MultiArrayLayout"]
+    t_ns = np.rint(res.t * 1e9).astype(np.int64)
+    rows = [ts.serialize_cdr(M(layout=L(dim=[], data_offset=0), data=np.asarray(c, dtype=np.float64)),
+                             "std_msgs/msg/Float64MultiArray") for c in res.command]
+    width = len(rows[0])
+    return (topic, "std_msgs/msg/Float64MultiArray", t_ns,
+            np.frombuffer(b"".join(bytes(r) for r in rows), dtype=np.uint8).reshape(len(rows), width))
+
+
+def shift_streams(streams, offset_ns: int) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+    """The streams on another clock: log times and header stamps moved by ``offset_ns`` (e.g. to
+    wall-clock time, as a real-time run is stamped). /clock is dropped (no sim time in real time)."""
+    out = []
+    for topic, mt, lt, rows in streams:
+        if mt == "rosgraph_msgs/msg/Clock":
+            continue
+        rows = rows.copy()
+        if mt != "std_msgs/msg/Float64" and mt != "std_msgs/msg/Float64MultiArray":
+            # every stamped message here starts with a Header: CDR header (4 bytes), sec, nanosec
+            st = rows[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000 + \
+                rows[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64) + offset_ns
+            rows[:, 4:8] = (st // 1_000_000_000).astype("<i4").view(np.uint8).reshape(-1, 4)
+            rows[:, 8:12] = (st % 1_000_000_000).astype("<u4").view(np.uint8).reshape(-1, 4)
+        out.append((topic, mt, lt + offset_ns, rows))
+    return out
+
+
+def cut_bag(src: Path, dst: Path, *, keep_from_ns: int, keep_to_ns: int, storage: str = "mcap",
+            copy_run_files: bool = True) -> Path:
+    """Rewrite the bag ``src`` to ``dst`` with rosbags keeping only the messages logged in
+    [keep_from_ns, keep_to_ns] (a recording started late and stopped early); the run description
+    and run-end record are copied unless ``copy_run_files`` is false (topics only)."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    ts = typestore()
+    w = Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
+    w.open()
+    try:
+        with Reader(src) as r:
+            conns = {c.id: w.add_connection(c.topic, c.msgtype, typestore=ts,
+                                            offered_qos_profiles=[dds_qos(True)]) for c in r.connections}
+            for c, t, raw in r.messages():
+                if keep_from_ns <= t <= keep_to_ns:
+                    w.write(conns[c.id], t, raw)
+        w.close()
+    except BaseException:
+        w.abort()
+        raise
+    if copy_run_files:
+        for name in ("escvs_run.json", "escvs_run_end.json"):
+            if (Path(src) / name).exists():
+                shutil.copy(Path(src) / name, Path(dst) / name)
+    return dst
