@@ -18,13 +18,23 @@ objective:
 
 escvs_controller:
   ros__parameters:
-    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3 (config/mujoco_quad.yaml, the paper's law)
-    A: [6.6667e-4, 1.0e-3, 6.5385e-4]      # [rad/s]                a1, a2, a3
-    k: 3.95
-    omega: 25.0                             # [rad/s]
-    e: 4.0                                  # [1/s]
+    # The controller set: docs/tuning/quad_channels_paper/best.yaml (three channels, one per Euler
+    # angle, on the paper's C; tuned on the quadcopter for t_1pct, escvs-tune trial 268). The
+    # paper's own set (k 3.95, omega 25, A ~1e-3) loses its gradient estimate behind the extra
+    # DDS hop of this stack (a few ms of latency): it converged in 1 of 9 real-time runs.
+    C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]  c1, c2, c3 (the paper's)
+    A: [0.16465899080734306, 0.24698725127475826, 0.16149261424600067]   # [rad/s]
+    k: 0.1615910077493232
+    omega: 36.87349331952042               # [rad/s]
+    e: 0.0
     h0: 0.0
     uhat0: 0.0
+    channels: [0, 1, 2]                     # one estimate per axis
+    channel_ratios: [1.0, 1.18, 1.73]       # their dither frequencies / omega
+    kp: 20.163551632254368
+    lpf_cutoff: 6.9287846697382305
+    lpf_stages: 3
+    leak: 0.23051559709585107
     axes: [torque.x, torque.y, torque.z]
     input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
     rate_hz: 500.0                          # = the odometry rate (mujoco_sim telemetry_every 2)
@@ -47,6 +57,7 @@ mujoco_sim:
     command_topic: wrench_command           # the stamped input is not used here
     frame_id: world
     child_frame_id: base_link
+    start_on_command: true                  # start with the loop closed (the first J has gone round)
     telemetry_every: 2                      # odom / imu at 500 Hz (the objective node and J follow)
     qpos0: [0.0, 0.0, 0.0, 0.9834536400693527, 0.09190887949298547, 0.13834685985111964, 0.07233147360602107]
     qvel0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

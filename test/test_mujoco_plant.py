@@ -330,3 +330,63 @@ def test_actuator_array_topic_refused_in_lockstep(spawn, tmp_path):
     pf.write_text(yaml.safe_dump({"/**/mujoco_sim": {"ros__parameters": values}}))
     p = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name="ls")
     spawn.assert_config_error(p, ["actuator_array_topic", "lockstep"])
+
+
+MJ_COMPOSED = REPO / "config" / "mujoco_quad_composed.yaml"
+
+
+def _composed_plant_file(tmp_path: Path, **over) -> Path:
+    doc = yaml.safe_load(MJ_COMPOSED.read_text())
+    plant = dict(doc["mujoco_sim"]["ros__parameters"], mode="realtime", duration_s=0.0, **over)
+    pf = tmp_path / "composed_plant.yaml"
+    pf.write_text(yaml.safe_dump({"/**/mujoco_sim": {"ros__parameters": plant}}))
+    return pf
+
+
+def test_realtime_gate_counts_one_robot_output_not_odom_plus_imu(spawn, ros_probe, tmp_path):
+    """publish_j false: the start gate counts the readers of the busier of odom and imu. One
+    reader holding both (a recorder) is one, not two: the run must not start before the chain's
+    head (the objective node on odom) is matched (it started seconds before its first J)."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu, JointState
+
+    pf = _composed_plant_file(tmp_path, start_on_command=False, start_j_subscribers=2,
+                              start_state_subscribers=1)
+    st = ros_probe.subscribe(JointState, "mujoco_sim/state")
+    ros_probe.subscribe(Odometry, "odom")
+    ros_probe.subscribe(Imu, "imu")
+    pm = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name="gate")
+    assert spawn.wait_stderr(pm, "waiting to start (odom or imu subscribers 1/2", 30.0), spawn.stderr(pm)
+    assert "realtime: started" not in spawn.stderr(pm) and len(st) == 0
+    ros_probe.subscribe(Odometry, "odom")                     # the chain's head
+    assert spawn.wait_stderr(pm, "realtime: started", 30.0), spawn.stderr(pm)
+    assert ros_probe.spin_until(lambda: len(st) > 0, 30.0)
+    assert spawn.stop(pm) == 0
+
+
+def test_start_on_command_holds_publishing_telemetry_until_the_first_command(spawn, ros_probe, tmp_path):
+    """start_on_command: matched, the plant holds the initial state publishing odom (stamped now,
+    the initial attitude) and no ~/state; the first command starts the run."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    pf = _composed_plant_file(tmp_path, start_j_subscribers=1, start_state_subscribers=1)
+    assert yaml.safe_load(pf.read_text())["/**/mujoco_sim"]["ros__parameters"]["start_on_command"] is True
+    st = ros_probe.subscribe(JointState, "mujoco_sim/state")
+    od = ros_probe.subscribe(Odometry, "odom")
+    pm = spawn.plant("mujoco", "--params-file", str(pf), clock=False, name="hold")
+    assert ros_probe.spin_until(lambda: len(od) > 20, 30.0), spawn.stderr(pm)
+    assert "until the first command (start_on_command)" in spawn.stderr(pm)
+    assert len(st) == 0 and "realtime: started" not in spawn.stderr(pm)
+    qw, qx, qy, qz = yaml.safe_load(MJ_COMPOSED.read_text())["mujoco_sim"]["ros__parameters"]["qpos0"][3:7]
+    o = od.last.pose.pose.orientation
+    assert (o.w, o.x, o.y, o.z) == pytest.approx((qw, qx, qy, qz), abs=1e-12)   # held
+    s = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in list(od.msgs)[-20:]]
+    assert all(b > a for a, b in zip(s, s[1:]))                                 # stamped now
+    cmd = ros_probe.publisher(Float64MultiArray, "forward_torque_controller/commands")
+    assert ros_probe.wait_matched(cmd), spawn.stderr(pm)
+    feed_until_answered(ros_probe, lambda: cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0])),
+                        lambda: "realtime: started" in spawn.stderr(pm), what="the plant never started")
+    assert ros_probe.spin_until(lambda: len(st) > 0, 30.0), spawn.stderr(pm)
+    assert spawn.stop(pm) == 0

@@ -25,6 +25,12 @@ plus the bag-only figures:
   periodic series (span / median period + 1 - count). ``period_gaps``: those gaps for every
   topic (in realtime they are late timer ticks, not losses); ``recorder_lost``: messages the
   recorder saw missing from the publication sequence numbers.
+* ``recording_coverage``: per topic the span of the run before its first and after its last
+  recorded sample (:func:`escvs_ros.analysis.runs.recording_coverage`: lockstep by the step grid
+  and the run-end record, real time by the controller's first output and the run-end record's
+  duration); those samples are in ``missing_samples`` (None when the span is unknown), and
+  ``metric_labels`` names every metric that needs a part the bag lacks or may lack
+  (:func:`escvs_ros.analysis.runs.coverage_labels`), also listed in ``bag.notes``.
 * ``completed`` / ``error`` / ``plant_error``: from the run's own end record
   (``escvs_run_end.json``, written into the bag by escvs-run: the plant's exit code and summary
   line); a sample missing from the bag never makes a completed run "stopped". Without that

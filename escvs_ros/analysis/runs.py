@@ -7,7 +7,9 @@ command, controller and plant ``~/state``, /clock); :func:`read_run_info` and
 :func:`read_run_end` read the run description and the run's own end record
 (``escvs_run_end.json``, written by escvs-run); :func:`missing_samples`,
 :func:`topic_completeness` count the samples a topic lacks; :func:`period_stats` and
-:func:`estimate_delay` give the timing figures (period, jitter, measured delay).
+:func:`estimate_delay` give the timing figures (period, jitter, measured delay);
+:func:`recording_coverage` finds the spans of the run a recording lacks at its start and end,
+:func:`coverage_labels` the metrics that need them.
 """
 
 from __future__ import annotations

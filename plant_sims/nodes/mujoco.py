@@ -118,12 +118,17 @@ class MujocoPlantNode(PlantNode):
         self._listen_telemetry = self._listen_telemetry or self._listen_imu
 
     def _robot_readers(self) -> int:
-        return self._odom_pub.get_subscription_count() + self._imu_pub.get_subscription_count()
+        """Readers of the robot's outputs for the start gate: those of the busier of odom and imu.
+
+        The chain's head (the objective node) reads one of them and a recorder both; a sum would
+        let the recorder's two subscriptions open the gate before the objective node is matched
+        (the run then starts seconds before its first J)."""
+        return max(self._odom_pub.get_subscription_count(), self._imu_pub.get_subscription_count())
 
     def _readers_status(self, need_j: int, need_state: int) -> str:
         if self._publish_j:
             return super()._readers_status(need_j, need_state)
-        return (f"odom + imu subscribers {self._robot_readers()}/{need_j} (publish_j: false), "
+        return (f"odom or imu subscribers {self._robot_readers()}/{need_j} (publish_j: false), "
                 f"~/state(+_batch) subscribers {self._state_subscribers()}/{need_state}")
 
     def _readers_matched(self, need_j: int, need_state: int) -> bool:

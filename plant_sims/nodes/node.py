@@ -77,6 +77,14 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "extra wait at the start once everything matched (lockstep: re-sending step 0; "
               "realtime: holding the initial state) [s]",
               min=0.0, max=60.0),
+    ParamSpec("start_on_command", "bool", False,
+              "realtime: once the readers are matched and settled (at once without a gate), keep "
+              "holding the initial state "
+              "until the first command arrives, publishing the telemetry (odom, imu; not J, not "
+              "~/state) every telemetry_every ticks meanwhile, so the run starts with the loop "
+              "closed. For a composed stack (publish_j false, the objective node builds J from "
+              "odom): under load the first J can take seconds to go round, a run that starts at "
+              "once spends them uncontrolled"),
     ParamSpec("start_silence_s", "double", 0.5,
               "lockstep: silence (no command stamped 0, no re-send) required before the first step, "
               "so that every re-send of step 0 has left the chain before Clock(dt) exists [s]. "

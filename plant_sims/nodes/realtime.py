@@ -67,7 +67,9 @@ class RealtimeMixin:
         self._need_j = values["start_j_subscribers"]
         self._need_state = values["start_state_subscribers"]
         self._settle_ns = s_to_ns(values["start_settle_s"])
-        self._running = not (self._need_j or self._need_state)
+        self._start_on_command = bool(values.get("start_on_command", False))
+        self._hold_ticks = 0
+        self._running = not (self._need_j or self._need_state or self._start_on_command)
         self._gate_ns: int | None = None          # steady clock: when the readers were first matched
         self._wait_logged_ns = time.monotonic_ns()
         self._timer = self.create_timer(self.dt_s, self._on_tick)
@@ -92,12 +94,30 @@ class RealtimeMixin:
             self._gate_ns = wall
         if wall - self._gate_ns < self._settle_ns:
             return
+        if self._start_on_command and self._last_cmd_ns is None:
+            self._publish_held()
+            return
         self._running = True
         self._last_tick_ns = self._clock.now().nanoseconds
         self._acc_ns = 0
         self.get_logger().info("realtime: started")
         self._refresh_listeners()
         self._publish_outputs(self._last_tick_ns, clock=False)
+
+    def _publish_held(self) -> None:
+        """start_on_command: the held initial state's telemetry (odom, imu; not J, not ~/state: the
+        run has not started), every telemetry_every ticks, stamped now."""
+        self._hold_ticks += 1
+        if self._hold_ticks == 1:
+            self.get_logger().info("realtime: holding the initial state until the first command "
+                                   "(start_on_command), publishing its telemetry")
+        if self._hold_ticks % 50 == 1:
+            self._refresh_listeners()
+        te = max(1, int(getattr(self, "telemetry_every", 1) or 1))
+        if (self._hold_ticks - 1) % te or not self._listen_telemetry:
+            return
+        sec, nsec = divmod(self._clock.now().nanoseconds, 1_000_000_000)
+        self._publish_telemetry(sec, nsec, self.plant.x.tolist())
 
     def _on_command_realtime(self, msg) -> None:
         self._command_realtime(self._reader.read(getattr(msg, self._payload)))
