@@ -35,6 +35,11 @@ escvs_controller:
     lpf_cutoff: 6.9287846697382305
     lpf_stages: 3
     leak: 0.23051559709585107
+    # Safe by default: uhat_limit 1 (C uhat <= 32 rad/s^2) and command_limit 1 N m per axis (about a
+    # 0.25 m arm x 4 N of differential thrust; use your actuator's rating). This set's |uhat| stays
+    # near 0.03 and its torques far below 1 N m, so neither binds in a converging run.
+    uhat_limit: 1.0
+    command_limit: [1.0, 1.0, 1.0]          # [N m]
     axes: [torque.x, torque.y, torque.z]
     input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
     rate_hz: 500.0                          # = the odometry rate (mujoco_sim telemetry_every 2)

@@ -17,6 +17,12 @@ escvs_controller:
     input_scale: [0.0075, 0.0075, 0.013]    # B = diag(I) [kg m^2]
     rate_hz: 1000.0
     frame_id: base_link
+    # Safe by default: uhat_limit 1 (C uhat <= 32 rad/s^2 on any axis) and command_limit 1 N m per
+    # axis (about a 0.25 m arm x 4 N of differential thrust; no rating is given for this airframe:
+    # use your actuator's). Measured offline (escvs-sim, the paper's start): |uhat| <= 0.56 and
+    # |torque| <= 0.13 N m, so neither binds there and the run is unchanged by them.
+    uhat_limit: 1.0
+    command_limit: [1.0, 1.0, 1.0]          # [N m]
 
 mujoco_sim:
   ros__parameters:

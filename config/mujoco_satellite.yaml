@@ -19,6 +19,12 @@ escvs_controller:
     input_scale: [1.0, 2.0, 3.0, -0.005, -0.005, -0.005]
     rate_hz: 1000.0
     frame_id: base_link
+    # Safe by default: uhat_limit 3 (C_i * 3 = 10.1, 10.3, 6.9 rad/s^2 of body acceleration) and
+    # command_limit 12/24/24 N m per wheel (entries 4-6 computed only, the same bounds), as
+    # config/satellite_channels.yaml. Measured offline (escvs-sim, the paper's start): |uhat| <= 1.87,
+    # |torque| <= 6.3/12.8/12.9 N m, so neither binds there and the run is unchanged by them.
+    uhat_limit: 3.0
+    command_limit: [12.0, 24.0, 24.0, 12.0, 24.0, 24.0]   # [N m]
 
 mujoco_sim:
   ros__parameters:

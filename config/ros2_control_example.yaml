@@ -41,4 +41,8 @@ escvs_controller:
     command_type: float64_multi_array
     joints: [rw_x_joint, rw_y_joint, rw_z_joint]       # = wheel_effort_controller.joints
     command_topic: /wheel_effort_controller/commands
+    # Safe by default: command_limit bounds each published wheel effort (set your motors' rating;
+    # 0.5 N m here, entries 4-6 are computed only and never published) and uhat_limit 3 bounds the
+    # estimate (anti-windup), as config/satellite_channels.yaml.
     command_limit: [0.5, 0.5, 0.5, 1000000.0, 1000000.0, 1000000.0]   # [N m] your motors' limits
+    uhat_limit: 3.0                          # |uhat| bound (anti-windup), as config/satellite_channels.yaml
