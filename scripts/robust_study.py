@@ -28,8 +28,11 @@ REPO = Path(__file__).resolve().parent.parent
 CFG = REPO / "config"
 # The unicycle rows of this study are of the spin-mode set with the paper's gains, which
 # config/unicycle_robust.yaml held before its certification over config/regions/unicycle.yaml.
-# The satellite's previous robust set (satellite_robust_kp7) moved to docs/tuning/ the same way.
+# The satellite's previous robust set (satellite_robust_kp7) and the quadcopter's (kp = 10 s, the
+# file config/quad_robust.yaml held before its verification over config/regions/quad.yaml) moved
+# to docs/tuning/ the same way.
 KEPT = {"unicycle_robust": REPO / "docs" / "tuning" / "unicycle_robust_spin_paper_gains.yaml",
+        "quad_robust": REPO / "docs" / "tuning" / "quad_robust_kp10.yaml",
         "satellite_robust_kp7": REPO / "docs" / "tuning" / "satellite_robust_kp7.yaml"}
 
 
@@ -154,7 +157,7 @@ def main() -> int:
     # quadcopter: known delay, the delay predictor (delay_comp_s = D_hat, delay_comp_hessian =
     # H_hat of the averaged model) at the config's omega and combined with the dither-period
     # rule omega = 2 pi / D_hat, for an exact and a +-20 % wrong estimate D_hat = est * tau
-    h_hat = predictor_hessian(Experiment.from_files([CFG / "quad_robust.yaml"]))
+    h_hat = predictor_hessian(Experiment.from_files([cfg_path("quad_robust")]))
     for tau in (0.05, 0.1):
         fig = f"quad_delay_predictor_{tau}"
         add(f"quad delay {tau} s", "robust", "quad_robust", 60.0, f" --delay {tau}", delay=tau, fig=fig)
