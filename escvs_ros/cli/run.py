@@ -5,6 +5,7 @@
     escvs-run CONFIG [--duration S] [--delay S] [--noise-std X] [--noise-dist uniform|gaussian]
               [--seed N] [--realtime] [--record DIR] [--single-process] [--domain-id N]
               [--namespace NS] [--set NODE.PARAM=VALUE ...] [--full-chain] [--timeout S] [--out DIR]
+              [--stall NODE@T+D ...]
 
 Reads the same params file as ``escvs-sim`` (validated the same way, with the same overrides),
 writes one merged params file and starts the nodes:
@@ -28,6 +29,10 @@ trigger (timer at ``rate_hz``), and the run lasts ``--duration`` seconds of wall
 Start gate: the plant holds step 0 until /clock has one matched subscription per sim-time node
 plus one for this tool's probe, which subscribes /clock only once its own subscriptions
 (plant and controller ``~/state``) are matched -- so no sample is missed by the metrics.
+
+Stalls (``--stall NODE@T+D``, repeatable): the node's process is stopped (SIGSTOP) T seconds
+of wall time after the first plant sample and continued (SIGCONT) D seconds later
+(:mod:`escvs_ros.core.faults`); what was done is in ``run.stalls`` of the metrics.
 
 Output: the metrics of the run as JSON on stdout (same keys as ``escvs-sim``'s metrics.json,
 plus ``run``: mode, wall time, speed, counts of duplicate / missing samples, nodes);
@@ -149,6 +154,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-time limit of a lockstep run [s] (default: 60 + 20 * duration)")
     p.add_argument("--out", metavar="DIR",
                    help="write metrics.json, timeseries.csv, params.yaml and logs/ here")
+    p.add_argument("--stall", action="append", default=[], metavar="NODE@T+D",
+                   help="stop the process of NODE (a node name or a role: plant, controller, delay, "
+                   "noise) with SIGSTOP T seconds after the first sample and continue it (SIGCONT) D "
+                   "seconds later; may be repeated (not with --single-process)")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
     return p
 
@@ -187,6 +196,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         exp, path = _load(args)
+        from escvs_ros.core.faults import check_stalls, parse_stall
+
+        stalls = [parse_stall(t) for t in args.stall]
+        check_stalls(stalls)
+        if stalls and args.single_process:
+            raise ConfigError("--stall stops a node's process: not with --single-process")
         record_dir = None
         if args.record is not None:
             import importlib.util
@@ -203,6 +218,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                          namespace=args.namespace, full_chain=args.full_chain, sets=args.set,
                          probe_state_topic=not args.single_process)
         out = Path(args.out) if args.out else None
+        from escvs_ros.cli.run_supervise import stall_targets
+
+        stall_targets(plan, stalls)
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             workdir = out
@@ -230,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                          progress=progress)
         else:
             outcome = run_multiprocess(plan, params_file=params_file, logs=logs, env=env,
-                                       timeout_s=timeout_s, progress=progress)
+                                       timeout_s=timeout_s, progress=progress, stalls=stalls)
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -17,6 +17,8 @@ from typing import Any
 from escvs_ros.cli.run_plan import PLANT_ERROR_CODE, PROG, RECORDER, RECORDER_MODULE, NodeSpec, RunPlan
 from escvs_ros.cli.run_probe import Probe
 from escvs_ros.cli.run_report import RunOutcome, _build_outcome
+from escvs_ros.core.faults import Stall
+from escvs_ros.errors import ConfigError
 
 #: SIGINT grace period before SIGTERM, then SIGKILL [s].
 STOP_GRACE_S = 10.0   # measured: a controller took 6.5-7.4 s from SIGINT to exit at load ~12 on 2 cores
@@ -118,9 +120,76 @@ def _stop_children(children: Sequence[_Child]) -> None:
                 time.sleep(0.02)
 
 
+def stall_targets(plan: RunPlan, stalls: Sequence[Stall]) -> list[str]:
+    """The node name each stall stops (a stall names a node or a role); ConfigError if none matches."""
+    out = []
+    for s in stalls:
+        match = [n.name for n in plan.nodes if s.node in (n.name, n.role)]
+        if len(match) != 1:
+            raise ConfigError(f"--stall {s.text()}: {s.node!r} is not a node of this run (nodes: "
+                              f"{', '.join(n.name for n in plan.nodes)}; roles: "
+                              f"{', '.join(n.role for n in plan.nodes)})", parameter="stall")
+        out.append(match[0])
+    return out
+
+
+class _Stalls:
+    """SIGSTOP / SIGCONT of child processes on a schedule counted from the first sample."""
+
+    def __init__(self, stalls: Sequence[Stall], targets: Sequence[str], children: Sequence[_Child],
+                 progress: Callable[[str], None]) -> None:
+        by_name = {c.spec.name: c for c in children}
+        self._items = [[s, by_name[n], None, None] for s, n in zip(stalls, targets)]
+        self._progress = progress
+
+    def poll(self, t0: float | None) -> None:
+        """Stop or continue what is due at monotonic time now (``t0``: first sample's time)."""
+        if t0 is None:
+            return
+        now = time.monotonic()
+        for it in self._items:
+            s, child, t_stop, t_cont = it
+            if t_stop is None and now - t0 >= s.at_s and child.proc.poll() is None:
+                os.kill(child.proc.pid, signal.SIGSTOP)
+                it[2] = time.monotonic()
+                self._progress(f"stall: SIGSTOP {child.spec.name} at {it[2] - t0:.3f} s")
+            elif t_stop is not None and t_cont is None and now - t_stop >= s.duration_s:
+                self._cont(it, t0)
+
+    def _cont(self, it: list, t0: float | None) -> None:
+        child = it[1]
+        if child.proc.poll() is None:
+            os.kill(child.proc.pid, signal.SIGCONT)
+        it[3] = time.monotonic()
+        if t0 is not None:
+            self._progress(f"stall: SIGCONT {child.spec.name} at {it[3] - t0:.3f} s "
+                           f"(stopped {it[3] - it[2]:.3f} s)")
+
+    def release(self) -> None:
+        """SIGCONT every process still stopped (before stopping the run)."""
+        for it in self._items:
+            if it[2] is not None and it[3] is None:
+                self._cont(it, None)
+
+    def report(self, t0: float | None) -> list[dict[str, Any]]:
+        """What was done: node, planned and actual start/length [s from the first sample]."""
+        rows = []
+        for s, child, t_stop, t_cont in self._items:
+            row: dict[str, Any] = {"node": child.spec.name, "at_s": s.at_s, "duration_s": s.duration_s}
+            if t_stop is not None and t0 is not None:
+                row["stopped_at_s"] = t_stop - t0
+                row["stopped_for_s"] = (t_cont - t_stop) if t_cont is not None else None
+            rows.append(row)
+        return rows
+
+
 def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[str, str],
-                     timeout_s: float, progress: Callable[[str], None]) -> RunOutcome:
-    """Start every node as a process, collect the probe's samples, stop everything."""
+                     timeout_s: float, progress: Callable[[str], None],
+                     stalls: Sequence[Stall] = ()) -> RunOutcome:
+    """Start every node as a process, collect the probe's samples, stop everything.
+
+    ``stalls``: processes to stop and continue (:class:`escvs_ros.core.faults.Stall`), timed
+    from the probe's first sample."""
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -144,6 +213,8 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
     topic = "batch" if plan.lockstep else "state"
     probe = Probe(node, plan.plant.name, plan.namespace, plant_topic=topic, ctrl_topic=topic)
     interrupted = False
+    targets = stall_targets(plan, stalls)
+    stall_ctl: _Stalls | None = None
 
     def handler(signum, frame):  # noqa: ARG001
         nonlocal interrupted
@@ -170,10 +241,12 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                  f"{', '.join(str(c.proc.pid) for c in children)})")
         t_start = time.monotonic()
         plant_child = next(c for c in children if c.spec.role == "plant")
+        stall_ctl = _Stalls(stalls, targets, children, progress)
         done = False
         last_poll = 0.0
         while not done:
-            ex.spin_once(timeout_sec=0.02)
+            ex.spin_once(timeout_sec=0.005 if stalls else 0.02)
+            stall_ctl.poll(probe.first_wall)
             now = time.monotonic()
             if now - last_poll < 0.05:
                 continue
@@ -215,6 +288,10 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                 while time.monotonic() < t_end:
                     ex.spin_once(timeout_sec=0.02)
     finally:
+        if stall_ctl is not None:
+            stall_ctl.release()
+            if stalls:
+                stats["stalls"] = stall_ctl.report(probe.first_wall)
         order = [c for c in reversed(children) if c.spec.role != "recorder"] + \
                 [c for c in children if c.spec.role == "recorder"]
         _stop_children([c for c in order if c.spec.role != "recorder"])

@@ -73,6 +73,16 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("record_ack_topic", "string", "recorder/acked",
               "lockstep with record_window > 0: rosgraph_msgs/Clock, the sim time of the last step "
               "the recorder holds completely"),
+    ParamSpec("command_timeout_s", "double", 0.0,
+              "realtime: a command older than this [s] is absent and the safe input is applied "
+              "(its age: node-clock time since its header.stamp, or since its arrival if that is "
+              "longer); each episode is logged and counted (counters command_timeouts, "
+              "timeout_steps). 0 = off (only input_timeout_s). For a vibrational controller use "
+              "a few controller periods: holding one dithered command is a constant torque",
+              min=0.0, max=60.0),
+    ParamSpec("safe_input", "double_array", [],
+              "realtime: the input applied while no valid command is held (input_timeout_s or "
+              "command_timeout_s), one value per plant input; empty = zero", allow_empty=True),
     ParamSpec("start_settle_s", "double", 0.2,
               "extra wait at the start once everything matched (lockstep: re-sending step 0; "
               "realtime: holding the initial state) [s]",
@@ -146,7 +156,7 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
         self.k = 0
         self.t_ns = 0
         self.counters = {"steps": 0, "resends": 0, "old_commands": 0, "future_commands": 0,
-                         "drain_timeouts": 0, "extra_acks": 0}
+                         "drain_timeouts": 0, "extra_acks": 0, "command_timeouts": 0, "timeout_steps": 0}
         if self.mode == "lockstep":
             self._setup_lockstep(values, cmd_type)
         else:

@@ -7,8 +7,14 @@ Mode ``realtime``
     the elapsed node-clock time since the previous tick in fixed dt RK4 substeps (the remainder
     is carried over; at most ``MAX_SUBSTEPS`` per tick, the rest is dropped with a warning) and
     publishes J, the state and telemetry stamped with the node clock. The latest command is held;
-    if none arrived for ``input_timeout_s`` (or none yet), the input is zero (logged once per
-    timeout episode). ``duration_s > 0`` stops after that much simulated time.
+    if none arrived for ``input_timeout_s`` (or none yet), the input is the safe input
+    (``safe_input``, default zero; logged once per timeout episode). With ``command_timeout_s``
+    > 0 the held command is also absent once it is older than that: its age is the node-clock
+    time since its ``header.stamp`` or, if longer, the steady time since it arrived (a command
+    delayed, replayed or held across a stall of the controller is not applied); the episodes
+    are counted in ``counters['command_timeouts']`` and the steps integrated with the safe
+    input in ``counters['timeout_steps']``, and each episode is logged once with its length
+    when commands come back. ``duration_s > 0`` stops after that much simulated time.
 
     Start: with ``start_j_subscribers`` / ``start_state_subscribers`` > 0 the plant holds its
     initial state, publishing nothing and integrating no time, until the J output and
@@ -22,10 +28,11 @@ Mode ``realtime``
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
-from escvs_ros.errors import PlantError
+from escvs_ros.errors import ConfigError, PlantError
 from escvs_ros.ros.qos import J_QOS
 from escvs_ros.util.timeconv import s_to_ns
 
@@ -50,8 +57,18 @@ class RealtimeMixin:
 
     def _setup_realtime(self, values: dict[str, Any], cmd_type: type) -> None:
         self._timeout_ns = s_to_ns(values["input_timeout_s"])
+        self._cmd_timeout_ns = s_to_ns(values["command_timeout_s"])
+        safe = [float(v) for v in values.get("safe_input") or []]
+        if safe and len(safe) != len(self._tau_zero):
+            raise ConfigError(f"safe_input has {len(safe)} values: the plant has {len(self._tau_zero)} "
+                              f"inputs ({', '.join(self.plant.INPUT_AXES)})", parameter="safe_input")
+        if not all(math.isfinite(v) for v in safe):
+            raise ConfigError("safe_input: every value must be finite", parameter="safe_input")
+        self._tau_safe = safe or list(self._tau_zero)
         self._tau = list(self._tau_zero)
         self._last_cmd_ns: int | None = None     # steady-clock arrival of the latest command
+        self._last_cmd_stamp_ns = 0              # header.stamp of the latest command (node clock)
+        self._cmd_timed_out_ns: int | None = None   # steady time the current command timeout began
         self._zero_logged = False
         self._acc_ns = 0
         self._ticks = 0
@@ -60,7 +77,7 @@ class RealtimeMixin:
         if self._raw_cmd:
             self._cmd_sub = self.create_subscription(
                 cmd_type, values["command_topic"],
-                lambda raw: self._command_realtime(self._cmd_cdr.read(raw)[1]), J_QOS, raw=True)
+                lambda raw: self._command_realtime(*self._cmd_cdr.read(raw)[::-1]), J_QOS, raw=True)
         else:
             self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
                                                      self._on_command_realtime, J_QOS)
@@ -100,11 +117,14 @@ class RealtimeMixin:
         self._publish_outputs(self._last_tick_ns, clock=False)
 
     def _on_command_realtime(self, msg) -> None:
-        self._command_realtime(self._reader.read(getattr(msg, self._payload)))
+        st = msg.header.stamp
+        self._command_realtime(self._reader.read(getattr(msg, self._payload)),
+                               st.sec * 1_000_000_000 + st.nanosec)
 
-    def _command_realtime(self, tau: list[float]) -> None:
+    def _command_realtime(self, tau: list[float], stamp_ns: int = 0) -> None:
         self._tau = tau
         self._last_cmd_ns = time.monotonic_ns()
+        self._last_cmd_stamp_ns = int(stamp_ns)
         if self._zero_logged:
             self._zero_logged = False
             self.get_logger().info("commands received again: applying them")
@@ -126,14 +146,18 @@ class RealtimeMixin:
             n = MAX_SUBSTEPS
         wall = time.monotonic_ns()
         if self._last_cmd_ns is None or wall - self._last_cmd_ns > self._timeout_ns:
-            tau = self._tau_zero
+            tau = self._tau_safe
             if not self._zero_logged:
                 self._zero_logged = True
                 what = ("no command received yet" if self._last_cmd_ns is None else
                         f"no command for {self.values['input_timeout_s']:g} s")
-                self.get_logger().warning(f"{what}: applying zero input")
+                self.get_logger().warning(f"{what}: applying {self._safe_name()} input")
+        elif self._command_too_old(now, wall):
+            tau = self._tau_safe
         else:
             tau = self._tau
+        if tau is self._tau_safe and self._last_cmd_ns is not None:
+            self.counters["timeout_steps"] += n
         try:
             for _ in range(n):
                 self.plant.step(tau, self.dt_s)
@@ -150,6 +174,32 @@ class RealtimeMixin:
             self.finished = True
             self.get_logger().info(f"realtime: done after {self.k} steps")
             self._stop(0)
+
+    def _safe_name(self) -> str:
+        return "zero" if self._tau_safe == self._tau_zero else f"the safe input {self._tau_safe}"
+
+    def _command_too_old(self, now_ns: int, wall_ns: int) -> bool:
+        """command_timeout_s: True while the held command is older than the timeout (counts and
+        logs each episode once, and its end)."""
+        if self._cmd_timeout_ns <= 0 or self._last_cmd_ns is None:
+            return False
+        age = wall_ns - self._last_cmd_ns
+        if self._last_cmd_stamp_ns > 0:
+            age = max(age, now_ns - self._last_cmd_stamp_ns)
+        if age > self._cmd_timeout_ns:
+            if self._cmd_timed_out_ns is None:
+                self._cmd_timed_out_ns = wall_ns
+                self.counters["command_timeouts"] += 1
+                self.get_logger().warning(
+                    f"command older than command_timeout_s = {self.values['command_timeout_s']:g} s "
+                    f"(age {age / 1e9:.3f} s): applying {self._safe_name()} input "
+                    f"(episode {self.counters['command_timeouts']})")
+            return True
+        if self._cmd_timed_out_ns is not None:
+            self.get_logger().info(f"fresh commands again after {(wall_ns - self._cmd_timed_out_ns) / 1e9:.3f} s "
+                                   "of command timeout")
+            self._cmd_timed_out_ns = None
+        return False
 
     @property
     def applying_zero_input(self) -> bool:
