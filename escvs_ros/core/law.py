@@ -1049,6 +1049,23 @@ class EscVsLaw:
         """
         law_resume(self._state, float(t_s), float(J), float(self._params.e))
 
+    def rephase(self, gap_s: float) -> None:
+        """Shift the dither's phase reference by ``gap_s`` [s] (every channel): after a gap the
+        dither continues from the phase it had at the last step before the gap instead of
+        jumping by ``omega * gap_s``, so the oscillating part of uhat (``k J sin(omega t)``
+        for e = 0) stays in phase with the dither. Call before :meth:`resume`."""
+        if self.started and math.isfinite(gap_s) and gap_s > 0.0:
+            self._state[S_T0::STATE_SIZE] += float(gap_s)
+
+    def decay(self, factor: float) -> None:
+        """Multiply uhat, the proportional path's low-pass states and the predictor's window by
+        ``factor`` in [0, 1] (every channel): a partial forgetting of what was learned before a gap."""
+        f = min(max(float(factor), 0.0), 1.0)
+        for b in range(0, self._state.size, STATE_SIZE):
+            self._state[b + S_UHAT] *= f
+            self._state[b + S_Z:b + S_Z + MAX_LPF_STAGES] *= f
+            self._state[b + S_W] *= f
+
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""
         p = self._params

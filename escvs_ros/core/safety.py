@@ -59,6 +59,35 @@ Resuming "smoothly"
     from ``C * uhat + dither(t)``: the only discontinuity is the one from the safe output
     back to the law's output, which is inherent.
 
+Gaps and the resume policy (:class:`GapPolicy`: ``max_step_s``, ``resume_policy``,
+``resume_decay_s``, ``resume_rephase``)
+    A *gap* is either a J gap (a stale episode ended by a good J, or a re-enable) or a gap in
+    the controller's own clock: two control outputs further apart than ``max_step_s`` while J
+    is usable (the timer fired late, the controller's process was stalled, sim time jumped
+    forward). The law never integrates a gap as one step: at the first output after it the
+    resume policy is applied and the law is resumed (:meth:`EscVsLaw.resume`) at the new
+    sample, so the gap contributes nothing to uhat. The length of the gap is the node-clock
+    time since the law's last step. Policies:
+
+    ``keep`` (default)
+        uhat and the filters are kept (the behaviour before the policy existed, and the
+        offline simulator's).
+    ``decay``
+        uhat, the proportional path's low-pass states and the predictor's window are
+        multiplied by ``exp(-gap / resume_decay_s)``: what was learned fades with the
+        length of the gap (the plant moved meanwhile, so the estimate is less relevant).
+    ``reseed``
+        the law restarts from its initial state (uhat0, h0, filters 0, dither phase 0), as
+        after :meth:`GuardedLaw.reset`.
+
+    ``resume_rephase`` (default false) shifts the dither's phase reference by the gap, so the
+    dither continues from the phase of the last step before the gap (:meth:`EscVsLaw.rephase`)
+    instead of jumping by ``omega * gap``; the oscillating part of uhat then stays in phase
+    with the dither (see docs/faults.md for why this matters for the averaged system).
+    The output during a controller-clock gap is whatever the actuator does without commands
+    (the plants' ``command_timeout_s``: a safe input); during a J gap it is the safe output.
+    Each clock gap is a ``gap`` event (one log line) and is counted (:attr:`GuardedLaw.gaps`).
+
 Enable / reset (:meth:`GuardedLaw.set_enabled`, :meth:`GuardedLaw.reset`)
     Disabled: zero command, the law is not stepped; re-enabling resumes as above.
     Reset: uhat, h and the phase back to their initial values (:meth:`EscVsLaw.reset`); the
@@ -97,6 +126,8 @@ FLAG_DISABLED = 64
 
 #: Allowed values of the ``timeout_action`` parameter.
 TIMEOUT_ACTIONS = ("zero", "hold_estimate")
+#: Allowed values of the ``resume_policy`` parameter.
+RESUME_POLICIES = ("keep", "decay", "reseed")
 
 # guard states
 WAITING = "waiting"     # no good J yet (since start or a clock reset)
@@ -113,6 +144,40 @@ EV_FIRST = "first"              # first good J (since start or a clock reset)
 EV_STALE = "stale"              # entered the stale state
 EV_RESUMED = "resumed"          # a good J ended a stale episode
 EV_CLOCK_RESET = "clock_reset"  # node clock jumped back by more than j_timeout_s
+EV_GAP = "gap"                  # two outputs further apart than max_step_s (the controller's clock)
+
+
+@dataclass(frozen=True)
+class GapPolicy:
+    """What the law does across a gap (see the module docstring).
+
+    Attributes:
+        max_step_s: longest interval the law integrates in one step [s, > 0]; a longer one
+            between two outputs is a gap.
+        resume_policy: ``keep``, ``decay`` or ``reseed``.
+        resume_decay_s: ``decay``: time constant of the forgetting [s, > 0].
+        resume_rephase: continue the dither's phase across the gap.
+    """
+
+    max_step_s: float = 0.1
+    resume_policy: str = "keep"
+    resume_decay_s: float = 1.0
+    resume_rephase: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_step_s) and self.max_step_s > 0.0):
+            raise ConfigError(f"max_step_s = {self.max_step_s!r}: must be finite and > 0", parameter="max_step_s")
+        if self.resume_policy not in RESUME_POLICIES:
+            raise ConfigError(f"resume_policy = {self.resume_policy!r}: allowed {', '.join(RESUME_POLICIES)}",
+                              parameter="resume_policy")
+        if not (math.isfinite(self.resume_decay_s) and self.resume_decay_s > 0.0):
+            raise ConfigError(f"resume_decay_s = {self.resume_decay_s!r}: must be finite and > 0",
+                              parameter="resume_decay_s")
+
+    @property
+    def max_step_ns(self) -> int:
+        """:attr:`max_step_s` in integer ns."""
+        return max(1, s_to_ns(self.max_step_s))
 
 
 @dataclass(frozen=True)
@@ -331,11 +396,17 @@ class GuardedLaw:
         timeout_action: ``'zero'`` or ``'hold_estimate'`` (see the module docstring).
         enabled: initial enable state (``start_enabled``).
         now_ns: node-clock time at start.
+        gap: what to do across a gap (:class:`GapPolicy`; default: keep, no re-phase).
     """
 
     def __init__(self, params: EscVsParams, *, j_timeout_s: float, timeout_action: str = "zero",
-                 enabled: bool = True, now_ns: int = 0) -> None:
+                 enabled: bool = True, now_ns: int = 0, gap: GapPolicy | None = None) -> None:
         self.law = EscVsLaw(params)
+        self.gap = gap if gap is not None else GapPolicy()
+        self._last_step_ns: int | None = None   # node-clock time of the law's last step
+        #: Gaps in the controller's clock (outputs more than max_step_s apart), and resumes done.
+        self.gaps = 0
+        self.resumes = 0
         self.guard = InputGuard(j_timeout_s, now_ns)
         self.timeout_action = self._check_action(timeout_action)
         self.enabled = bool(enabled)
@@ -378,9 +449,11 @@ class GuardedLaw:
         self.law.reset()
 
     def set_params(self, params: EscVsParams, *, j_timeout_s: float | None = None,
-                   timeout_action: str | None = None) -> None:
+                   timeout_action: str | None = None, gap: GapPolicy | None = None) -> None:
         """Swap parameters between steps (state kept, see EscVsLaw.set_params)."""
         action = self.timeout_action if timeout_action is None else self._check_action(timeout_action)
+        if gap is not None:
+            self.gap = gap
         if j_timeout_s is not None:
             j_timeout_ns(j_timeout_s)
         self.law.set_params(params)
@@ -407,9 +480,16 @@ class GuardedLaw:
             flags = FLAG_DISABLED | (FLAG_STALE if g.stale else 0)
         elif g.usable:
             t_s = ns_to_s(t_ns)
-            if g.take_resume():
-                law.resume(t_s, g.value)
+            gap_ns = 0 if self._last_step_ns is None or not law.started else t_ns - self._last_step_ns
+            resume = g.take_resume()
+            if not resume and gap_ns > self.gap.max_step_ns:
+                resume = True
+                self.gaps += 1
+                self.events.append(GuardEvent(EV_GAP, int(t_ns), ns_to_s(gap_ns)))
+            if resume:
+                self._resume(t_s, g.value, gap_ns)
             law.step(t_s, g.latest)
+            self._last_step_ns = int(t_ns)
             self.u[:] = law.u
             self.cmd[:] = law.command
             flags = law.last_flags
@@ -425,6 +505,21 @@ class GuardedLaw:
         self.flags = flags
         return flags
 
+    def _resume(self, t_s: float, J: float, gap_ns: int) -> None:
+        """Apply the resume policy for a gap of ``gap_ns`` and restart the law's J hold at ``t_s``."""
+        self.resumes += 1
+        law = self.law
+        gap_s = ns_to_s(max(0, gap_ns))
+        pol = self.gap
+        if pol.resume_policy == "reseed":
+            law.reset()                 # the next step starts the law anew (phase 0 at t_s)
+            return
+        if pol.resume_policy == "decay":
+            law.decay(math.exp(-gap_s / pol.resume_decay_s))
+        if pol.resume_rephase:
+            law.rephase(gap_s)
+        law.resume(t_s, J)
+
     def zero(self) -> None:
         """Set the outputs to zero (e.g. for the final command at shutdown)."""
         self.u[:] = 0.0
@@ -435,4 +530,5 @@ class GuardedLaw:
         for ev in self.guard.pop_events():
             if ev.kind == EV_CLOCK_RESET:
                 self.law.reset()
+                self._last_step_ns = None
             self.events.append(ev)

@@ -111,7 +111,7 @@ Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.c
 Run-time parameters
     ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
     kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, gain_ref, gain_power,
-    gain_tau_s, j_timeout_s,
+    gain_tau_s, j_timeout_s, max_step_s, resume_policy, resume_decay_s, resume_rephase,
     timeout_action, diagnostics_period_s, diag_*``
     may be changed while running:
     a request is validated as a whole with the full controller config and applied between
@@ -152,6 +152,7 @@ from escvs_ros.core.law import warm_up
 from escvs_ros.core.safety import (
     EV_CLOCK_RESET,
     EV_FIRST,
+    EV_GAP,
     EV_RESUMED,
     EV_STALE,
     NONFINITE,
@@ -288,7 +289,7 @@ class ControllerNode(Node):
         cfg = self.config
         now = self._clock.now().nanoseconds
         self.core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
-                               enabled=cfg.start_enabled, now_ns=now)
+                               enabled=cfg.start_enabled, now_ns=now, gap=cfg.gap)
         self.law = self.core.law
         self.health = HealthMonitor(cfg.rate_hz, now, time.monotonic_ns())
         self._had_j = False
@@ -422,6 +423,11 @@ class ControllerNode(Node):
                          "at the new sample, no integration over the gap)")
             elif ev.kind == EV_FIRST:
                 log.info(f"first J received after {ev.age_s:.3f} s")
+            elif ev.kind == EV_GAP:
+                g = self.core.gap
+                log.warning(f"controller clock gap: {ev.age_s:.3f} s between two outputs (> max_step_s = "
+                            f"{g.max_step_s:g} s): not integrated; resume policy '{g.resume_policy}'"
+                            + (", dither re-phased" if g.resume_rephase else ""))
             elif ev.kind == EV_CLOCK_RESET:
                 log.warning(f"node clock jumped back by {ev.age_s:.3f} s (> j_timeout_s = {timeout:g} s): "
                             "clock reset, the law restarts from its initial state at the next J")
@@ -506,7 +512,8 @@ class ControllerNode(Node):
     def _apply_params(self, upd: ParamUpdate) -> None:
         cfg: ControllerConfig = upd.checked
         old = self.config
-        self.core.set_params(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action)
+        self.core.set_params(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action,
+                             gap=cfg.gap)
         self.config = cfg
         if cfg.rate_hz != old.rate_hz:
             self.health.set_rate(cfg.rate_hz)

@@ -18,7 +18,7 @@ import numpy as np
 
 from escvs_ros.core.health import HealthThresholds
 from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
-from escvs_ros.core.safety import TIMEOUT_ACTIONS
+from escvs_ros.core.safety import RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length
 
@@ -178,6 +178,21 @@ CONTROLLER_SCHEMA = Schema(
                   "safe output while J is stale: 'zero' (zero command) or 'hold_estimate' "
                   "(B*C*uhat with uhat frozen, no dither, saturated; only for quasi-static uhat)",
                   choices=TIMEOUT_ACTIONS, dynamic=True),
+        ParamSpec("max_step_s", "double", 0.1,
+                  "longest interval the law integrates in one step [s, node clock]: two outputs "
+                  "further apart (late timer, stalled process, sim-time jump) are a gap, across "
+                  "which the law resumes (resume_policy) instead of integrating; >= 2/rate_hz",
+                  min=1.0e-3, max=3600.0, dynamic=True),
+        ParamSpec("resume_policy", "string", "keep",
+                  "after a gap (J stale, re-enable, or max_step_s exceeded): 'keep' uhat and the "
+                  "filters, 'decay' them by exp(-gap/resume_decay_s), or 'reseed' the law (uhat0, "
+                  "h0, phase 0)", choices=RESUME_POLICIES, dynamic=True),
+        ParamSpec("resume_decay_s", "double", 1.0,
+                  "resume_policy 'decay': time constant of the forgetting over a gap [s]",
+                  min=1.0e-3, max=1.0e6, dynamic=True),
+        ParamSpec("resume_rephase", "bool", False,
+                  "after a gap, continue the dither's phase from the last step before it (no phase "
+                  "jump of omega*gap; keeps uhat's oscillation in phase with the dither)", dynamic=True),
         ParamSpec("start_enabled", "bool", True,
                   "start enabled; when false the controller publishes zero commands until "
                   "~/enable (std_srvs/SetBool) is called with true"),
@@ -227,6 +242,8 @@ class ControllerConfig:
     values: Mapping[str, Any]
     j_timeout_s: float = 0.5
     timeout_action: str = "zero"
+    #: Across a gap (escvs_ros.core.safety.GapPolicy).
+    gap: GapPolicy = GapPolicy()
     start_enabled: bool = True
     diagnostics_period_s: float = 1.0
     health: HealthThresholds = HealthThresholds()
@@ -318,6 +335,12 @@ class ControllerConfig:
             raise ConfigError(
                 f"parameter '{NODE_NAME}.j_timeout_s' = {v['j_timeout_s']!r}: shorter than two steps at "
                 f"rate_hz = {v['rate_hz']!r}; allowed: >= {2.0 / v['rate_hz']!r} s", parameter="j_timeout_s")
+        if v["max_step_s"] < 2.0 / v["rate_hz"]:
+            raise ConfigError(
+                f"parameter '{NODE_NAME}.max_step_s' = {v['max_step_s']!r}: shorter than two steps at "
+                f"rate_hz = {v['rate_hz']!r}; allowed: >= {2.0 / v['rate_hz']!r} s", parameter="max_step_s")
+        gap = GapPolicy(max_step_s=v["max_step_s"], resume_policy=v["resume_policy"],
+                        resume_decay_s=v["resume_decay_s"], resume_rephase=v["resume_rephase"])
         if v["diag_rate_error_fraction"] > v["diag_rate_warn_fraction"]:
             raise ConfigError(
                 f"parameter '{NODE_NAME}.diag_rate_error_fraction' = {v['diag_rate_error_fraction']!r} is "
@@ -335,6 +358,6 @@ class ControllerConfig:
         return cls(law=law, axes=tuple(v["axes"]), rate_hz=v["rate_hz"], trigger=v["trigger"],
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
-                   timeout_action=v["timeout_action"], start_enabled=v["start_enabled"],
+                   timeout_action=v["timeout_action"], gap=gap, start_enabled=v["start_enabled"],
                    diagnostics_period_s=v["diagnostics_period_s"], health=health,
                    joints=tuple(joints))

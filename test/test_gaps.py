@@ -1,0 +1,153 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Gaps in J and in the controller's own clock: the bounded integration step (max_step_s) and
+the resume policies (keep / decay / reseed, re-phase of the dither), ROS-free
+(:class:`escvs_ros.core.safety.GapPolicy`, :class:`escvs_ros.core.safety.GuardedLaw`)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from support.params import QUAD_CONTROLLER
+
+from escvs_ros.core.faults import Stall, check_stalls, parse_stall
+from escvs_ros.core.law import EscVsParams
+from escvs_ros.core.safety import EV_GAP, EV_RESUMED, GapPolicy, GuardedLaw
+from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.controller import ControllerConfig
+
+MS = 1_000_000
+PARAMS = EscVsParams(C=[20.0, -30.0], A=[1e-3, 2e-3], k=4.0, omega=25.0, e=4.0, uhat0=0.01, h0=0.2,
+                     scale=[0.5, 2.0], command_limit=[0.3, 0.4], hold_s=1e-3)
+TWO_PI = 2.0 * math.pi
+
+
+def run_until(c: GuardedLaw, k_end: int, k_start: int = 0) -> None:
+    """Good J and one output every 1 ms over [k_start, k_end)."""
+    for k in range(k_start, k_end):
+        c.on_j(2.0 + 0.5 * math.sin(0.013 * k), k * MS)
+        c.step(k * MS)
+
+
+def stall(c: GuardedLaw, k_last: int, gap_ms: int, j: float = 3.0) -> int:
+    """The controller runs nothing for gap_ms after step k_last; then one J and one output."""
+    k = k_last + gap_ms
+    c.on_j(j, k * MS)
+    c.step(k * MS)
+    return k
+
+
+def dphase(a: float, b: float) -> float:
+    d = (a - b) % TWO_PI
+    return min(d, TWO_PI - d)
+
+
+def test_clock_gap_is_not_integrated_and_is_one_event():
+    """A 300 ms stall of the controller (shorter than j_timeout_s, so J is never stale): the
+    output after it restarts the law at the new sample; with the bound off (max_step_s huge)
+    the same stall is integrated as one 300 ms step and moves uhat."""
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1))
+    ref = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=100.0))
+    for g in (c, ref):
+        run_until(g, 200)
+        g.pop_events()
+    before = c.law.uhat
+    assert ref.law.uhat == before
+    for g in (c, ref):
+        stall(g, 199, 300)
+    assert [e.kind for e in c.pop_events()] == [EV_GAP]
+    assert c.gaps == 1 and c.resumes == 1
+    assert c.law.uhat == before                       # the gap added nothing
+    assert c.law.t_prev_s == 0.499
+    assert ref.pop_events() == [] and ref.gaps == 0
+    assert abs(ref.law.uhat - before) > 1e-3          # the integrated gap moved uhat
+    # normal steps after the gap are integrated again
+    run_until(c, 520, 500)
+    assert c.gaps == 1
+
+
+def test_short_late_tick_below_max_step_is_integrated():
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1))
+    run_until(c, 100)
+    stall(c, 99, 60)                                  # 60 ms < 100 ms: integrated as usual
+    assert c.gaps == 0 and c.resumes == 0
+
+
+def test_decay_policy_scales_uhat_by_exp_of_the_gap():
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1, resume_policy="decay",
+                                                           resume_decay_s=0.4))
+    run_until(c, 200)
+    before = c.law.uhat
+    stall(c, 199, 300)
+    assert c.law.uhat == pytest.approx(before * math.exp(-0.3 / 0.4), rel=1e-12)
+
+
+def test_reseed_policy_restarts_the_law():
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1, resume_policy="reseed"))
+    run_until(c, 200)
+    assert c.law.uhat != PARAMS.uhat0
+    stall(c, 199, 300)
+    assert c.law.uhat == PARAMS.uhat0
+    assert c.law.h == PARAMS.h0
+    assert c.law.phase_rad == 0.0                     # the dither restarts at the resumed step
+
+
+@pytest.mark.parametrize("rephase", [False, True])
+def test_rephase_continues_the_dither_phase(rephase):
+    """With re-phase the first output after the gap has the phase of the last one before it;
+    without it the phase has advanced by omega * gap."""
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1, resume_rephase=rephase))
+    run_until(c, 200)
+    phi_before = c.law.phase_rad
+    stall(c, 199, 333)
+    jump = PARAMS.omega * 0.333
+    if rephase:
+        assert dphase(c.law.phase_rad, phi_before) < 1e-9
+    else:
+        assert dphase(c.law.phase_rad, (phi_before + jump) % TWO_PI) < 1e-9
+        assert dphase(c.law.phase_rad, phi_before) > 0.1
+
+
+def test_j_gap_uses_the_same_policy():
+    """J stops for 1 s while the controller ticks: stale, then the good J resumes with the policy,
+    the gap being the time since the law's last step."""
+    c = GuardedLaw(PARAMS, j_timeout_s=0.5, gap=GapPolicy(max_step_s=0.1, resume_policy="decay",
+                                                           resume_decay_s=1.0))
+    run_until(c, 100)
+    for k in range(100, 1100):
+        c.step(k * MS)                                # no J: held until stale at 600 ms
+    uhat_frozen, t_last = c.law.uhat, c.law.t_prev_s
+    c.pop_events()
+    c.on_j(2.0, 1100 * MS)
+    c.step(1100 * MS)
+    assert [e.kind for e in c.pop_events()] == [EV_RESUMED]
+    assert c.law.uhat == pytest.approx(uhat_frozen * math.exp(-(1.1 - t_last)), rel=1e-12)
+    assert c.gaps == 0 and c.resumes == 1
+
+
+def test_gap_policy_and_config_validation():
+    cfg = ControllerConfig.from_values(QUAD_CONTROLLER)
+    assert cfg.gap == GapPolicy() and cfg.gap.max_step_s == 0.1 and cfg.gap.resume_policy == "keep"
+    for change, param in [({"max_step_s": 1e-3}, "max_step_s"),             # < 2 steps at 1 kHz
+                          ({"resume_policy": "forget"}, "resume_policy"),
+                          ({"resume_decay_s": 0.0}, "resume_decay_s")]:
+        with pytest.raises(ConfigError) as ei:
+            ControllerConfig.from_values({**QUAD_CONTROLLER, **change})
+        assert ei.value.parameter == param
+    with pytest.raises(ConfigError):
+        GapPolicy(max_step_s=math.nan)
+    cfg = ControllerConfig.from_values({**QUAD_CONTROLLER, "resume_policy": "decay", "resume_rephase": True,
+                                        "max_step_s": 0.05})
+    assert cfg.gap == GapPolicy(max_step_s=0.05, resume_policy="decay", resume_rephase=True)
+
+
+def test_stall_spec_parse_and_overlap():
+    assert parse_stall("controller@5+1") == Stall("controller", 5.0, 1.0)
+    assert parse_stall(" quadcopter_sim @ 0.5 + 0.25 ") == Stall("quadcopter_sim", 0.5, 0.25)
+    for bad in ("controller", "controller@5", "@5+1", "controller@x+1", "controller@5+0", "controller@-1+1"):
+        with pytest.raises(ConfigError):
+            parse_stall(bad)
+    check_stalls([parse_stall("plant@1+1"), parse_stall("plant@2+1"), parse_stall("controller@1.5+1")])
+    with pytest.raises(ConfigError, match="overlapping"):
+        check_stalls([parse_stall("plant@1+1"), parse_stall("plant@1.5+1")])
