@@ -28,6 +28,10 @@ PLANT_ERROR_CODE = 3
 CONTROLLER = "escvs_controller"
 DELAY = "delay_injector"
 NOISE = "noise_injector"
+#: The J fault injector (started when the config has a fault_injector section), before the controller.
+FAULT = "fault_injector"
+#: Its output, the controller's J in a run with faults.
+FAULT_TOPIC = "J_faulty"
 RECORDER = "recorder"
 #: The objective node (J from the plant's odometry/IMU), started when the config has its section.
 OBJECTIVE = "objective"
@@ -38,11 +42,11 @@ EXECUTABLES = {
     "satellite_sim": "satellite_sim", "quadcopter_sim": "quadcopter_sim", "unicycle_sim": "unicycle_sim",
     "mujoco_sim": "mujoco_sim",
     CONTROLLER: "controller", DELAY: "delay_injector", NOISE: "noise_injector", RECORDER: "recorder",
-    OBJECTIVE: "objective",
+    OBJECTIVE: "objective", FAULT: "fault_injector",
 }
 MODULES = {CONTROLLER: "escvs_ros.nodes.controller", DELAY: "escvs_ros.nodes.delay_injector",
            NOISE: "escvs_ros.nodes.noise_injector", RECORDER: RECORDER_MODULE,
-           OBJECTIVE: "escvs_ros.nodes.objective"}
+           OBJECTIVE: "escvs_ros.nodes.objective", FAULT: "escvs_ros.nodes.fault_injector"}
 PLANT_MODULE = "plant_sims.nodes"
 
 #: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
@@ -215,7 +219,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
     #: the recorder's topic list set on the command line (then neither gated for nor replaced)
     recorder_topics_set = any(x.startswith("topics:=") for x in set_map.get(RECORDER, []))
     probe_state = 1 if probe and probe_state_topic else 0    # the probe's ~/state subscription
-    known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER}
+    known = {plant_name, CONTROLLER, DELAY, NOISE, RECORDER, FAULT}
     objective = objective_section(exp)
     if objective is not None and lockstep:
         raise ConfigError("the config has an 'objective' section (J built from the plant's odometry/IMU): "
@@ -253,6 +257,13 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                          "seed": int(nz["seed"]), **sim}
         nodes.append(NodeSpec(NOISE, MODULES[NOISE], remaps=remaps[NOISE], sim_time=lockstep, role="noise"))
     ctrl = dict(exp.controller_values)
+    if exp.faults().active:
+        # the faults act on the controller's input: the fault injector sits between the chain's
+        # end (the controller's j_topic) and the controller (escvs_ros.core.faults)
+        params[FAULT] = {**exp.fault_values, "input_topic": str(ctrl.get("j_topic", "J")),
+                         "output_topic": FAULT_TOPIC, **sim}
+        nodes.append(NodeSpec(FAULT, MODULES[FAULT], sim_time=lockstep, role="fault"))
+        ctrl["j_topic"] = FAULT_TOPIC
     batches = lockstep and (bool(probe_state) or record_dir is not None)
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)

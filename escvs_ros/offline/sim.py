@@ -8,6 +8,7 @@ One step k (t_k = k * dt, time counted in integer nanoseconds and converted with
     J_k      = J(x_k)                              plant objective (clean)
     Jd_k     = DelayLine(delay_s)(t_k, J_k)        measurement delay
     Jm_k     = Jd_k + noise(t_k)                   measurement noise
+    Jm_k     = faults(t_k, Jm_k)                   J faults (escvs_ros.core.faults; dropout = NaN)
     u_k      = law.step(t_k, Jm_k)                 ESC-VS law (uhat, h integrated exactly, FOH of J)
     tau_k    = clip(B * u_k)                        physical command, mapped to the plant inputs
     x_{k+1}  = RK4(x_k, tau_k, dt)                  plant, command held over the step
@@ -28,15 +29,25 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
+from escvs_ros.core import faults as faultmod
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
+from escvs_ros.core.faults import FaultModel, fault_apply
 from escvs_ros.core.measurement import TIME_TOL_S, NoiseModel, delay_push, delay_query, noise_index
 from escvs_ros.core.safety import j_timeout_ns as guard_timeout_ns
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import NODE_NAME as CONTROLLER_NODE
 from escvs_ros.schemas.controller import ControllerConfig
 from escvs_ros.schemas.files import load_params_files, node_params
-from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, NOISE_NODE, NOISE_SCHEMA
+from escvs_ros.schemas.injector import (
+    DELAY_NODE,
+    DELAY_SCHEMA,
+    FAULT_NODE,
+    FAULT_SCHEMA,
+    NOISE_NODE,
+    NOISE_SCHEMA,
+    fault_model_from_values,
+)
 from escvs_ros.util.jitcache import depend_on
 from escvs_ros.util.timeconv import s_to_ns
 from plant_sims import PLANTS, MujocoPlant, Plant, plant_class_for_sections
@@ -58,6 +69,7 @@ class Experiment:
     noise_values: Mapping[str, Any] = field(default_factory=dict)
     duration_s: float = 200.0
     source: tuple[str, ...] = ()
+    fault_values: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # validate everything up front: a wrong parameter fails here, with its name
@@ -65,6 +77,7 @@ class Experiment:
         self.plant()
         DELAY_SCHEMA.resolve(self.delay_values)
         NOISE_SCHEMA.resolve(self.noise_values)
+        self.faults()
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s = {self.duration_s!r}: must be finite and > 0", parameter="duration_s")
         _ = self.input_map  # checks the axis mapping
@@ -81,6 +94,7 @@ class Experiment:
                   controller_values=node_params(sections, CONTROLLER_NODE),
                   delay_values=node_params(sections, DELAY_NODE) if DELAY_NODE in sections else {},
                   noise_values=node_params(sections, NOISE_NODE) if NOISE_NODE in sections else {},
+                  fault_values=node_params(sections, FAULT_NODE) if FAULT_NODE in sections else {},
                   duration_s=float(plant_values.get("duration_s") or 200.0),
                   source=tuple(str(p) for p in paths))
         return exp.with_overrides(**overrides) if overrides else exp
@@ -141,6 +155,10 @@ class Experiment:
         """Measurement delay [s]."""
         return float(DELAY_SCHEMA.resolve(self.delay_values)["delay_s"])
 
+    def faults(self) -> FaultModel:
+        """A fresh J fault schedule (section ``fault_injector``; inactive without one)."""
+        return fault_model_from_values(FAULT_SCHEMA.resolve(self.fault_values))
+
     @property
     def noise(self) -> Mapping[str, Any]:
         """Resolved noise parameters (std, distribution, seed, sample_period_s)."""
@@ -187,7 +205,8 @@ class Experiment:
 @njit(cache=True, nogil=True)
 def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
                  hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
-                 noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
+                 noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd,
+                 fcode, fval, fperiod, flate, fst, fbt, fbv, fbm):
     """Compiled closed loop; returns (status, failing step). Records every ``record_every`` steps.
 
     The controller's input guard as the node applies it in lockstep (one J per step, the clock
@@ -224,6 +243,8 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs
             if ni >= noise.shape[0]:
                 ni = noise.shape[0] - 1
             jm = jm + noise[ni]
+        # J faults (escvs_ros.core.faults; an empty schedule passes J through)
+        jm = fault_apply(fcode, fval, fperiod, flate, fst, fbt, fbv, fbm, t, jm)
         if not stale and t_ns - ref_ns > j_timeout_ns:
             stale = True
         if math.isfinite(jm):
@@ -282,16 +303,18 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_l
         rx = np.zeros((nrec, x0.shape[0]))
         rc = np.zeros((nrec, c.shape[0]))
         rj = np.zeros(nrec)
+        fz = np.zeros(0)
         st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omegas, e, uhat_limit, cs, as_, scale,
                                   cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s,
-                                  dbt, dbv, dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc)
+                                  dbt, dbv, dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc,
+                                  np.zeros(0, dtype=np.int8), fz, 1.0, 0.0, np.zeros(2), fz, fz, np.zeros(2))
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
         status_out[rr] = st
 
 
-depend_on(_closed_loop, lawmod, measmod, pk)
-depend_on(_closed_loop_batch, lawmod, measmod, pk)
+depend_on(_closed_loop, lawmod, measmod, pk, faultmod)
+depend_on(_closed_loop_batch, lawmod, measmod, pk, faultmod)
 
 
 @dataclass
@@ -411,6 +434,12 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
     dcap = int(math.ceil(exp.delay_s / exp.dt_s)) + 4
     lstate = _initial_law_state(cfg)
     t_fail = None
+    fm = exp.faults()
+    if fm.active and _is_mujoco(plant):
+        raise ConfigError("J faults (fault_injector) are not replayed by the offline MuJoCo loop yet: "
+                          "use an ODE plant, or escvs-run over DDS", parameter="fault_injector")
+    fcode, fval = fm.schedule(int(math.floor(n_steps * exp.dt_s / fm.sample_period_s + 1e-9)) + 2)
+    fcap = int(math.ceil(fm.late_s / exp.dt_s)) + 4 if fcode.size else 1
     if _is_mujoco(plant):
         from escvs_ros.offline import mujoco_loop
 
@@ -424,7 +453,8 @@ def simulate(exp: Experiment, *, record_every: int = 1) -> SimResult:
         status, kfail, nr = _closed_loop(
             plant.PLANT_ID, x, plant.p, exp.dt_ns, n_steps, lstate, *_law_args(cfg, exp.dt_s), exp.input_map,
             exp.delay_s, np.zeros(dcap), np.zeros(dcap), np.zeros(2), noise, period, record_every,
-            rec["t"], rec["j"], rec["jm"], rec["uhat"], rec["h"], rec["x"], rec["cmd"])
+            rec["t"], rec["j"], rec["jm"], rec["uhat"], rec["h"], rec["x"], rec["cmd"],
+            fcode, fval, fm.sample_period_s, fm.late_s, np.zeros(2), np.zeros(fcap), np.zeros(fcap), np.zeros(2))
         error = None
     if status != pk.OK:
         t_fail = (kfail * exp.dt_ns) / 1e9
@@ -485,6 +515,9 @@ def simulate_batch(exp: Experiment, seeds: Iterable[int], *, record_every: int =
         raise ConfigError("simulate_batch needs at least one seed")
     plant = exp.plant()
     _require_kernel_plant(plant)
+    if exp.faults().active:
+        raise ConfigError("J faults (fault_injector) are replayed by simulate(), not by the batch runner",
+                          parameter="fault_injector")
     cfg = exp.controller
     n_steps = exp.n_steps
     nrec = (n_steps + record_every - 1) // record_every

@@ -30,6 +30,7 @@ from .params import write_params
 
 DELAY = "escvs_ros.nodes.delay_injector"
 NOISE = "escvs_ros.nodes.noise_injector"
+FAULT = "escvs_ros.nodes.fault_injector"
 DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                   depth=20000, durability=DurabilityPolicy.VOLATILE)
 RUN_TIMEOUT_S = 120.0
@@ -51,8 +52,12 @@ def _by_stamp(collector) -> tuple[dict[int, tuple], int]:
 
 
 def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, noise: bool,
-                 tag: str = "run", stalls: Sequence[tuple[str, float, float]] = ()) -> dict:
+                 tag: str = "run", stalls: Sequence[tuple[str, float, float]] = (),
+                 faults: bool = False) -> dict:
     """Run ``exp`` across processes in lockstep; return t, J, uhat, x, command, J_used arrays.
+
+    ``faults``: start the fault injector (``exp.fault_values``) between the chain and the
+    controller (J -> J_faulty), as escvs-run does.
 
     ``stalls``: (node, after_s, for_s): freeze that node's process (SIGSTOP/SIGCONT, by PID)
     ``after_s`` seconds after the plant left t = 0, for ``for_s`` seconds.
@@ -63,8 +68,11 @@ def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, 
         "escvs_controller": {**exp.controller_values, "trigger": "measurement", **sim},
         pcls.NODE_NAME: {**exp.plant_values, "mode": "lockstep", "duration_s": float(exp.duration_s),
                          "start_state_subscribers": 1,
-                         "start_clock_subscribers": 1 + int(delay) + int(noise)},
+                         "start_clock_subscribers": 1 + int(delay) + int(noise) + int(faults)},
     }
+    if faults:
+        sections["fault_injector"] = {**exp.fault_values, "input_topic": "J", "output_topic": "J_faulty", **sim}
+        sections["escvs_controller"]["j_topic"] = "J_faulty"
     if delay:
         sections["delay_injector"] = {**exp.delay_values, "delay_s": float(exp.delay_s), **sim}
     if noise:
@@ -90,6 +98,8 @@ def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, 
         procs.append(spawn.node(DELAY, "--params-file", str(params), *ras("delay_injector")))
     if noise:
         procs.append(spawn.node(NOISE, "--params-file", str(params), *ras("noise_injector")))
+    if faults:
+        procs.append(spawn.node(FAULT, "--params-file", str(params)))
     ctrl = spawn.node(CONTROLLER, "--params-file", str(params))
     procs.append(ctrl)
     assert probe.spin_until(lambda: ctrl_state.sub.get_publisher_count() > 0, 30.0), \
@@ -101,6 +111,8 @@ def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, 
         by_role["delay"] = procs[0]
     if noise:
         by_role["noise"] = procs[1 if delay else 0]
+    if faults:
+        by_role["fault"] = procs[int(delay) + int(noise)]
     if stalls:
         started = lambda: "lockstep: started" in spawn.stderr(plant)  # noqa: E731
         assert probe.spin_until(started, 60.0), spawn.stderr(plant)

@@ -1,0 +1,116 @@
+# Copyright 2026 escvs_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""J faults (dropouts, frozen J, outliers, late samples) from one seeded description
+(:mod:`escvs_ros.core.faults`): the schedule itself (ROS-free), and the fault injector node in a
+lockstep loop over DDS equal to the offline simulator bit for bit, also with a stalled node."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from support.params import QUAD_YAML as QUAD
+
+from escvs_ros.core.faults import (
+    F_DROP,
+    F_FREEZE,
+    F_LATE,
+    F_SPIKE,
+    FaultLine,
+    FaultModel,
+    parse_episode,
+)
+from escvs_ros.errors import ConfigError
+from escvs_ros.offline.sim import Experiment, simulate
+from escvs_ros.schemas.injector import fault_model_from_values
+
+FAULTS = {"seed": 3, "spike_prob": 0.002, "spike_size": 0.05, "spike_len_s": 0.002, "late_s": 0.02,
+          "dropout_prob": 2e-4, "dropout_len_s": 0.05,
+          "episodes": ["dropout@0.5+0.2", "dropout@1.2+0.7", "freeze@2.0+0.1", "late@2.5+0.1"]}
+
+
+def test_schedule_is_blockwise_deterministic_and_has_each_kind():
+    m = fault_model_from_values(FAULTS)
+    code, val = m.schedule(10_000)
+    again = fault_model_from_values(FAULTS)
+    parts = [again.schedule(n)[0] for n in (100, 5000, 9000, 10_000)]      # extended in steps
+    np.testing.assert_array_equal(parts[-1], code)
+    assert np.all(code[500:700] == F_DROP) and np.all(code[1200:1900] == F_DROP)
+    assert np.all(code[2000:2100] == F_FREEZE) and np.all(code[2500:2600] == F_LATE)
+    spikes = code == F_SPIKE
+    assert spikes.sum() > 10 and set(np.unique(val[spikes])) == {-0.05, 0.05}
+    other = fault_model_from_values({**FAULTS, "seed": 4}).schedule(10_000)[0]
+    assert not np.array_equal(other, code)
+    assert not FaultModel().active and FaultModel().schedule(10)[0].size == 0
+
+
+def test_fault_line_kinds():
+    m = FaultModel(sample_period_s=0.001, late_s=0.003, spike_size=1.0,
+                   episodes=[parse_episode("dropout@0.002+0.002"), parse_episode("freeze@0.005+0.002"),
+                             parse_episode("spike@0.008+0.001"), parse_episode("late@0.010+0.002")])
+    line = FaultLine(m)
+    out = [line(k * 1e-3, float(k)) for k in range(13)]
+    assert out[:2] == [0.0, 1.0]
+    assert np.isnan(out[2]) and np.isnan(out[3])          # dropout
+    assert out[4] == 4.0
+    assert out[5] == 4.0 and out[6] == 4.0                 # frozen: the last output repeated
+    assert out[7] == 7.0
+    assert out[8] == 9.0                                    # spike +1
+    assert out[10] == 7.0 and out[11] == 8.0                # late by 3 ms
+    assert out[12] == 12.0
+
+
+@pytest.mark.parametrize("bad, param", [({"dropout_prob": 1.5}, "dropout_prob"),
+                                        ({"episodes": ["crash@1+1"]}, "episodes"),
+                                        ({"episodes": ["dropout@1"]}, "episodes"),
+                                        ({"freeze_len_s": -1.0}, "freeze_len_s")])
+def test_fault_parameters_rejected_with_name(bad, param):
+    with pytest.raises(ConfigError) as ei:
+        fault_model_from_values({**FAULTS, **bad})
+    assert ei.value.parameter == param
+
+
+def faulty_experiment(duration_s: float = 3.0) -> Experiment:
+    exp = Experiment.from_files([QUAD], duration_s=duration_s)
+    return dataclasses.replace(exp, fault_values=dict(FAULTS))
+
+
+def test_offline_replays_the_schedule():
+    exp = faulty_experiment()
+    off = simulate(exp)
+    clean = simulate(Experiment.from_files([QUAD], duration_s=3.0))
+    bad = np.isnan(off.J_measured)
+    code = exp.faults().schedule(exp.n_steps)[0]
+    np.testing.assert_array_equal(bad, code == F_DROP)
+    assert bad[500:700].all() and bad[1200:1900].all()
+    assert np.all(off.J_measured[2001:2100] == off.J_measured[2000])      # frozen
+    assert not np.array_equal(off.J, clean.J)                             # the faults acted
+
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def _held(jm: np.ndarray) -> np.ndarray:
+    """The law's J_used: the measured J where finite, else the last finite one."""
+    held = jm.copy()
+    for k in np.flatnonzero(~np.isfinite(jm)):
+        held[k] = held[k - 1]
+    return held
+
+
+@pytest.mark.parametrize("stall", [False, True])
+def test_lockstep_with_faults_equals_offline(spawn, ros_probe, tmp_path, stall):
+    """The fault injector node in the lockstep chain: J(t), the state, uhat and the command equal
+    the offline loop's bit for bit, through two dropouts (one shorter, one longer than
+    j_timeout_s: stale, then resumed), a frozen J, late samples and random spikes; with
+    ``stall`` the fault injector and the controller are also stopped (SIGSTOP) mid-run."""
+    from support.lockstep import assert_same_as_offline, run_lockstep
+
+    exp = faulty_experiment()
+    off = simulate(exp)
+    stalls = [("fault", 0.4, 0.2), ("controller", 1.0, 0.3)] if stall else []
+    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, faults=True,
+                          stalls=stalls)
+    np.testing.assert_array_equal(online["J_used"], _held(off.J_measured))
+    assert_same_as_offline({**online, "J_used": off.J_measured}, off)
