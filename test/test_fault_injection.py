@@ -114,3 +114,24 @@ def test_lockstep_with_faults_equals_offline(spawn, ros_probe, tmp_path, stall):
                           stalls=stalls)
     np.testing.assert_array_equal(online["J_used"], _held(off.J_measured))
     assert_same_as_offline({**online, "J_used": off.J_measured}, off)
+
+
+# ------------------------------------------------------------------------------ analysis
+def test_find_episodes_lengths_kinds_and_recovery():
+    from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT, J_GAP, find_episodes
+
+    t = np.arange(0, 20.0, 0.001)
+    J = np.exp(-t)                                  # below 1 % of J0 from t = 4.6 s on
+    J[(t >= 8.0) & (t < 9.0)] = 0.5                 # a fault kicks J up until 9 s
+    j_times = t[~((t > 3.0) & (t < 3.5))]           # the plant stalled 0.5 s
+    cmd_times = t[~((t > 8.0) & (t < 8.25))]        # the controller stalled 0.25 s
+    meas_t = j_times
+    meas_v = np.where((meas_t >= 12.0) & (meas_t < 12.2), np.nan, 1.0)   # a 0.2 s NaN dropout
+    keep = ~((meas_t > 15.0) & (meas_t < 16.0))                             # 1 s nothing published
+    eps = find_episodes(t, J, j_times_s=j_times, command_times_s=cmd_times, measured=(meas_t[keep], meas_v[keep]))
+    got = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]
+    assert got == [(J_GAP, 3.0, 0.5), (COMMAND_GAP, 8.0, 0.25), (J_DROPOUT, 12.0, 0.2), (J_DROPOUT, 15.0, 1.0)]
+    assert eps[0]["recover_s"] == pytest.approx(4.606 - 3.5, abs=2e-3)
+    assert eps[1]["recover_s"] == pytest.approx(9.0 - 8.25, abs=2e-3)
+    assert eps[1]["J_peak/J0"] == pytest.approx(0.5)
+    assert eps[2]["recover_s"] == 0.0

@@ -132,6 +132,10 @@ def _axes_from_state(names: Sequence[str]) -> list[str]:
     return [lb if lb in WRENCH_AXES else "none" for lb in labels]
 
 
+#: The fault injector's output (escvs-run's J_faulty), read as the controller's input when recorded.
+FAULT_TOPIC_NAMES = frozenset({"J_faulty", "/J_faulty"})
+
+
 def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     """Read a bag and compute the run's metrics (see the module docstring)."""
     t_start = time.perf_counter()
@@ -143,6 +147,8 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     exp, exp_note = experiment_from_run_info(info)
     wanted = [t for t in (roles.J_true, roles.J_delayed, roles.J, roles.command, roles.controller_state,
                           roles.plant_state) if t]
+    faulty = FAULT_TOPIC_NAMES.intersection(reader.topics)
+    wanted += sorted(faulty)
     clock_topics = [t for t, ti in reader.topics.items() if ti.msgtype == "rosgraph_msgs/msg/Clock"]
     wanted += [t for t in clock_topics if t not in wanted]
     topics = read_topics(reader, wanted)
@@ -410,6 +416,16 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
         "notes": notes,
         "analysis_s": None,
     }
+    # ---- fault episodes: gaps of J and of the command, dropouts of the controller's input
+    from escvs_ros.analysis.fault_episodes import find_episodes
+
+    cmd_times = (_dedupe(topics[roles.command].log_ns)[0] - t0) / 1e9 if roles.command in topics else None
+    in_topic = sorted(faulty)[0] if faulty else meas_topic
+    measured = None
+    if in_topic and in_topic in topics:
+        f_ns, f_val = _dedupe(topics[in_topic].log_ns, topics[in_topic].cols.get("data", np.zeros(0)))
+        measured = ((f_ns - t0) / 1e9, f_val)
+    m["fault_episodes"] = find_episodes(t, J, command_times_s=cmd_times, measured=measured)
     m["bag"]["analysis_s"] = time.perf_counter() - t_start
     m["bag"]["roles"]["clean_J"] = clean_topic
     return BagRun(path=path, metrics=m, t=t, cols=cols, system=system, experiment=exp,

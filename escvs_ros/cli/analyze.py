@@ -368,8 +368,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                "differing": diff, "rows": rows}
     (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2, sort_keys=True,
                                                  allow_nan=False) + "\n")
+    from escvs_ros.analysis.fault_episodes import episodes_markdown
+
+    episodes = episodes_markdown({lb: metrics_all[lb].get("fault_episodes") or [] for lb in metrics_all})
     (out / "summary.md").write_text("# escvs-analyze summary\n\n" + markdown_table(rows)
-                                    + (f"\nDiffering: {', '.join(diff)}\n" if diff else ""))
+                                    + (f"\nDiffering: {', '.join(diff)}\n" if diff else "")
+                                    + (f"\n{episodes}" if episodes else ""))
     if len(overlay) > 1 and not args.no_plots:
         from escvs_ros.analysis.plotting import plot_overlay
 

@@ -58,6 +58,8 @@ RECORD_WINDOW = 500
 #: Lockstep recording: the recorder's acknowledgements (recorder ``ack_topic``, plant
 #: ``record_ack_topic``), relative to the run's namespace.
 RECORD_ACK_TOPIC = "recorder/acked"
+#: Real time: the plant's command_timeout_s set by escvs-run when the config has none (at least) [s].
+REALTIME_COMMAND_TIMEOUT_S = 0.02
 #: Telemetry topics join the acknowledged set only when published at least this often [steps].
 ACK_TELEMETRY_MAX_EVERY = 50
 
@@ -290,6 +292,11 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         # only with its default topics (J and the plant's ~/state among them).
         rec = int(record_dir is not None and not recorder_topics_set)
         pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec)
+        if "command_timeout_s" not in exp.plant_values:
+            # actuator side: a command older than 20 controller periods (at least 20 ms) is not
+            # applied: holding one dithered command across a stalled controller is a constant
+            # torque (docs/faults.md)
+            pv["command_timeout_s"] = max(REALTIME_COMMAND_TIMEOUT_S, 20.0 / exp.controller.rate_hz)
     if lockstep and record_dir is not None:
         # lossless recording by construction: the recorder acknowledges the steps it holds, the
         # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)
@@ -301,6 +308,14 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                                 ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
         if not recorder_topics_set:
             params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise)
+    if FAULT in params and record_dir is not None and not recorder_topics_set:
+        # the controller's input with its faults is recorded too (escvs-analyze's dropouts)
+        from escvs_ros.schemas.recorder import DEFAULT_TOPICS
+
+        rec_p = params[RECORDER]
+        rec_p["topics"] = [*rec_p.get("topics", DEFAULT_TOPICS), FAULT_TOPIC]
+        if "ack_topics" in rec_p:
+            rec_p["ack_topics"] = [*rec_p["ack_topics"], FAULT_TOPIC]
     pv.pop("use_sim_time", None)
     params[plant_name] = pv
     if objective is not None and record_dir is not None and not recorder_topics_set and not lockstep:
