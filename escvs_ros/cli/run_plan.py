@@ -59,7 +59,7 @@ RECORD_WINDOW = 500
 #: ``record_ack_topic``), relative to the run's namespace.
 RECORD_ACK_TOPIC = "recorder/acked"
 #: Real time: the plant's command_timeout_s set by escvs-run when the config has none (at least) [s].
-REALTIME_COMMAND_TIMEOUT_S = 0.02
+REALTIME_COMMAND_TIMEOUT_S = 0.1
 #: Telemetry topics join the acknowledged set only when published at least this often [steps].
 ACK_TELEMETRY_MAX_EVERY = 50
 
@@ -293,7 +293,7 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         rec = int(record_dir is not None and not recorder_topics_set)
         pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec)
         if "command_timeout_s" not in exp.plant_values:
-            # actuator side: a command older than 20 controller periods (at least 20 ms) is not
+            # actuator side: a command older than 20 controller periods (at least 100 ms) is not
             # applied: holding one dithered command across a stalled controller is a constant
             # torque (docs/faults.md)
             pv["command_timeout_s"] = max(REALTIME_COMMAND_TIMEOUT_S, 20.0 / exp.controller.rate_hz)
