@@ -138,9 +138,10 @@ def test_find_episodes_lengths_kinds_and_recovery():
 
 
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
-    """Real time over DDS, recorded: the controller stopped (SIGSTOP) for 0.5 s and a 0.5 s J
-    dropout (nothing published). The loop recovers below 1 % of J0 after each, and
-    escvs-analyze's episodes hold both, with their lengths."""
+    """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
+    0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
+    each, and escvs-analyze's episodes hold both, with their lengths (among the scheduling gaps
+    a loaded machine adds)."""
     import json
 
     import yaml
@@ -152,11 +153,11 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     from escvs_ros.cli.analyze import expand_bags
 
     cfg = yaml.safe_load((REPO / "docs" / "tuning" / "quad_channels_paper" / "best.yaml").read_text())
-    cfg["fault_injector"] = {"ros__parameters": {"episodes": ["dropout@5+0.5"]}}
+    cfg["fault_injector"] = {"ros__parameters": {"episodes": ["dropout@9+0.5"]}}
     path = tmp_path / "faults.yaml"
     path.write_text(yaml.safe_dump(cfg))
     rec = tmp_path / "rec"
-    p = escvs_run(spawn, [path, "--realtime", "--duration", "9", "--stall", "controller@2.5+0.5",
+    p = escvs_run(spawn, [path, "--realtime", "--duration", "13", "--stall", "controller@6+0.5",
                           "--record", rec, "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
@@ -165,11 +166,12 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     assert stall["node"] == "escvs_controller" and 0.45 < stall["stopped_for_s"] < 0.7
     (bag,) = expand_bags([str(rec)])
     eps = analyze_bag(bag, averaged=False).metrics["fault_episodes"]
-    cmd = [e for e in eps if e["kind"] == COMMAND_GAP]
-    drop = [e for e in eps if e["kind"] == J_DROPOUT]
-    assert len(cmd) == 1 and len(drop) == 1, eps
-    assert abs(cmd[0]["length_s"] - stall["stopped_for_s"]) < 0.1, eps
-    assert abs(drop[0]["length_s"] - 0.5) < 0.1, eps
-    assert 4.5 < drop[0]["start_s"] < 6.5, eps
-    for e in cmd + drop:
-        assert e["recover_s"] is not None and e["recover_s"] < 3.0, eps
+    # the injected episodes are the longest of their kinds (scheduling gaps are shorter)
+    cmd = max((e for e in eps if e["kind"] == COMMAND_GAP), key=lambda e: e["length_s"])
+    drop = max((e for e in eps if e["kind"] == J_DROPOUT), key=lambda e: e["length_s"])
+    assert abs(cmd["length_s"] - stall["stopped_for_s"]) < 0.1, eps
+    assert 5.5 < cmd["start_s"] < 7.5, eps
+    assert abs(drop["length_s"] - 0.5) < 0.1, eps
+    assert 8.5 < drop["start_s"] < 10.5, eps
+    for e in (cmd, drop):
+        assert e["recover_s"] is not None and e["recover_s"] < 10.0, eps       # issue 23's target

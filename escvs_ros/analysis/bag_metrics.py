@@ -132,8 +132,9 @@ def _axes_from_state(names: Sequence[str]) -> list[str]:
     return [lb if lb in WRENCH_AXES else "none" for lb in labels]
 
 
-#: The fault injector's output (escvs-run's J_faulty), read as the controller's input when recorded.
-FAULT_TOPIC_NAMES = frozenset({"J_faulty", "/J_faulty"})
+#: The fault injector's output (escvs-run's J_faulty, in any namespace), read as the controller's
+#: input when recorded.
+FAULT_TOPIC_NAME = "J_faulty"
 
 
 def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
@@ -147,7 +148,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     exp, exp_note = experiment_from_run_info(info)
     wanted = [t for t in (roles.J_true, roles.J_delayed, roles.J, roles.command, roles.controller_state,
                           roles.plant_state) if t]
-    faulty = FAULT_TOPIC_NAMES.intersection(reader.topics)
+    faulty = {t for t in reader.topics if t.rsplit("/", 1)[-1] == FAULT_TOPIC_NAME}
     wanted += sorted(faulty)
     clock_topics = [t for t, ti in reader.topics.items() if ti.msgtype == "rosgraph_msgs/msg/Clock"]
     wanted += [t for t in clock_topics if t not in wanted]

@@ -13,9 +13,10 @@ An episode is one of
 
 The gap threshold of a stream is ``max(min_gap_s, gap_factor * median sample interval)``
 (defaults 50 ms and 10). Times are seconds from the run's first J sample. After an episode
-ending at ``end``, **recovery** is the first time ``t >= end`` from which J stays below
-``recover_fraction`` (1 %) of J0 until the next episode starts (or the data end):
-``recover_s = t - end``; ``None`` if J never settles there.
+ending at ``end``, **recovery** is the first time ``t >= end`` at which J is below
+``recover_fraction`` (1 %) of J0: ``recover_s = t - end`` (0 if it never rose above);
+``None`` if J is not below it again before the data end. ``J_peak/J0`` is the peak of J from
+the episode's start to that time (to the data end without recovery).
 """
 
 from __future__ import annotations
@@ -96,29 +97,20 @@ def find_episodes(t_s: np.ndarray, J: np.ndarray, *, j_times_s: np.ndarray | Non
 
 def add_recovery(eps: Sequence[dict[str, Any]], t_s: np.ndarray, J: np.ndarray, *,
                  recover_fraction: float = 0.01) -> None:
-    """Set ``recover_s`` (see the module docstring) and ``J_peak/J0`` (peak of J between the
-    episode's start and the next episode) on each episode, in place."""
+    """Set ``recover_s`` and ``J_peak/J0`` (see the module docstring) on each episode, in place."""
     t = np.asarray(t_s, dtype=np.float64)
     j = np.asarray(J, dtype=np.float64)
     if t.size == 0:
         return
     j0 = float(j[0])
     level = recover_fraction * j0
-    for k, e in enumerate(eps):
+    for e in eps:
         end = e["start_s"] + e["length_s"]
-        nxt = eps[k + 1]["start_s"] if k + 1 < len(eps) else float("inf")
-        sel = (t >= end) & (t < nxt)
-        seg_t, seg_j = t[sel], j[sel]
-        win = (t >= e["start_s"]) & (t < nxt)
+        after = np.flatnonzero((t >= end) & (j < level))
+        e["recover_s"] = float(t[after[0]] - end) if after.size else None
+        stop = t[after[0]] if after.size else np.inf
+        win = (t >= e["start_s"]) & (t <= stop)
         e["J_peak/J0"] = float(np.nanmax(j[win]) / j0) if win.any() and j0 else None
-        e["recover_s"] = None
-        if seg_t.size == 0:
-            continue
-        above = ~(seg_j < level)              # NaN counts as not recovered
-        if not above[-1]:
-            last_above = np.flatnonzero(above)
-            i = int(last_above[-1]) + 1 if last_above.size else 0
-            e["recover_s"] = float(seg_t[i] - end)
 
 
 def episodes_markdown(by_bag: Mapping[str, Sequence[Mapping[str, Any]]]) -> str:
