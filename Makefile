@@ -20,7 +20,7 @@ STAMP   := $(VENV)/.stamp
 PKG     := escvs_ros
 
 # Console scripts declared in setup.py (kept in sync by test/test_packaging.py).
-EXECUTABLES := controller delay_injector noise_injector recorder \
+EXECUTABLES := controller delay_injector noise_injector fault_injector recorder \
                objective lifecycle_controller \
                satellite_sim quadcopter_sim unicycle_sim mujoco_sim \
                escvs-sim escvs-run escvs-analyze escvs-sweep escvs-tune escvs-verify

@@ -33,6 +33,7 @@ CONSOLE_SCRIPTS = {
     'controller': 'escvs_ros.nodes.controller:main',
     'delay_injector': 'escvs_ros.nodes.delay_injector:main',
     'noise_injector': 'escvs_ros.nodes.noise_injector:main',
+    'fault_injector': 'escvs_ros.nodes.fault_injector:main',
     'recorder': 'escvs_ros.nodes.recorder:main',
     'objective': 'escvs_ros.nodes.objective:main',
     'lifecycle_controller': 'escvs_ros.nodes.controller_lifecycle:main',
