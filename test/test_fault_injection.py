@@ -175,3 +175,56 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     assert 8.5 < drop["start_s"] < 10.5, eps
     for e in (cmd, drop):
         assert e["recover_s"] is not None and e["recover_s"] < 10.0, eps       # issue 23's target
+
+
+def test_realtime_plant_command_timeout_treats_old_commands_as_absent(spawn, ros_probe, tmp_path):
+    """A realtime plant with command_timeout_s = 0.1 (input_timeout_s 5 s, so only the new
+    timeout can act): fresh commands spin it up; commands stamped 1 s in the past, arriving at
+    the same rate, are absent (the rate only decays, one logged episode); commands stopping
+    give the safe input after 0.1 s, not after input_timeout_s."""
+    import time
+
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.time import Duration
+    from sensor_msgs.msg import JointState
+    from support.lockstep import DEEP
+    from support.params import write_params
+
+    node = "quadcopter_sim"
+    params = {"inertia": [0.0075, 0.0075, 0.013], "k_r": [0.00375, 0.1, 0.15], "euler0": [0.0, 0.0, 0.0],
+              "omega0": [0.0, 0.0, 0.0], "mode": "realtime", "input_timeout_s": 5.0, "command_timeout_s": 0.1,
+              "command_type": "vector3", "dt": 0.001}
+    pf = write_params(tmp_path / "rt.yaml", {node: params})
+    state = ros_probe.subscribe(JointState, f"{node}/state", DEEP)
+    pub = ros_probe.publisher(Vector3Stamped, "command")
+    plant = spawn.plant("quadcopter", "--params-file", str(pf), name="rt_cmd_timeout")
+    assert ros_probe.spin_until(lambda: len(state) > 20, 30.0), spawn.stderr(plant)
+    m = Vector3Stamped()
+    m.vector.x = 0.5 * 0.0075                           # p' = 0.5 rad/s^2 at p = 0
+
+    def publish_for(seconds, age_s):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            m.header.stamp = (ros_probe.node.get_clock().now() - Duration(seconds=age_s)).to_msg()
+            pub.publish(m)
+            ros_probe.spin_for(0.01)
+
+    def p_now():
+        return state.msgs[-1].position[3]
+
+    publish_for(0.8, 0.0)
+    p_fresh = p_now()
+    assert p_fresh > 0.1, p_fresh                       # fresh commands act
+    publish_for(0.8, 1.0)
+    p_old = p_now()
+    assert p_old < p_fresh, (p_fresh, p_old)            # old ones do not: only the decay p' = -0.5 p
+    err = spawn.stderr(plant)
+    assert err.count("command older than command_timeout_s") == 1, err
+    publish_for(0.5, 0.0)
+    p_back = p_now()
+    assert p_back > p_old                               # fresh again: acting
+    assert "fresh commands again" in spawn.stderr(plant)
+    ros_probe.spin_for(0.6)                             # commands stop: absent after 0.1 s
+    assert spawn.stderr(plant).count("command older than command_timeout_s") == 2
+    assert p_now() < p_back
+    assert spawn.stop(plant) == 0

@@ -14,7 +14,12 @@ Mode ``realtime``
     delayed, replayed or held across a stall of the controller is not applied); the episodes
     are counted in ``counters['command_timeouts']`` and the steps integrated with the safe
     input in ``counters['timeout_steps']``, and each episode is logged once with its length
-    when commands come back. ``duration_s > 0`` stops after that much simulated time.
+    when commands come back. A tick that integrates several substeps (a late tick, a stall of
+    the plant's process) holds the input applied at the previous tick over the earlier
+    substeps, as an actuator would have, but only up to that command's stamp +
+    ``command_timeout_s`` (then the safe input); the commands that arrived meanwhile act from
+    the last substep on (they could not act while the process was stopped).
+    ``duration_s > 0`` stops after that much simulated time.
 
     Start: with ``start_j_subscribers`` / ``start_state_subscribers`` > 0 the plant holds its
     initial state, publishing nothing and integrating no time, until the J output and
@@ -68,6 +73,8 @@ class RealtimeMixin:
         self._tau = list(self._tau_zero)
         self._last_cmd_ns: int | None = None     # steady-clock arrival of the latest command
         self._last_cmd_stamp_ns = 0              # header.stamp of the latest command (node clock)
+        self._applied_tau = list(self._tau_zero)  # input of the previous tick, and its command's stamp
+        self._applied_stamp_ns = 0
         self._cmd_timed_out_ns: int | None = None   # steady time the current command timeout began
         self._zero_logged = False
         self._acc_ns = 0
@@ -156,11 +163,23 @@ class RealtimeMixin:
             tau = self._tau_safe
         else:
             tau = self._tau
+        # several substeps in one tick (late tick, stall): the previous tick's input is held over
+        # the earlier substeps, up to its command's stamp + command_timeout_s (module docstring)
+        taus = None
+        if n > 1 and self._cmd_timeout_ns > 0 and self._applied_stamp_ns != 0:
+            # -1: the previous tick applied the safe input (held as such)
+            limit = self._applied_stamp_ns + self._cmd_timeout_ns if self._applied_stamp_ns > 0 else now
+            taus = [self._applied_tau if now - (n - 1 - i) * self.dt_ns <= limit else self._tau_safe
+                    for i in range(n - 1)] + [tau]
         if tau is self._tau_safe and self._last_cmd_ns is not None:
             self.counters["timeout_steps"] += n
+        elif taus is not None:
+            self.counters["timeout_steps"] += sum(1 for t in taus if t is self._tau_safe)
+        self._applied_tau = tau
+        self._applied_stamp_ns = (self._last_cmd_stamp_ns if tau is self._tau else -1) if self._cmd_timeout_ns else 0
         try:
-            for _ in range(n):
-                self.plant.step(tau, self.dt_s)
+            for i in range(n):
+                self.plant.step(tau if taus is None else taus[i], self.dt_s)
                 self.k += 1
                 if self.n_steps and self.k >= self.n_steps:
                     break
