@@ -23,8 +23,10 @@ import math
 
 from numba import njit
 
+from escvs_ros.core import faults as faultmod
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
+from escvs_ros.core.faults import fault_apply
 from escvs_ros.core.measurement import TIME_TOL_S, delay_push, delay_query, noise_index
 from escvs_ros.util.jitcache import depend_on
 
@@ -40,13 +42,15 @@ WORK_ROWS = 5
 @njit(cache=True, nogil=True)
 def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold, opts,
                     biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
-                    noise_period, guard, work, tau, record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x,
-                    rec_cmd):
+                    noise_period, fcode, fval, fperiod, flate, fst, fbt, fbv, fbm, guard, work, tau, record_every,
+                    r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
     """Step ``kk`` of the controller side, given the plant's clean objective ``jt`` at ``x``;
     fills ``tau`` (the plant inputs, held over the plant step) and returns the records written.
 
     The law arguments (``k`` .. ``safe_hold``) are :func:`escvs_ros.offline.sim._law_args`, in
-    order. ``guard`` (int64, :data:`GUARD_SIZE`, zeros at the start) and ``work`` (float64,
+    order; ``fcode`` .. ``fbm`` the J fault schedule and its state
+    (:func:`escvs_ros.core.faults.fault_apply`; an empty schedule passes J through).
+    ``guard`` (int64, :data:`GUARD_SIZE`, zeros at the start) and ``work`` (float64,
     (:data:`WORK_ROWS`, entries)) carry the state between steps. Records every
     ``record_every`` steps at index ``r``.
 
@@ -67,6 +71,7 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
         if ni >= noise.shape[0]:
             ni = noise.shape[0] - 1
         jm = jm + noise[ni]
+    jm = fault_apply(fcode, fval, fperiod, flate, fst, fbt, fbv, fbm, t, jm)
     if guard[G_STALE] == 0 and t_ns - guard[G_REF_NS] > j_timeout_ns:
         guard[G_STALE] = 1
     if math.isfinite(jm):
@@ -103,4 +108,4 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     return r
 
 
-depend_on(controller_step, lawmod, measmod)
+depend_on(controller_step, lawmod, measmod, faultmod)

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from escvs_ros.core import faults as faultmod
 from escvs_ros.core import law as lawmod
 from escvs_ros.core import measurement as measmod
 from escvs_ros.offline import loop_step as ls
@@ -61,13 +62,18 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     ctl = np.zeros((ls.WORK_ROWS, c.shape[0]))
     guard = np.zeros(ls.GUARD_SIZE, dtype=np.int64)
     tau = np.zeros(in_index.shape[0])
+    # no J fault schedule here (simulate() refuses one for a MuJoCo plant): an empty one passes J through
+    fcode = np.zeros(0, dtype=np.int8)
+    fz = np.zeros(0)
+    fst = np.zeros(2)
+    fbm = np.zeros(2)
     r = 0
     for kk in range(n_steps):
         jt = mo.objective_value(ok, ow, oi, ot, osingle, xquat, site_xpos)
         r = ls.controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
                                opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
-                               dmeta, noise, noise_period, guard, ctl, tau, record_every, r, rec_t, rec_j, rec_jm,
-                               rec_uhat, rec_h, rec_x, rec_cmd)
+                               dmeta, noise, noise_period, fcode, fz, 1.0, 0.0, fst, fz, fz, fbm, guard, ctl, tau,
+                               record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd)
         status = mk.plant_step(ints, ids, tau, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, qvel, act, warn,
                                warn_idx, warn_counts, x, bad)
         if status != mk.OK:
@@ -75,7 +81,7 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     return 0, n_steps, r
 
 
-depend_on(_mujoco_closed_loop, ls, lawmod, measmod, mk, mo)
+depend_on(_mujoco_closed_loop, ls, lawmod, measmod, mk, mo, faultmod)
 
 
 def run(plant: Any, n_steps: int, dt_ns: int, lstate: np.ndarray, law_args: Sequence[Any], in_index: np.ndarray,
