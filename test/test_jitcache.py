@@ -18,7 +18,12 @@ def test_simulator_loop_cache_key_depends_on_callee_sources():
     cache = sim._closed_loop._cache
     codegen = sim._closed_loop.targetctx.codegen()
     key = cache._index_key((), codegen)
-    assert key[1] == source_hash(law, sim.measmod, kernels)
+    # the loop calls the shared controller step, the law, the delay/noise and J fault models and
+    # the plant kernels: an edit of any of them must reach the loop's cache entry
+    assert key[1] == source_hash(sim.ls, law, sim.measmod, kernels, sim.faultmod)
+    step = sim.ls.controller_step
+    assert step._cache._index_key((), step.targetctx.codegen())[1] == \
+        source_hash(law, sim.measmod, sim.ls.faultmod)
 
 
 def test_depend_on_changes_key_with_the_dependency(tmp_path):
