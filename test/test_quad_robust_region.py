@@ -22,11 +22,11 @@ REGION = REPO / "config" / "regions" / "quad.yaml"
 
 
 def test_certification_draws_rerun_to_their_verdicts():
-    """Draws 0 and 1 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
-    (results.json there: draw 0 diverged, the body turning over with finite states; draw 1 passed,
-    t_settle 1.65 s). A change of the set or of the sampler shows here."""
-    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=2))
-    lost, won = (run_one(plan, sc) for sc in plan.scenarios)
+    """Draws 1 and 31 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
+    (results.jsonl there: draw 1 passed, t_settle 2.18 s; draw 31 diverged, the body turning over
+    with finite states). A change of the set or of the sampler shows here."""
+    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=32))
+    won, lost = (run_one(plan, plan.scenarios[i]) for i in (1, 31))
     assert won["kind"] == "pass" and won["t_settle_s"] <= 5.0, won
     assert lost["kind"] == "diverged", lost
     assert math.isfinite(lost["J_final"]) and lost["command_peak_max"] <= 1.0 + 1e-12, lost
