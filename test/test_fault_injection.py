@@ -169,7 +169,10 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     # the injected episodes are the longest of their kinds (scheduling gaps are shorter)
     cmd = max((e for e in eps if e["kind"] == COMMAND_GAP), key=lambda e: e["length_s"])
     drop = max((e for e in eps if e["kind"] == J_DROPOUT), key=lambda e: e["length_s"])
-    assert abs(cmd["length_s"] - stall["stopped_for_s"]) < 0.1, eps
+    # the command gap holds the stall and the controller's restart after SIGCONT: a resumed
+    # process needs CPU to get its executor and timer going again (0.32 s extra with a busy loop
+    # on the other core), so the gap is never shorter than the stall and at most 1 s longer
+    assert stall["stopped_for_s"] - 0.1 < cmd["length_s"] < stall["stopped_for_s"] + 1.0, eps
     assert 5.5 < cmd["start_s"] < 7.5, eps
     assert abs(drop["length_s"] - 0.5) < 0.1, eps
     assert 8.5 < drop["start_s"] < 10.5, eps
