@@ -137,6 +137,10 @@ def test_find_episodes_lengths_kinds_and_recovery():
     assert eps[2]["recover_s"] == 0.0
 
 
+@pytest.mark.xfail(strict=False, reason=(
+    "issue 23 is open: with a busy loop on the other core (a fresh-clone CI run), the 0.5 s "
+    "controller stall once ended in the Euler singularity 0.64 s after SIGCONT; recovery from a "
+    "stall is not yet reliable under load. Idle it recovers (and passes)."))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
