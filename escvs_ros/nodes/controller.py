@@ -589,7 +589,7 @@ class ControllerNode(Node):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``controller --ros-args --params-file config/quad.yaml``."""
-    return run_node(ControllerNode, argv=argv)
+    return run_node(ControllerNode, argv=argv, schema=CONTROLLER_SCHEMA)
 
 
 if __name__ == "__main__":

@@ -246,7 +246,7 @@ class LifecycleControllerNode(ControllerNode, LifecycleNode):
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``lifecycle_controller --ros-args --params-file config/quad.yaml``, then
     ``ros2 lifecycle set /escvs_controller configure`` and ``... activate``."""
-    return run_node(LifecycleControllerNode, argv=argv)
+    return run_node(LifecycleControllerNode, argv=argv, schema=CONTROLLER_SCHEMA)
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ class DelayInjectorNode(Node):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``delay_injector --ros-args -p delay_s:=0.05``."""
-    return run_node(DelayInjectorNode, argv=argv)
+    return run_node(DelayInjectorNode, argv=argv, schema=DELAY_SCHEMA)
 
 
 if __name__ == "__main__":

@@ -77,7 +77,7 @@ class NoiseInjectorNode(Node):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``noise_injector --ros-args -p std:=0.01 -p seed:=1``."""
-    return run_node(NoiseInjectorNode, argv=argv)
+    return run_node(NoiseInjectorNode, argv=argv, schema=NOISE_SCHEMA)
 
 
 if __name__ == "__main__":

@@ -245,7 +245,7 @@ class ObjectiveNode(Node):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``objective --ros-args -p input_type:=odometry -p terms:=[euler]``."""
-    return run_node(ObjectiveNode, argv=argv)
+    return run_node(ObjectiveNode, argv=argv, schema=OBJECTIVE_SCHEMA)
 
 
 if __name__ == "__main__":

@@ -706,7 +706,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return node
 
     try:
-        return run_node(factory, argv=argv)
+        return run_node(factory, argv=argv, schema=RECORDER_SCHEMA)
     finally:
         for n in holder:
             try:

@@ -28,6 +28,7 @@ Behaviour (rclpy 7.1.6 from PyPI):
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import sys
 import threading
@@ -41,6 +42,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from escvs_ros.errors import ConfigError
+from escvs_ros.schemas.params import Schema
+from escvs_ros.schemas.reference import schema_help, wants_help
 
 EXECUTORS = ("events", "single")
 #: spin_once timeout [s]: upper bound of the reaction time to a stop signal.
@@ -112,13 +115,16 @@ def _spin(ex, context, stop: _StopFlag) -> None:
 
 
 def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] | None = None,
-              executor: str = "events") -> int:
+              executor: str = "events", schemas: Sequence[Schema] = ()) -> int:
     """Create several nodes in one process and spin them in one executor.
 
     Args:
         factories: callables creating one node each (called after ``rclpy.init``, in order).
         argv: full command line (``argv[0]`` is the program); default ``sys.argv``.
         executor: ``'events'`` (EventsExecutor) or ``'single'`` (SingleThreadedExecutor).
+        schemas: the parameter schemas of the nodes: ``-h``/``--help`` before any ``--ros-args``
+            prints them (:func:`~escvs_ros.schemas.reference.schema_help`) and returns 0
+            without starting ROS.
 
     Returns:
         Process exit code (0 clean stop, 1 unexpected error, 2 configuration error).
@@ -126,6 +132,10 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
     if executor not in EXECUTORS:
         raise ValueError(f"executor {executor!r}: allowed {EXECUTORS}")
     args = list(sys.argv if argv is None else argv)
+    if schemas and wants_help(args):
+        program = os.path.basename(args[0]) if args else "node"
+        print("\n".join(schema_help(s, program=program) for s in schemas), end="")
+        return 0
     if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGUSR1"):
         # a node that does not stop can be asked where it hangs: SIGUSR1 writes every thread's
         # Python stack to stderr (escvs-run sends it before it has to SIGKILL a node)
@@ -189,6 +199,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
 
 
 def run_node(factory: Callable[[], object], *, argv: Sequence[str] | None = None,
-             executor: str = "events") -> int:
-    """Create one node with ``factory()`` and spin it until SIGINT/SIGTERM; see :func:`run_nodes`."""
-    return run_nodes([factory], argv=argv, executor=executor)
+             executor: str = "events", schema: Schema | None = None) -> int:
+    """Create one node with ``factory()`` and spin it until SIGINT/SIGTERM; see :func:`run_nodes`
+    (``schema``: the node's parameters, printed by ``--help``)."""
+    return run_nodes([factory], argv=argv, executor=executor, schemas=() if schema is None else (schema,))

@@ -249,7 +249,7 @@ def run_plant(plant_cls: type[Plant], argv: Sequence[str] | None = None) -> int:
         holder.append(node)
         return node
 
-    code = run_node(factory, argv=argv)
+    code = run_node(factory, argv=argv, schema=node_schema(plant_cls))
     if code == 0 and holder and holder[0].exit_code:
         return holder[0].exit_code
     return code
