@@ -25,30 +25,8 @@ Topics and services (relative names, remappable)
         frame (so it cannot drive a lockstep plant, which matches commands by stamp).
     ``~/state`` (sensor_msgs/JointState, out)
         One message per output, same stamp as the command. ``velocity`` and ``effort`` are
-        empty; ``name[i]`` labels ``position[i]`` (:func:`state_names`):
-
-        ==================== ==========================================================
-        ``J_used``           J sample the law used (a non-finite J is replaced by the last good one)
-        ``J_filtered``       high-pass filtered J, ``J_used - e*h`` (= J_used when e = 0)
-        ``uhat``             control estimate uhat (channel 0's with several ``channels``)
-        ``h``                high-pass filter state h
-        ``phase``            dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]
-        ``flags``            bit flags of the output (float): 1 non-finite J rejected, 2 uhat
-                             clamped, 4 command saturated, 8 time went backwards, 16 not started
-                             (no J yet), 32 stale J (safe output), 64 disabled
-        ``u.<label>``        generalized input u_i (EscVsLaw.u; the safe output while stale)
-        ``cmd.<label>``      physical command clip(B_i*u_i, +-command_limit_i), one per entry
-        ``stale``            1.0 while no good J arrived for ``j_timeout_s`` (safe output), else 0.0
-        ``j_age_s``          node-clock time since the last good J [s] (since start if none)
-        ``enabled``          1.0 enabled, 0.0 disabled (``~/enable``)
-        ``n_nonfinite_j``    steps so far at which the latest J was non-finite (held by the
-                             law, or the safe output once J is stale)
-        ``n_uhat_clamped``   steps so far with uhat clamped to uhat_limit
-        ``n_saturated``      steps so far with a saturated command
-        ``n_time_backwards`` steps so far at a node-clock time before the law's last step
-        ``n_stale``          steps so far with the safe output because J was stale
-        ``uhat.<g>``         only with several ``channels``: estimate of channel g = 1..m-1
-        ==================== ==========================================================
+        empty; ``name[i]`` labels ``position[i]`` (:func:`state_names`), one entry per name of
+        :data:`STATE_FIELDS` (what each holds, also in the docs' generated reference), in order.
 
         ``<label>`` is the entry's axis name (``torque.x`` ...), or its index (``2``) for an
         entry whose axis is ``none``. The names are fixed for the life of the node; fields are
@@ -169,6 +147,45 @@ from escvs_ros.ros.state_batch import StateBatch
 from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 
+#: What each ``~/state`` entry holds, in publication order (``<label>``: the entry's axis name,
+#: ``torque.x`` ..., or its index for an axis ``none``); :func:`state_names` gives the names.
+STATE_FIELDS: tuple[tuple[str, str], ...] = (
+    ('J_used',
+     'J sample the law used (a non-finite J is replaced by the last good one)'),
+    ('J_filtered',
+     'high-pass filtered J, ``J_used - e*h`` (= J_used when e = 0)'),
+    ('uhat',
+     "control estimate uhat (channel 0's with several ``channels``)"),
+    ('h',
+     'high-pass filter state h'),
+    ('phase',
+     'dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]'),
+    ('flags',
+     'bit flags of the output (float): 1 non-finite J rejected, 2 uhat clamped, 4 command saturated, '
+     '8 time went backwards, 16 not started (no J yet), 32 stale J (safe output), 64 disabled'),
+    ('u.<label>',
+     'generalized input u_i (EscVsLaw.u; the safe output while stale)'),
+    ('cmd.<label>',
+     'physical command clip(B_i*u_i, +-command_limit_i), one per entry'),
+    ('stale',
+     '1.0 while no good J arrived for ``j_timeout_s`` (safe output), else 0.0'),
+    ('j_age_s',
+     'node-clock time since the last good J [s] (since start if none)'),
+    ('enabled',
+     '1.0 enabled, 0.0 disabled (``~/enable``)'),
+    ('n_nonfinite_j',
+     'steps so far at which the latest J was non-finite (held by the law, or the safe output once J is stale)'),
+    ('n_uhat_clamped',
+     'steps so far with uhat clamped to uhat_limit'),
+    ('n_saturated',
+     'steps so far with a saturated command'),
+    ('n_time_backwards',
+     "steps so far at a node-clock time before the law's last step"),
+    ('n_stale',
+     'steps so far with the safe output because J was stale'),
+    ('uhat.<g>',
+     'only with several ``channels``: estimate of channel g = 1..m-1'),
+)
 #: Fixed leading entries of ``~/state``.
 STATE_HEAD = ("J_used", "J_filtered", "uhat", "h", "phase", "flags")
 #: Entries of ``~/state`` after the per-axis ones (appended; never reordered).
