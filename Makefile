@@ -6,6 +6,7 @@
 #   make test    run the test suite (pytest) with the project's ROS environment
 #   make demo    run the main closed-loop demo
 #   make bench   run the benchmarks
+#   make docs    build the docs (Sphinx, warnings as errors) into docs/_build/html
 #   make clean   remove build/test artefacts (keeps .venv and the out/, runs/ results;
 #                `make distclean` also removes .venv)
 
@@ -41,7 +42,7 @@ DEMO_CONFIG ?= config/quad.yaml
 DEMO_ARGS   ?= --duration 60
 DEMO_DIR    ?= runs/demo
 
-.PHONY: setup register test demo bench clean distclean
+.PHONY: setup register test demo bench docs clean distclean
 
 setup: $(STAMP) register
 
@@ -99,8 +100,13 @@ bench: setup
 	@mkdir -p $(ROS_LOG_DIR)
 	$(PY) bench/run_all.py
 
+# The docs as rosdoc2 would find them (docs/conf.py); the parameter, ~/state and console-tool
+# reference pages are generated from the code by conf.py at each build (docs/reference/generated/).
+docs: setup
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
+
 clean:
-	rm -rf build install log .ros_log .numba_cache .pytest_cache .hypothesis *.egg-info
+	rm -rf build install log .ros_log .numba_cache .pytest_cache .hypothesis *.egg-info docs/_build
 	find . \( -path ./.venv -o -path ./.git \) -prune -o -type d -name __pycache__ -exec rm -rf {} +
 	rm -f $(STAMP)
 
