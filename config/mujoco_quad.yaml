@@ -1,3 +1,4 @@
+# Config kind: paper reproduction on MuJoCo (the controller of Table 2, kept exactly).
 # Quadcopter attitude ESC-VS on the MuJoCo physics engine: the paper's Table 2 (same controller
 # as config/quad.yaml), plant = plant_sims/models/quadcopter_attitude.xml (free body, inertia
 # diag(0.0075, 0.0075, 0.013) kg m^2, rotational drag k_r = diag(0.1, 0.1, 0.15) N m s/rad).

@@ -1,3 +1,5 @@
+# Config kind: example of a composed stack (real time only, J from odometry; not a converging config:
+# it converged in 1 of 9 real-time runs, see below).
 # The quadcopter on MuJoCo composed like a robot stack: the plant publishes only what a robot
 # would (odom, imu; ~/state for the analysis), the objective node builds J from the odometry
 # (the paper's squared 3-2-1 Euler-angle error, as config/mujoco_quad.yaml's plant computes it),

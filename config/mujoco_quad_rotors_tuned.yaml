@@ -1,7 +1,9 @@
-# Quadcopter with four rotors (config/mujoco_quad_rotors.yaml), TUNED: escvs-tune on the offline
+# Config kind: converging from the paper's start (not from starts with a sign flipped, see below).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J reaches 1 % of J0 by 2.5 s.
+# Quadcopter with four rotors (docs/tuning/mujoco_quad_rotors.yaml), TUNED: escvs-tune on the offline
 # MuJoCo loop (40 trials, the default batch of 8 runs of 20 s: delay 0-20 ms, noise 0-0.1 % of
 # J0, worst case scored; trial 37, values rounded to 6 digits):
-#   escvs-tune config/mujoco_quad_rotors.yaml --trials 40 --duration 20 --out DIR
+#   escvs-tune docs/tuning/mujoco_quad_rotors.yaml --trials 40 --duration 20 --out DIR
 # The paper's Table 2 set does not converge through the 20 ms rotor lag (J stays near J0, and
 # diverges under the batch's delays); this one reaches 1 % of J0 in about 2 s from the paper's
 # start. Verified offline from several starts: python scripts/mujoco_crosscheck.py --rotors

@@ -1,3 +1,4 @@
+# Config kind: paper reproduction on MuJoCo (the controller of Table 1, kept exactly).
 # Satellite attitude ESC-VS with three reaction wheels on the MuJoCo physics engine: the
 # paper's Table 1 controller (same as config/satellite.yaml), plant =
 # plant_sims/models/satellite_rw.xml (free bus, three wheels on hinge joints, no gravity,

@@ -1,3 +1,4 @@
+# Config kind: paper reproduction (Table 2, kept exactly).
 # Quadcopter attitude ESC-VS: the paper's Table 2, values exactly as printed.
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.

@@ -1,3 +1,5 @@
+# Config kind: certified over a region (config/regions/quad.yaml; docs/verify/quad_robust.md).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 8 s to 60 s.
 # Quadcopter attitude ESC-VS, ROBUST law, certified over a region (issue 17): the paper's plant
 # (Table 2, as in config/quad.yaml) with the channels law (one estimate and dither per axis,
 # omega_g = omega [1, 1.18, 1.73]), Scheinker's bounded update (bounded_ref = J_s), the proportional

@@ -1,3 +1,4 @@
+# Config kind: template for a ros2_control robot (the controller of Table 1; no plant, nothing to run offline).
 # ESC-VS driving a ros2_control robot through an effort forward_command_controller.
 #
 # ros2_control's effort forward_command_controller subscribes std_msgs/Float64MultiArray on

@@ -1,3 +1,4 @@
+# Config kind: paper reproduction (Table 1, kept exactly).
 # Satellite attitude ESC-VS with three reaction wheels: the paper's Table 1, values exactly as printed.
 # Reading of the six-entry C and A (see README "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3

@@ -1,3 +1,5 @@
+# Config kind: converging from the paper's start (not verified over a region).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 70 s to 200 s.
 # Satellite attitude ESC-VS with three reaction wheels, CHANNELS law: one estimate and one dither
 # frequency per wheel (body axis), the paper's Table 1 plant values (exactly as in
 # config/satellite.yaml). With the single estimate uhat the averaged system has a 2-D set of
@@ -10,7 +12,7 @@
 #   channel_ratios [1, 1.21, 1.4641]  omega_g = omega * r_g: 55.7, 67.4, 81.6 rad/s (distinct, no
 #                ratio twice another or the sum of two others; 2 r_1 is 1.8 % from r_0 + r_2: a
 #                beat at 0.044 omega = 2.5 rad/s, 35 times faster than the slowest averaged pole,
-#                0.07 1/s, so it averages out here; config/quad_channels.yaml uses ratios farther
+#                0.07 1/s, so it averages out here; docs/tuning/quad_channels.yaml uses ratios farther
 #                from every resonance);
 #   e, leak      high-pass filter and leak of the tuned single-estimate set
 #                (docs/tuning/satellite_hpf/best.yaml); k x0.607, omega x1.58 and A x3.52 of that

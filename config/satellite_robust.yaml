@@ -1,3 +1,5 @@
+# Config kind: certified over a region (config/regions/satellite.yaml; docs/verify/satellite_robust.md).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 150 s to 300 s.
 # Satellite attitude ESC-VS with three reaction wheels, ROBUST law CERTIFIED OVER A REGION of initial
 # states (issue 17): the paper's Table 1 plant values (as in config/satellite.yaml), the channels law
 # (one estimate and one dither frequency per wheel, as in config/satellite_channels.yaml) with the

@@ -1,3 +1,5 @@
+# Config kind: converging from the paper's start without delay (diverges with a 10 ms delay, see below).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 180 s to 200 s.
 # Satellite, TUNED (not the paper's values): Table 1 with k x 10 (2.4 -> 24), A x 0.3 and the
 # high-pass filter off (e = 0). It is the converging set with the lowest J_tail_mean in the grid of
 # the paper's tuning guidelines (scripts/reproduce_paper.py; README "Reproduction"): over 200 s it

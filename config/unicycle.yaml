@@ -1,3 +1,4 @@
+# Config kind: paper reproduction (Table 3, kept exactly).
 # Acceleration-controlled unicycle, source seeking: the paper's Table 3, values exactly as printed.
 # Reading: entry 1 (a1, c1) drives the angular acceleration (torque.z), entry 2 (a2, c2) the
 # linear acceleration (force.x), in the order of the paper's q = [W, v]. Unit inertia and mass.

@@ -1,3 +1,5 @@
+# Config kind: certified over a region (config/regions/unicycle.yaml; docs/verify/unicycle_robust.md).
+# Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 100 s to 300 s.
 # Acceleration-controlled unicycle, source seeking, ROBUST law ("spin" mode), certified over a
 # region of initial states (issue 17). Plant: the paper's Table 3 values (exactly as in
 # config/unicycle.yaml). Design after Zhang, Arnold, Ghods, Siranosian & Krstic (2007): keep the

@@ -9,7 +9,7 @@ config/quad.yaml and config/satellite.yaml (dither included) into the shipped MJ
 the plant_sims models; prints a markdown table and writes ``mujoco_crosscheck.png``.
 ``--closed-loop``: escvs-run (lockstep over DDS, 20 s) on config/mujoco_quad.yaml and
 config/quad.yaml, metrics side by side (needs the ROS environment of the Makefile).
-``--rotors``: the rotor quadcopter (config/mujoco_quad_rotors.yaml, no plant_sims model):
+``--rotors``: the rotor quadcopter (docs/tuning/mujoco_quad_rotors.yaml, no plant_sims model):
 MuJoCo against its ODE written out (escvs_ros.offline.crosscheck.RotorQuadReference) under the
 closed loop's torque sequence, then the tuned set (default config/mujoco_quad_rotors_tuned.yaml)
 verified offline from several initial attitudes (initial_joints / initial_qpos overrides).
@@ -100,7 +100,7 @@ def rotors(tuned: Path, duration_s: float, check_s: float) -> None:
     from escvs_ros.offline.sim import Experiment, simulate
     from plant_sims.mujoco_objectives import euler321_to_quat_wxyz
 
-    c = cc.compare_rotor_quad(str(ROOT / "config" / "mujoco_quad_rotors.yaml"), check_s)
+    c = cc.compare_rotor_quad(str(ROOT / "docs" / "tuning" / "mujoco_quad_rotors.yaml"), check_s)
     s = cc.summary(c)
     print(f"| rotor quadcopter vs its ODE ({check_s:g} s) | {s['max_abs_diff']:.2e} | {s['max_abs_diff_dt4']:.2e} | "
           f"{s['err_plant_sims']:.2e} ({s['order_plant_sims']:.2f}) | {s['err_mujoco']:.2e} "

@@ -32,7 +32,7 @@ from plant_sims import MujocoPlant  # noqa: E402
 
 MJ_QUAD = REPO / "config" / "mujoco_quad.yaml"
 MJ_SAT = REPO / "config" / "mujoco_satellite.yaml"
-MJ_ROTORS = REPO / "config" / "mujoco_quad_rotors.yaml"
+MJ_ROTORS = REPO / "docs" / "tuning" / "mujoco_quad_rotors.yaml"
 CONFIGS = {"quad": MJ_QUAD, "satellite": MJ_SAT, "rotors": MJ_ROTORS}
 
 

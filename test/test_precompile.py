@@ -104,7 +104,7 @@ def test_readme_commands_compile_nothing_after_setup(tmp_path, ros_env, spawn):
         assert any(f".{kernel}-" in Path(f).name and f.endswith(".nbi") for f in before), kernel
     runs = [
         [sys.executable, "-c", NODE_PATHS],     # the node paths of more configs, other values
-        [str(bindir / "escvs-sim"), "config/quad_channels.yaml", "--duration", "0.05", "--no-plots",
+        [str(bindir / "escvs-sim"), "config/quad_robust.yaml", "--duration", "0.05", "--no-plots",
          "--out", str(tmp_path / "a")],
         [sys.executable, "-m", "escvs_ros.cli.sim", "config/satellite_robust.yaml", "--duration", "0.05",
          "--delay", "0.002", "--noise-std", "1e-4", "--seed", "3", "--no-plots", "--out", str(tmp_path / "b")],

@@ -1,4 +1,4 @@
-# Search space for the quadcopter CHANNELS law (escvs-tune config/quad_channels.yaml --space): one
+# Search space for the quadcopter CHANNELS law (escvs-tune docs/tuning/quad_channels.yaml --space): one
 # estimate and one dither frequency per body axis. The channels' beat frequencies
 # omega * |r_g - r_h| (0.18 omega and more with the ratios [1, 1.18, 1.73]) must stay well above
 # the loop's bandwidth, so omega reaches the sampling limit (362 rad/s at 1 kHz for the top

@@ -191,7 +191,7 @@ class RotorQuadReference:
         for a in drag:                                   # -k_r W about the axis of the gear
             self.kr += -m.actuator_biasprm[a, 2] * np.abs(m.actuator_gear[a, 3:6])
         if plant._mixer is None:
-            raise ValueError("RotorQuadReference needs a plant with a mixer (config/mujoco_quad_rotors.yaml)")
+            raise ValueError("RotorQuadReference needs a plant with a mixer (docs/tuning/mujoco_quad_rotors.yaml)")
         self.mixer: np.ndarray = plant._mixer
         self.offset: np.ndarray = plant._mix_off
         self.x = plant.x0.copy()

@@ -1,6 +1,6 @@
 <!--
   Quadcopter with its four rotors as actuators (X configuration), for the escvs_ros `mujoco_sim`
-  plant node (config/mujoco_quad_rotors.yaml). Not one of the paper's plants: the paper's
+  plant node (docs/tuning/mujoco_quad_rotors.yaml). Not one of the paper's plants: the paper's
   quadcopter (plant_sims/quadcopter.py, plant_sims/models/quadcopter_attitude.xml) takes the
   body torque directly.
 

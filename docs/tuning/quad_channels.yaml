@@ -1,3 +1,5 @@
+# Moved out of config/ (issue 21): a tuner's starting point that does NOT converge as shipped;
+# the tuned sets of this law are docs/tuning/quad_channels*/best.yaml and config/quad_robust.yaml.
 # Quadcopter attitude ESC-VS, CHANNELS law: one estimate and one dither frequency per body axis,
 # the paper's Table 2 plant values (exactly as in config/quad.yaml) and the gains of
 # config/quad_robust.yaml. With one scalar estimate the body can only move along C: when the

@@ -1,9 +1,12 @@
+# Moved out of config/ (issue 21): the tuner's starting point of config/mujoco_quad_rotors_tuned.yaml;
+# with the paper's Table 2 gains it does NOT converge through the 20 ms rotor lag (J ends near 1.9 J0
+# after 10 s offline). Kept as the rotor plant's reference file (test/test_mujoco_offline.py).
 # Quadcopter attitude ESC-VS with the four rotors as actuators (not one of the paper's plants),
 # plant = plant_sims/models/quadcopter_rotors.xml: free body under gravity, the paper's inertia
 # and drag, four rotor thrusts (20 ms motor lag, 0..4 N) mixed from the commanded body torque,
 # hover thrust held. The controller starts from the paper's Table 2 (config/mujoco_quad.yaml).
-#   escvs-sim config/mujoco_quad_rotors.yaml --duration 20 --out DIR
-#   escvs-run config/mujoco_quad_rotors.yaml --duration 20 --out DIR
+#   escvs-sim docs/tuning/mujoco_quad_rotors.yaml --duration 20 --out DIR
+#   escvs-run docs/tuning/mujoco_quad_rotors.yaml --duration 20 --out DIR
 escvs_controller:
   ros__parameters:
     C: [20.5333, 31.6, 14.2308]            # [1/s^2 per unit uhat]
