@@ -61,7 +61,7 @@ def spec_unit(s: ParamSpec) -> str:
     """The unit(s) named in the description of ``s`` (its bracketed groups), or ``""``."""
     found: list[str] = []
     for u in _UNIT.findall(s.description):
-        if u.strip() not in found:
+        if re.search("[A-Za-z]", u) and u.strip() not in found:
             found.append(u.strip())
     return " or ".join(found)
 
