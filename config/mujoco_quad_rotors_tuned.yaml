@@ -7,8 +7,8 @@
 # The paper's Table 2 set does not converge through the 20 ms rotor lag (J stays near J0, and
 # diverges under the batch's delays); this one reaches 1 % of J0 in about 2 s from the paper's
 # start. Verified offline from several starts: python scripts/mujoco_crosscheck.py --rotors
-# (README "A model that is not the paper's"). Like every one-estimate law it moves the body only
-# along one direction (README "Tuning"): from starts off that direction (e.g. a sign of the
+# (docs/howto/mujoco.md "A model that is not the paper's"). Like every one-estimate law it moves the body only
+# along one direction (docs/howto/tune.md "Tuning"): from starts off that direction (e.g. a sign of the
 # paper's euler0 flipped) it does not converge, nor does the paper's set on its own quadcopter.
 escvs_controller:
   ros__parameters:

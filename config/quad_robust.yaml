@@ -37,8 +37,8 @@
 #   differential thrust on this 0.0075 kg m^2 airframe (133 rad/s^2 in roll and pitch). A real yaw
 #   actuator (rotor drag torque) is usually weaker; tune again with its own rating. The tuned dither
 #   uses the torque bound (peak command 1 N m), so the set is tuned and verified WITH the limits on.
-# The previous robust set (kp = 10 s, 3 stages at 0.7 rad/s), whose figures the README's "Robust
-# law" and "Tuning" sections report, is kept as docs/tuning/quad_robust_kp10.yaml.
+# The previous robust set (kp = 10 s, 3 stages at 0.7 rad/s), whose figures docs/studies/robust.md
+# and docs/studies/tuning.md report, is kept as docs/tuning/quad_robust_kp10.yaml.
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad_robust.yaml`,
 # the plant simulator node, escvs-run and the offline escvs-sim all read their own section.
 escvs_controller:

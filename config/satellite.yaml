@@ -1,6 +1,6 @@
 # Config kind: paper reproduction (Table 1, kept exactly).
 # Satellite attitude ESC-VS with three reaction wheels: the paper's Table 1, values exactly as printed.
-# Reading of the six-entry C and A (see README "Readings"): the generalized input is
+# Reading of the six-entry C and A (see docs/studies/reproduction.md "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
 # physics (u_4..6 = -(I/I_RW) u_1..3) and are computed but not published (axis "none").

@@ -4,7 +4,7 @@
 # frequency per wheel (body axis), the paper's Table 1 plant values (exactly as in
 # config/satellite.yaml). With the single estimate uhat the averaged system has a 2-D set of
 # equilibria around the optimum (grad J . A = 0) and where J settles depends on the transient
-# (README "Satellite: what limits the worst case"); with one estimate per axis each channel follows
+# (docs/studies/tuning.md "Satellite: what limits the worst case"); with one estimate per axis each channel follows
 # its own gradient, uhat_g' = -(k/2) grad J . A_g, and the optimal attitude is an isolated
 # equilibrium (only the wheel speeds stay free: 3 zero eigenvalues of the averaged system, not 5).
 #   channels [0, 1, 2, 0, 1, 2]  entry i (body axis) and entry i+3 (wheel i) come from the same
@@ -21,7 +21,7 @@
 # acceleration; the nominal run's |uhat| peaks at 0.32) and command_limit [12, 24, 24] N m per wheel
 # (entries 4-6: the same torques) = the body inertia times those accelerations plus margin, as in
 # config/satellite_robust.yaml; they do not bind in the nominal run (the same run with and without).
-# The tuned set of this law is docs/tuning/satellite_channels/best.yaml (README "Tuning").
+# The tuned set of this law is docs/tuning/satellite_channels/best.yaml (docs/howto/tune.md "Tuning").
 # Reading of the six-entry C and A: as in config/satellite_robust.yaml (entries 4-6 follow from
 # the physics, u_4..6 = -(I/I_RW) u_1..3, and are computed but not published).
 escvs_controller:

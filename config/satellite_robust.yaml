@@ -4,7 +4,7 @@
 # states (issue 17): the paper's Table 1 plant values (as in config/satellite.yaml), the channels law
 # (one estimate and one dither frequency per wheel, as in config/satellite_channels.yaml) with the
 # high-pass filter, a leak and the gain schedule on J. The previous single-estimate set of this file
-# (kp = 7 s, leak 0.045; its README figures) is docs/tuning/satellite_robust_kp7.yaml.
+# (kp = 7 s, leak 0.045; its figures in docs/studies/) is docs/tuning/satellite_robust_kp7.yaml.
 # Region (config/regions/satellite.yaml): attitude uniform over all rotations, body rates up to
 # 0.05 rad/s, +-30 % inertia, wheel inertia and damping, delay 0-20 ms, noise std up to 0.1 % of J0;
 # pass = J below 1 % of J0 within 300 s and from then to the end, wheels <= 600 rad/s throughout.

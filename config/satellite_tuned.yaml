@@ -2,7 +2,7 @@
 # Converges (checked offline by test/test_configs.py, from this file's initial state): J below 1 % of J0 from 180 s to 200 s.
 # Satellite, TUNED (not the paper's values): Table 1 with k x 10 (2.4 -> 24), A x 0.3 and the
 # high-pass filter off (e = 0). It is the converging set with the lowest J_tail_mean in the grid of
-# the paper's tuning guidelines (scripts/reproduce_paper.py; README "Reproduction"): over 200 s it
+# the paper's tuning guidelines (scripts/reproduce_paper.py; docs/studies/reproduction.md "Reproduction"): over 200 s it
 # ends with J_tail_mean = 0.8 % of J0 and J_tail_max = 1 % of J0, wheels below 1800 rad/s.
 # Its transient is poor: uhat peaks at 24 (body torques up to ~80 N m) and J first falls below
 # 10 % of J0 only after ~91 s. Everything else as in config/satellite.yaml.
@@ -15,7 +15,7 @@
 # up without bound (to ~6.5e5 rad/s) until the integration fails. Limits small enough to keep that
 # run finite (config/satellite_robust.yaml's: uhat 3, 12/24/24 N m; wheels <= 214 rad/s) stop this
 # set from converging at all (J stays at J0 in the nominal run), so they are not used here.
-# Reading of the six-entry C and A (see README "Readings"): the generalized input is
+# Reading of the six-entry C and A (see docs/studies/reproduction.md "Readings"): the generalized input is
 # u = [I^-1 tau_RW ; -I_RW^-1 tau_RW], so only three physical torques exist. Entries 1-3
 # (body axes) drive the wheel torques tau_RW = diag(I) * u_1..3; entries 4-6 follow from the
 # physics (u_4..6 = -(I/I_RW) u_1..3) and are computed but not published (axis "none").

@@ -11,7 +11,7 @@ Quadcopter robust config, measurement delay tau in {0.05, 0.1} s, delay estimate
 D_hat = est * tau (est in {1, 0.8, 1.2}), predictor delay_comp_s = D_hat with
 delay_comp_hessian = f * H_hat (H_hat from :func:`escvs_ros.offline.averaging.predictor_hessian`),
 at the config's omega and with the dither-period rule omega = 2 pi / D_hat; then, without the
-predictor, a dither-phase rule from the first-order ripple picture (README "Delay predictor").
+predictor, a dither-phase rule from the first-order ripple picture (docs/concepts/options.md "Delay predictor").
 Prints (and writes) markdown tables: t_1pct and the tail mean / J0 over the last 20 % of 60 s.
 """
 
@@ -66,7 +66,7 @@ def main() -> int:
     if args.out:
         Path(args.out).write_text(f"H_hat = {h_hat:.6g} 1/s^2 (model value); cells: t_1pct, J_tail mean / J0 "
                                   "(60 s, tail = last 20 %)\n\n" + "\n".join(lines) + "\n\n"
-                                  "A rule from the first-order ripple picture (README 'Delay predictor'): "
+                                  "A rule from the first-order ripple picture (docs/concepts/options.md): "
                                   "omega D_hat - atan(d/omega) = theta (d = 13.33 1/s), optionally with the "
                                   "carrier aligned (demod_phase = -theta), no predictor. Cells for D_hat = "
                                   "tau / 0.8 tau / 1.2 tau.\n\n" + "\n".join(lines2) + "\n")

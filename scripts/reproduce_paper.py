@@ -3,7 +3,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Reproduce the paper's three case studies offline and search the tuning guidelines.
 
-Writes OUT/reproduction.json and OUT/reproduction.md (the README's tables):
+Writes OUT/reproduction.json and OUT/reproduction.md (the tables of docs/studies/reproduction.md):
 1. each case with the tables' values for --duration seconds (default 200);
 2. eigenvalues of the averaged (VOC) system linearised at the optimum;
 3. a grid over the paper's tuning guidelines (k low to high, omega higher, C well above A,
@@ -30,7 +30,7 @@ from escvs_ros.offline.sim import Experiment, simulate
 CASES = {"satellite": "config/satellite.yaml", "quadcopter": "config/quad.yaml", "unicycle": "config/unicycle.yaml"}
 TUNED = {"satellite": "config/satellite_tuned.yaml"}
 
-#: Alternative readings of what the paper leaves open (README "Readings"): (case, label, overrides).
+#: Alternative readings of what the paper leaves open (docs/studies/reproduction.md): (case, label, overrides).
 READINGS = [
     ("satellite", "wheels driven by entries 4-6 (tau = -I_RW u_4..6)",
      {"controller": {"axes": ["none", "none", "none", "torque.x", "torque.y", "torque.z"]}}),
@@ -63,7 +63,7 @@ def cases(report: dict):
 
 
 def markdown(report: dict, duration: float) -> str:
-    """The README tables."""
+    """The tables of docs/studies/reproduction.md."""
     lines = [f"Offline, dt = 1 ms, {duration:g} s, no delay or noise (`python scripts/reproduce_paper.py`).", "",
              "| case | config | J converges | t_10pct [s] | t_1pct [s] | J_tail_mean / J0 | J_tail_max / J0 "
              "| J_final / J0 | peak wheel speed [rad/s] |",

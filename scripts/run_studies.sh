@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The paper's section 5 studies as recorded lockstep runs (escvs-sweep), for the README figures.
+# The paper's section 5 studies as recorded lockstep runs (escvs-sweep), for the figures of docs/studies/delay_noise.md.
 # Usage: bash scripts/run_studies.sh OUT_DIR [DURATION_S]
 set -euo pipefail
 out=${1:?usage: run_studies.sh OUT_DIR [DURATION_S]}

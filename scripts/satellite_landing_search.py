@@ -13,7 +13,7 @@ with the law's values replaced: k, omega, e, kp, lpf_cutoff, lpf_stages, leak, a
 of Table 1's A. Appends one JSON line per set to
 ``DIR/sets.jsonl`` (the values, the slowest nonzero averaged eigenvalue, t_1pct, the time from
 which J stays below 1 % of J0, J/J0 at 100/200 s and at the end, the mean over the last 20 %,
-the wheel peak) and prints a summary. The README's counts ("1000 random sets", "a 300-set random
+the wheel peak) and prints a summary. The counts of docs/studies/tuning.md ("1000 random sets", "a 300-set random
 search") come from ``--space wide --n 400 --seed 1`` plus ``--n 600 --seed 2``, and from
 ``--space focused --n 300 --seed 3``.
 """

@@ -109,3 +109,16 @@ def test_node_help_prints_parameters(cmd, node):
     if node == "escvs_controller":
         assert "  C (double_array, required)" in r.stdout
         assert "  rate_hz (double, default 1000.0); range [1.0, 1000000.0]; unit Hz; run-time" in r.stdout
+
+
+def test_your_robot_template_is_a_valid_params_file():
+    """The how-to's template loads and validates as the controller and the objective node would."""
+    from escvs_ros.schemas.controller import NODE_NAME, ControllerConfig
+    from escvs_ros.schemas.files import load_params_files, node_params
+    from escvs_ros.schemas.objective import NODE_NAME as OBJECTIVE_NODE
+    from escvs_ros.schemas.objective import ObjectiveConfig
+
+    sections = load_params_files([REPO / "docs" / "howto" / "your_robot.yaml"])
+    cfg = ControllerConfig.from_values(node_params(sections, NODE_NAME))
+    assert cfg.n == 3 and all(abs(x) < float("inf") for x in cfg.law.command_limit)
+    ObjectiveConfig.from_values(node_params(sections, OBJECTIVE_NODE))

@@ -693,7 +693,7 @@ class EscVsParams:
     proportional path adds ``kp * uhat'`` (kp in seconds), the ``s`` term the paper's
     averaged loop lacks (see :mod:`escvs_ros.offline.averaging`).
 
-    Delay predictor (Oliveira-Krstic-type, for a known measurement delay D; README "Delay
+    Delay predictor (Oliveira-Krstic-type, for a known measurement delay D; docs/concepts/options.md "Delay
     predictor")::
 
         G      = k (J - e h) omega cos(omega (t - D_hat) + demod_phase)     (carrier delayed by D_hat)

@@ -140,7 +140,7 @@ CONTROLLER_SCHEMA = Schema(
                   min=0.0, max=MAX_DELAY_COMP_S, dynamic=True),
         ParamSpec("delay_comp_hessian", "double", 0.0,
                   "delay predictor: Hessian estimate H_hat [1/s^2] (negative for a minimum: "
-                  "-(k/2) A' hess(J) (-df/dqd)^-1 C, see README 'Delay predictor'); used when "
+                  "-(k/2) A' hess(J) (-df/dqd)^-1 C, see docs/concepts/options.md 'Delay predictor'); used when "
                   "delay_comp_s > 0", min=-1.0e9, max=1.0e9, dynamic=True),
         ParamSpec("gain_ref", "double", 0.0,
                   "gain schedule on J: k_eff = k*(1 + |X|/gain_ref)^-gain_power with X = J (gain_tau_s = 0) "
