@@ -1,23 +1,21 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Sphinx configuration of the escvs_ros docs (``make docs``; ``rosdoc2 build`` finds it in docs/).
+"""Sphinx configuration of the escvs_ros docs (``make docs``; ``rosdoc2 build`` reads it through
+the package's ``rosdoc2.yaml``, ``sphinx_sourcedir: docs``).
 
 The pages are Markdown (myst-parser). The reference pages of the parameters, the ``~/state``
 fields and the console tools are generated from the code at every build
 (:func:`escvs_ros.cli.param_reference.write_reference`, into ``reference/generated/``); the API
 reference of the ROS-free core comes from the docstrings (autodoc + napoleon: Google style).
+
+rosdoc2 executes this file from a wrapping conf.py in another directory (``__file__`` is then
+that file), so every path here comes from the Sphinx application's source directory.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
-
-DOCS = Path(__file__).resolve().parent
-REPO = DOCS.parent
-if str(REPO) not in sys.path:
-    # the source tree's package, not an older installed copy
-    sys.path.insert(0, str(REPO))
 
 project = "escvs_ros"
 author = "escvs_ros developers"
@@ -57,14 +55,19 @@ def _docstring(app: object, what: str, name: str, obj: object, options: object, 
             lines[i] = ln.replace("|", "\\|")
 
 
-def _generate(app: object) -> None:
+def _generate(app) -> None:  # noqa: ANN001 -- a sphinx.application.Sphinx
     from escvs_ros.cli.param_reference import write_reference
 
-    write_reference(DOCS / "reference" / "generated")
+    write_reference(Path(app.srcdir) / "reference" / "generated")
 
 
 def setup(app):  # noqa: ANN001, ANN201 -- Sphinx's extension hook
-    """Generate the reference pages before Sphinx reads the sources."""
+    """Put the source tree's package first on sys.path, generate the reference pages before
+    Sphinx reads the sources, and read the docstrings as described above."""
+    repo = str(Path(app.srcdir).resolve().parent)
+    if repo not in sys.path:
+        # the source tree's package, not an older installed copy
+        sys.path.insert(0, repo)
     app.connect("builder-inited", _generate)
     app.connect("autodoc-process-docstring", _docstring)
     return {"parallel_read_safe": True}
