@@ -67,11 +67,9 @@ numbers (single-publisher topics), logged at close and stored in the metadata cu
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import signal
-import struct
 import sys
 import threading
 import time
@@ -83,11 +81,21 @@ import rclpy
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from escvs_ros.analysis.bags import STATE_BATCH_TYPE, is_state_batch, state_batch_rows
 from escvs_ros.analysis.recorder_timing import assign_sim_times
 from escvs_ros.errors import ConfigError
+from escvs_ros.nodes.recorder_bag import (
+    BagSink,
+    RecordedTopic,
+    clock_ns,
+    has_header,
+    message_class,
+    rosbags_qos,
+    stamp_ns,
+    subscription_qos,
+)
 from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.recorder import (
@@ -118,144 +126,12 @@ DRAIN_MAX_S = 3.0
 DRAIN_QUIET_S = 0.2
 
 
-def _time_of(duration) -> Any:
-    from rosbags.interfaces import QosTime
-
-    ns = int(duration.nanoseconds)
-    sec, nsec = divmod(ns, 1_000_000_000)
-    return QosTime(sec=sec, nsec=nsec)
-
-
-def _enum_by_name(enum_cls, value, default: str):
-    name = getattr(value, "name", str(value)).upper()
-    try:
-        return enum_cls[name]
-    except KeyError:
-        return enum_cls[default]
-
-
-def rosbags_qos(profile) -> Any:
-    """Rclpy QoSProfile (as offered by a publisher) -> :class:`rosbags.interfaces.Qos`."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
-
-    return Qos(
-        history=_enum_by_name(QosHistory, profile.history, "UNKNOWN"),
-        depth=int(profile.depth),
-        reliability=_enum_by_name(QosReliability, profile.reliability, "UNKNOWN"),
-        durability=_enum_by_name(QosDurability, profile.durability, "UNKNOWN"),
-        deadline=_time_of(profile.deadline),
-        lifespan=_time_of(profile.lifespan),
-        liveliness=_enum_by_name(QosLiveliness, profile.liveliness, "UNKNOWN"),
-        liveliness_lease_duration=_time_of(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
-    )
-
-
-def subscription_qos(offered: Sequence[Any], depth: int) -> QoSProfile:
-    """The recorder's QoS for a topic with these offered publisher profiles (adaptive, like rosbag2)."""
-    reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
-    transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
-                      liveliness=LivelinessPolicy.AUTOMATIC)
-
-
-def message_class(msgtype: str):
-    """``pkg/msg/Name`` -> the Python message class (ImportError/AttributeError if unknown)."""
-    pkg, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
-class _BagSink:
-    """The open rosbags writer plus the periodic flush (MCAP chunk / sqlite3 commit)."""
-
-    def __init__(self, path: Path, storage: str) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-
-        self.path = path
-        self.storage = storage
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        self.writer = Writer(path, version=9, storage_plugin=plugin)
-        self.writer.open()
-        self.closed = False
-        self.flushes = 0
-
-    def set_custom_data(self, key: str, value: str) -> None:
-        self.writer.set_custom_data(key, value)
-
-    def add_connection(self, topic: str, msgtype: str, qos: list) -> Any:
-        return self.writer.add_connection(topic, msgtype, typestore=self.typestore,
-                                          offered_qos_profiles=qos)
-
-    def flush(self) -> None:
-        """Make everything written so far survive a SIGKILL."""
-        st = self.writer.storage
-        if st is None:
-            return
-        chunk = getattr(st, "chunk", None)
-        if chunk is not None and hasattr(st, "close_chunk"):      # MCAP (rosbags McapWriter)
-            if chunk.msgs:
-                st.close_chunk()
-            st.bio.flush()
-        elif hasattr(st, "conn"):                                   # sqlite3 (rosbags Sqlite3Writer)
-            st.conn.commit()
-        self.flushes += 1
-
-    def close(self) -> None:
-        if self.closed:
-            return
-        self.closed = True
-        try:
-            self.writer.close()
-        except BaseException:
-            try:
-                self.writer.abort()
-            finally:
-                raise
-
-
-class _Topic:
-    """One recorded (or internal) subscription."""
-
-    __slots__ = ("name", "msgtype", "conn", "sub", "count", "record", "last_seq", "lost", "track_seq",
-                 "stamped", "batch", "last_t")
-
-    def __init__(self, name: str, msgtype: str, conn: Any, sub: Any, record: bool, track_seq: bool) -> None:
-        self.name, self.msgtype, self.conn, self.sub = name, msgtype, conn, sub
-        self.count = 0
-        self.record = record
-        self.last_seq = 0
-        self.lost = 0              # gaps in the publication sequence numbers (one publisher only)
-        self.track_seq = track_seq
-        self.stamped = False       # first field is a std_msgs/Header
-        self.batch = False         # a ~/state_batch (rows stamped sec, nanosec)
-        #: sim time mode: the latest step this topic is written up to [ns]: the header stamp of a
-        #: stamped message, the last row's time of a state batch, else the bag time. Not the bag
-        #: time of a stamped or batch message: a batch sent by an age timer after Clock(t_k+1)
-        #: holds rows up to t_k only, and a late duplicate command stamped t_k sent after
-        #: Clock(t_k+1) is timed t_k+1; acknowledging t_k+1 for them would let the plant end (or
-        #: run on) before the recorder holds step k+1 of that topic.
-        self.last_t = -1
-
-
-def _clock_ns(raw: bytes) -> int | None:
-    """rosgraph_msgs/Clock CDR -> ns (None if not decodable)."""
-    if len(raw) < 12:
-        return None
-    fmt = "<iI" if raw[1] == 1 else ">iI"
-    sec, nsec = struct.unpack_from(fmt, raw, 4)
-    return sec * 1_000_000_000 + nsec
-
-
 class RecorderNode(Node):
     """Records the listed topics into a rosbag2 bag (see the module docstring)."""
 
     def __init__(self, node_name: str = NODE_NAME, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
-        self.sink: _BagSink | None = None
+        self.sink: BagSink | None = None
         self._readers = None
         try:
             self._setup()
@@ -281,8 +157,8 @@ class RecorderNode(Node):
         self.missing: set[str] = set(self.wanted)
         if self.sim_time:
             self.missing.add(self.clock_topic)        # needed for the timestamps, recorded if listed
-        self.topics: dict[str, _Topic] = {}
-        self._clock_topic: _Topic | None = None
+        self.topics: dict[str, RecordedTopic] = {}
+        self._clock_topic: RecordedTopic | None = None
         # sim time: (DDS source timestamp, clock value) of the recent /clock messages
         self._clock_keys: list[int] = []
         self._clock_vals: list[int] = []
@@ -304,7 +180,7 @@ class RecorderNode(Node):
                               "(a bag is never overwritten)", parameter="bag_name")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            self.sink = _BagSink(path, values["storage"])
+            self.sink = BagSink(path, values["storage"])
         except OSError as exc:
             raise ConfigError(f"parameter 'recorder.output_dir': cannot create the bag '{path}': "
                               f"{exc.strerror or exc}", parameter="output_dir") from None
@@ -445,8 +321,8 @@ class RecorderNode(Node):
         conn = self.sink.add_connection(topic, msgtype, [rosbags_qos(q) for q in offered]) if record else None
         qos = subscription_qos(offered, self._depth)
         sub = self._readers.create_subscription(cls, topic, _never_called, qos, raw=True)
-        tp = _Topic(topic, msgtype, conn, sub, record, track_seq=len(pubs) == 1)
-        tp.stamped = _has_header(self.sink.typestore, msgtype)
+        tp = RecordedTopic(topic, msgtype, conn, sub, record, track_seq=len(pubs) == 1)
+        tp.stamped = has_header(self.sink.typestore, msgtype)
         tp.batch = is_state_batch(topic, msgtype)
         self.topics[topic] = tp
         if topic == self.clock_topic and self.sim_time:
@@ -458,7 +334,7 @@ class RecorderNode(Node):
             f"{'reliable' if qos.reliability == ReliabilityPolicy.RELIABLE else 'best effort'})")
 
     # ------------------------------------------------------------------ taking and writing
-    def _take_all(self, tp: _Topic, out: list, limit: int = 100_000) -> int:
+    def _take_all(self, tp: RecordedTopic, out: list, limit: int = 100_000) -> int:
         """Append ``(time key, topic, raw, publication sequence number)`` of every queued message."""
         sub = tp.sub
         h = sub.handle
@@ -528,7 +404,7 @@ class RecorderNode(Node):
             clocks.sort(key=_key0)
             self._clock_rx = time.monotonic()
             for c in clocks:
-                v = _clock_ns(c[2])
+                v = clock_ns(c[2])
                 if v is None:
                     continue
                 ck.append(c[0])
@@ -541,7 +417,7 @@ class RecorderNode(Node):
         self._poll_no += 1
         for item in batch:
             self._pending.append((item[0], item[1], item[2],
-                                  _stamp_ns(item[2]) if item[1].stamped else None, self._poll_no))
+                                  stamp_ns(item[2]) if item[1].stamped else None, self._poll_no))
         if self._pending:
             live = time.monotonic() - self._clock_rx < CLOCK_LIVE_S
             out, self._pending = assign_sim_times(self._pending, ck, cv, cs, self._poll_no, final=final,
@@ -550,7 +426,7 @@ class RecorderNode(Node):
                 write(tp.conn, t, raw)
                 held = t
                 if tp.stamped:
-                    held = _stamp_ns(raw)
+                    held = stamp_ns(raw)
                 elif tp.batch:
                     held = self._batch_last_ns(raw)
                 if held is not None and held > tp.last_t:
@@ -666,22 +542,6 @@ class RecorderNode(Node):
                 pass
             self._readers = None
         super().destroy_node()
-
-
-def _has_header(ts, msgtype: str) -> bool:
-    try:
-        first = ts.fielddefs[msgtype][1][0]
-        return first[1][1] == "std_msgs/msg/Header"
-    except (KeyError, IndexError, TypeError):
-        return False
-
-
-def _stamp_ns(raw: bytes) -> int | None:
-    """header.stamp of a message whose first field is a std_msgs/Header (CDR)."""
-    if len(raw) < 12:
-        return None
-    sec, nsec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def _key0(item: tuple) -> int:
