@@ -28,7 +28,7 @@ from escvs_ros.core.law import warm_up
 from escvs_ros.core.measurement import DelayLine, NoiseModel
 from escvs_ros.offline.averaging import simulate_averaged
 from escvs_ros.offline.sim import Experiment, simulate
-for name in ("quad", "satellite", "unicycle", "satellite_channels", "quad_channels", "quad_robust",
+for name in ("quad", "satellite", "unicycle", "satellite_channels", "quad_robust",
              "satellite_robust", "unicycle_robust"):
     exp = Experiment.from_files(f"config/{name}.yaml", duration_s=0.01)
     warm_up(exp.controller.law)           # what the controller node runs at start

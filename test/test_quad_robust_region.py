@@ -32,11 +32,11 @@ def test_certification_draws_rerun_to_their_verdicts():
     assert math.isfinite(lost["J_final"]) and lost["command_peak_max"] <= 1.0 + 1e-12, lost
 
 
-@pytest.mark.parametrize("name", ["quad_robust", "quad_channels"])
+@pytest.mark.parametrize("name", ["config/quad_robust", "docs/tuning/quad_channels"])
 def test_quadcopter_configs_are_bounded(name):
     """Finite limits in the file, and from the paper's start (where quad_channels does not converge
     and without limits reached uhat 4.3e3) uhat and the torques stay within them."""
-    exp = Experiment.from_files([REPO / "config" / f"{name}.yaml"], duration_s=5.0)
+    exp = Experiment.from_files([REPO / f"{name}.yaml"], duration_s=5.0)
     lp = exp.controller.law
     lim = np.asarray(lp.command_limit, dtype=float)
     assert math.isfinite(lp.uhat_limit) and lim.size == 3 and np.all(np.isfinite(lim))

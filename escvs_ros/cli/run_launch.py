@@ -34,7 +34,7 @@ TOOL = "ros2 launch"
 #: (name, default, description) of every launch argument, in declaration order.
 LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
     ("config", "quad", "params file path, or a config name from this package's share/config "
-                       "(quad, satellite, unicycle, mujoco_quad, mujoco_satellite, quad_channels, ...)"),
+                       "(quad, satellite, unicycle, mujoco_quad, mujoco_satellite, quad_robust, ...)"),
     ("mode", "lockstep", "lockstep (the plant owns /clock, ends after duration) or realtime (wall clock)"),
     ("duration", "", "simulated seconds before the plant stops ('' = the config's duration_s; "
                      "realtime: '' runs until stopped)"),
