@@ -106,7 +106,7 @@ docs: setup
 	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
 clean:
-	rm -rf build install log .ros_log .numba_cache .pytest_cache .hypothesis *.egg-info docs/_build
+	rm -rf build install log .ros_log .numba_cache .pytest_cache .hypothesis *.egg-info docs/_build docs/reference/generated
 	find . \( -path ./.venv -o -path ./.git \) -prune -o -type d -name __pycache__ -exec rm -rf {} +
 	rm -f $(STAMP)
 
