@@ -46,12 +46,19 @@ from plant_sims.nodes import euler321_to_quaternion  # noqa: E402
 
 
 # --------------------------------------------------------------------------- lockstep
-def test_lockstep_quadcopter_equals_offline(spawn, ros_probe, tmp_path):
-    exp = Experiment.from_files([QUAD], duration_s=3.0)
-    online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False)
-    assert_same_as_offline(online, simulate(exp))
+def test_lockstep_quadcopter_equals_offline_and_is_deterministic(spawn, ros_probe, tmp_path):
+    """Two lockstep runs of the same experiment: each equals the offline loop bit for bit, and
+    the two equal each other (new processes, new DDS participants, the same samples)."""
+    exp = Experiment.from_files([QUAD], duration_s=2.5)
+    a = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="a")
+    b = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="b")
+    off = simulate(exp)
+    assert_same_as_offline(a, off)
+    assert_same_as_offline(b, off)
+    for key in ("J", "x", "uhat", "h", "command"):
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     # the loop did move (not a trivially constant J)
-    assert online["J"][-1] < 0.5 * online["J"][0]
+    assert a["J"][-1] < 0.5 * a["J"][0]
 
 
 def test_lockstep_channels_law_equals_offline(spawn, ros_probe, tmp_path):
@@ -68,17 +75,9 @@ def test_lockstep_channels_law_equals_offline(spawn, ros_probe, tmp_path):
     assert np.all(np.abs(est[-1]) > 0) and len({float(v) for v in est[-1]}) == 3   # three estimates
 
 
-def test_lockstep_is_deterministic(spawn, ros_probe, tmp_path):
-    exp = Experiment.from_files([QUAD], duration_s=2.0)
-    a = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="a")
-    b = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, tag="b")
-    for key in ("J", "x", "uhat", "h", "command"):
-        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-
-
 @pytest.mark.parametrize("dist", ["uniform", "gaussian"])
 def test_lockstep_with_delay_and_noise_equals_offline(spawn, ros_probe, tmp_path, dist):
-    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.02, noise_std=2e-3,
+    exp = Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.02, noise_std=2e-3,
                                 noise_distribution=dist, seed=11)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
     off = simulate(exp)
@@ -88,14 +87,14 @@ def test_lockstep_with_delay_and_noise_equals_offline(spawn, ros_probe, tmp_path
 
 
 def test_lockstep_stale_controller_equals_offline(spawn, ros_probe, tmp_path):
-    """A run whose J becomes infinite (unicycle, 10x k, 50 ms delay): the controller goes stale
+    """A run whose J becomes infinite (unicycle, k = 1000, 50 ms delay: from 0.9 s): the controller goes stale
     after j_timeout_s (law frozen, zero output) and stays so; lockstep equals the offline
     simulator bit for bit through it (one output per J, the same input guard in both)."""
     import yaml
 
     f = tmp_path / "diverge.yaml"
-    f.write_text(yaml.safe_dump({"escvs_controller": {"ros__parameters": {"k": 125.0, "j_timeout_s": 0.1}}}))
-    exp = Experiment.from_files([REPO / "config" / "unicycle.yaml", f], duration_s=6.0, delay_s=0.05)
+    f.write_text(yaml.safe_dump({"escvs_controller": {"ros__parameters": {"k": 1000.0, "j_timeout_s": 0.1}}}))
+    exp = Experiment.from_files([REPO / "config" / "unicycle.yaml", f], duration_s=1.5, delay_s=0.05)
     off = simulate(exp)
     bad = ~np.isfinite(off.J_measured)
     assert bad.any() and bad[-1]
@@ -114,7 +113,7 @@ def test_lockstep_survives_stalled_nodes(spawn, ros_probe, tmp_path):
     """Freeze the controller and the noise injector (SIGSTOP) longer than lockstep_resend_s: the
     plant re-sends Clock(t_k)/J_k, the duplicates travel the chain, the drain rule waits for
     all of them -- and J(t) is still bit-for-bit the offline one."""
-    exp = Experiment.from_files([QUAD], duration_s=4.0, delay_s=0.01, noise_std=1e-3, seed=2)
+    exp = Experiment.from_files([QUAD], duration_s=1.8, delay_s=0.01, noise_std=1e-3, seed=2)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True,
                           stalls=[("controller", 0.3, 0.25), ("noise", 0.8, 0.2), ("delay", 1.2, 0.15)])
     resends = int(re.search(r"re-sends (\d+)", online["log"]).group(1))

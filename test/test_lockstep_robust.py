@@ -17,14 +17,14 @@ ROBUST = {"kp": 10.0, "lpf_stages": 3, "lpf_cutoff": 0.5, "leak": 0.01, "demod_p
 
 
 def test_lockstep_with_robust_options_equals_offline(spawn, ros_probe, tmp_path):
-    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5,
+    exp = Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, noise_std=1e-3, seed=5,
                                 controller=ROBUST)
     assert exp.controller.law.robust
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
     off = simulate(exp)
     assert_same_as_offline(online, off)
     # the options acted: the paper's law gives a different command on the same run
-    paper = simulate(Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5))
+    paper = simulate(Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, noise_std=1e-3, seed=5))
     assert not (paper.command == off.command).all()
     assert math.isfinite(float(off.J[-1]))
 

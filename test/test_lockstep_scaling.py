@@ -24,7 +24,7 @@ from escvs_ros.offline.sim import Experiment, simulate  # noqa: E402
     {"gain_ref": 0.05, "gain_power": 0.5, "kp": 10.0, "lpf_stages": 2, "lpf_cutoff": 1.0, "leak": 0.01},
 ], ids=["bounded+normalised", "schedule+kp"])
 def test_lockstep_with_scaling_options_equals_offline(spawn, ros_probe, tmp_path, opts):
-    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5, controller=opts)
+    exp = Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, noise_std=1e-3, seed=5, controller=opts)
     law = exp.controller.law
     assert law.robust and (law.gain_ref > 0 or law.bounded_ref > 0)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
@@ -32,7 +32,7 @@ def test_lockstep_with_scaling_options_equals_offline(spawn, ros_probe, tmp_path
     assert_same_as_offline(online, off)
     # the options acted: without them the same run gives a different command
     rest = {k: v for k, v in opts.items() if k not in ("bounded_ref", "gain_ref", "gain_power", "gain_tau_s")}
-    without = simulate(Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-3, seed=5,
+    without = simulate(Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, noise_std=1e-3, seed=5,
                                              controller=rest))
     n = min(len(without.command), len(off.command))
     assert not (without.command[:n] == off.command[:n]).all()

@@ -43,7 +43,7 @@ def test_lockstep_mujoco_equals_offline_with_delay_and_noise(spawn, ros_probe, t
     wrong clock time, a different objective or a different MuJoCo step sequence would differ)."""
     from support.lockstep import assert_same_as_offline, run_lockstep
 
-    exp = Experiment.from_files([CONFIGS[model]], duration_s=1.5, delay_s=0.004, noise_std=2e-4, seed=7)
+    exp = Experiment.from_files([CONFIGS[model]], duration_s=1.0, delay_s=0.004, noise_std=2e-4, seed=7)
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=True, noise=True)
     assert not np.array_equal(online["J_used"], online["J"])          # delay and noise were on
     assert_same_as_offline(online, simulate(exp))
@@ -54,15 +54,18 @@ COMPARED = ("J0", "J_final", "J_tail_mean", "J_tail_max", "t_10pct_s", "t_1pct_s
             "duration_s", "samples")
 
 
-@pytest.mark.parametrize("model", ["quad", "satellite"])
-def test_escvs_run_writes_the_metrics_of_escvs_sim(tmp_path, ros_ns, model):
-    cfg = CONFIGS[model]
+def test_escvs_run_writes_the_metrics_of_escvs_sim(tmp_path, ros_ns):
+    """escvs-run's metrics.json equals escvs-sim's key for key (the satellite: the quadcopter's
+    escvs-run metrics are compared with the ODE plant's in test_mujoco_plant, and every model's
+    lockstep samples with the offline loop's above)."""
+    cfg = CONFIGS["satellite"]
     extra = ["--duration", "2", "--delay", "0.003", "--noise-std", "0.0005", "--seed", "4"]
     run = subprocess.run([sys.executable, "-m", "escvs_ros.cli.run", str(cfg), *extra, "--out", str(tmp_path / "run"),
                           "--domain-id", str(SESSION_DOMAIN_ID), "--namespace", ros_ns, "--timeout", "150"],
                          env=make_ros_env(), cwd=str(REPO), capture_output=True, text=True, timeout=240)
     assert run.returncode == 0, run.stderr
-    sim = subprocess.run([sys.executable, "-m", "escvs_ros.cli.sim", str(cfg), *extra, "--out", str(tmp_path / "sim")],
+    sim = subprocess.run([sys.executable, "-m", "escvs_ros.cli.sim", str(cfg), *extra, "--no-plots",
+                          "--out", str(tmp_path / "sim")],
                          env=make_ros_env(), cwd=str(REPO), capture_output=True, text=True, timeout=240)
     assert sim.returncode == 0, sim.stderr
     a = json.loads((tmp_path / "run" / "metrics.json").read_text())

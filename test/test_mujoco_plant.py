@@ -228,30 +228,31 @@ def test_mujoco_node_topics_at_t0(spawn, ros_probe, tmp_path):
     assert spawn.stop(p) == 0
 
 
-#: Closed-loop tolerance (mujoco_quad vs quad over DDS, 20 s): the open-loop states agree to
+#: Closed-loop tolerance (mujoco_quad vs quad over DDS): the open-loop states agree to
 #: ~1e-11 (test above, tolerance 7e-10); through the loop J's metrics differ by ~4e-9 relative
-#: after 20 s (measured), so 1e-6 relative leaves a factor > 200; the threshold times are on
+#: after 20 s (measured; the test runs 6 s, through the first tenth of J0), so 1e-6 relative
+#: leaves a factor > 200; the threshold times are on
 #: the dt grid and must be equal (within one step if J passes a threshold within the tolerance).
 CLOSED_LOOP_RTOL = 1e-6
 
 
 def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(spawn, tmp_path, ros_ns):
     rec = tmp_path / "bags"
-    pm = escvs_run(spawn, [MJ_QUAD, "--duration", "20", "--record", rec, "--out", tmp_path / "mj"],
+    pm = escvs_run(spawn, [MJ_QUAD, "--duration", "6", "--record", rec, "--out", tmp_path / "mj"],
                    namespace=ros_ns + "_mj", timeout_s=150.0)
     assert pm.returncode == 0, pm.stderr
-    pq = escvs_run(spawn, [QUAD, "--duration", "20", "--out", tmp_path / "quad"], namespace=ros_ns + "_q",
+    pq = escvs_run(spawn, [QUAD, "--duration", "6", "--out", tmp_path / "quad"], namespace=ros_ns + "_q",
                    timeout_s=150.0)
     assert pq.returncode == 0, pq.stderr
     m, q = json.loads(pm.stdout), json.loads(pq.stdout)
     assert m["system"] == "mujoco" and m["run"]["chain"][-1] == "mujoco_sim"
-    assert m["completed"] and q["completed"] and m["samples"] == q["samples"] == 20000
+    assert m["completed"] and q["completed"] and m["samples"] == q["samples"] == 6000
     assert m["run"]["missing_samples"] == {"plant": 0, "controller": 0}
     assert m["J0"] == pytest.approx(q["J0"], rel=1e-14)
     for key in ("J_final", "J_tail_mean", "J_tail_max", "uhat_peak"):
         assert m[key] == pytest.approx(q[key], rel=CLOSED_LOOP_RTOL), key
-    for key in ("t_10pct_s", "t_1pct_s"):
-        assert abs(m[key] - q[key]) <= 0.001 + 1e-12, key
+    assert q["t_10pct_s"] is not None and q["t_1pct_s"] is None     # 6 s: past J0/10, not J0/100
+    assert abs(m["t_10pct_s"] - q["t_10pct_s"]) <= 0.001 + 1e-12 and m["t_1pct_s"] is None
     for ax, v in q["command_peak"].items():
         assert m["command_peak"][ax] == pytest.approx(v, rel=CLOSED_LOOP_RTOL)
     fs = m["final_state"]

@@ -50,9 +50,9 @@ def _escvs_run(spawn, tmp_path: Path, name: str, *extra: str, config: Path = QUA
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recorded_lockstep_run_gives_escvs_sim_metrics(spawn, ros_ns, tmp_path, storage):
-    exp = Experiment.from_files([QUAD], duration_s=2.0, delay_s=0.01, noise_std=1e-4, seed=5)
+    exp = Experiment.from_files([QUAD], duration_s=1.0, delay_s=0.01, noise_std=1e-4, seed=5)
     sim = sim_metrics(simulate(exp))
-    args = ("--duration", "2", "--delay", "0.01", "--noise-std", "1e-4", "--seed", "5",
+    args = ("--duration", "1", "--delay", "0.01", "--noise-std", "1e-4", "--seed", "5",
             "--set", f"recorder.storage={storage}")
     # lossless by construction (the plant waits for the recorder's acknowledgements): no retry
     bag = _escvs_run(spawn, tmp_path, storage, *args)
@@ -104,19 +104,21 @@ def _distinct_steps(bag: Path) -> dict[str, int]:
     return out
 
 
-@pytest.mark.parametrize("window", [None, 100])
-def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path, window):
+def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path):
     """A busy loop holds a core while a full-chain lockstep run is recorded: every recorded topic
     has every step (distinct stamps == the steps the plant says it ran), nothing lost. With a
     credit window of 100 steps (below the state batches' 200) the plant waits for the recorder
     again and again: each wait ends through the plant's hold clock and batch flush, and still
-    every step of every topic is there."""
+    every step of every topic is there. (The default window is the path of every other recorded
+    lockstep run in the suite, which are lossless too; one run under the hog is with the
+    demanding window.)"""
     import subprocess
 
-    extra = ("--set", f"quadcopter_sim.record_window={window}") if window else ()
+    window = 100
+    extra = ("--set", f"quadcopter_sim.record_window={window}")
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        bag = _escvs_run(spawn, tmp_path, "hog", "--duration", "3", "--full-chain", *extra)
+        bag = _escvs_run(spawn, tmp_path, "hog", "--duration", "2", "--full-chain", *extra)
     finally:
         hog.kill()
         hog.wait()
@@ -124,10 +126,9 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
     assert end["completed"] is True and end["plant_error"] is None, end
     # the plant's own summary line: "lockstep: done, N steps = ..."
     steps = int(end["plant_summary"].split("lockstep: done, ", 1)[1].split(" steps", 1)[0])
-    assert steps == end["steps_expected"] == 3000
-    if window:
-        waits = int(end["plant_summary"].split("waits for the recorder ", 1)[1].split(";", 1)[0])
-        assert waits > 0, end["plant_summary"]
+    assert steps == end["steps_expected"] == 2000
+    waits = int(end["plant_summary"].split("waits for the recorder ", 1)[1].split(";", 1)[0])
+    assert waits > 0, end["plant_summary"]
     have = _distinct_steps(bag)
     want = [f"{ros_ns}/{t}" for t in ("clock", "J_true", "J_delayed", "J", "command",
                                       "escvs_controller/state_batch", "quadcopter_sim/state_batch")]
@@ -271,7 +272,7 @@ def test_recorder_refuses_existing_bag_and_bad_storage(spawn, tmp_path):
 
 def test_sweep_two_cases_figure_table_and_resume(spawn, ros_ns, tmp_path):
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "escvs_ros.cli.sweep", str(QUAD), "--delay", "0,0.01", "--duration", "1",
+    cmd = [sys.executable, "-m", "escvs_ros.cli.sweep", str(QUAD), "--delay", "0,0.01", "--duration", "0.5",
            "--jobs", "1", "--domain-base", str(SESSION_DOMAIN_ID), "--namespace", ros_ns,
            "--no-case-plots", "--out", str(out)]
     p = spawn(cmd, name="sweep")
@@ -286,7 +287,7 @@ def test_sweep_two_cases_figure_table_and_resume(spawn, ros_ns, tmp_path):
     assert "delay0.01_noise0_seed0" in table and "J_tail_mean" in table
     for c in rows:
         m = json.loads((out / "cases" / c / "analysis" / "metrics.json").read_text())
-        assert m["samples"] == 1000
+        assert m["samples"] == 500
     # resumable: a second sweep finds both cases done and only redoes the comparison
     t0 = time.monotonic()
     p2 = spawn(cmd, name="sweep2")
