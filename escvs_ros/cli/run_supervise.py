@@ -5,6 +5,7 @@ process on one executor), signals, waiting for the end, stopping them (SIGINT, S
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import subprocess
@@ -221,6 +222,9 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
         interrupted = True
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    # what exists now lives to the end of the run: out of the cyclic collector's walks, also
+    # the full one at exit (escvs_ros.ros.spin's module docstring)
+    gc.freeze()
     try:
         for spec in plan.nodes:
             out = logs / f"{spec.name}.stdout"

@@ -20,6 +20,12 @@ Behaviour (rclpy 7.1.6 from PyPI):
   The stop flag is seen within 0.1 s.
 * On stop: ``node.on_shutdown()`` (if the node defines it) runs while the context is still
   valid, then the nodes are destroyed and the context shut down.
+* Once the nodes exist, everything allocated so far (modules, numba's compiled kernels, the
+  nodes) is moved out of the cyclic garbage collector's reach (``gc.freeze()``): those objects
+  live as long as the process, and the collector no longer walks them, neither in the
+  generation-2 collections during the control loop nor in the full collection Python runs at
+  exit (measured: the controller's exit after SIGINT took 0.5-1.2 s, almost all of it that
+  final collection over numba's and LLVM's objects).
 * Exit codes: 0 clean stop (signal, or external shutdown); 2 configuration error
   (:class:`~escvs_ros.errors.ConfigError`, also invalid ROS arguments/params files): exactly one
   line ``error: <message>`` on stderr, no traceback; 1 any other exception (traceback).
@@ -28,6 +34,7 @@ Behaviour (rclpy 7.1.6 from PyPI):
 from __future__ import annotations
 
 import faulthandler
+import gc
 import signal
 import sys
 import threading
@@ -147,6 +154,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
         ex = _make_executor(executor, context)
         for n in nodes:
             ex.add_node(n)
+        gc.freeze()                           # see the module docstring
         _spin(ex, context, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
