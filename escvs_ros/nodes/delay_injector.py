@@ -22,51 +22,26 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from rclpy.node import Node
-from std_msgs.msg import Float64
-
-from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter
-from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
-from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.injector import JInjectorNode
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.injector import DELAY_NODE, DELAY_SCHEMA, delay_line_from_values
 from escvs_ros.util.timeconv import ns_to_s
 
 
-class DelayInjectorNode(Node):
+class DelayInjectorNode(JInjectorNode):
     """Fixed measurement delay on a Float64 topic."""
 
     def __init__(self, node_name: str = DELAY_NODE, **kwargs) -> None:
-        super().__init__(node_name, **kwargs)
-        try:
-            values = declare_schema(self, DELAY_SCHEMA)
-            self.line = delay_line_from_values(values)
-            self._capacity = values["capacity"]
-            self._full_warned = False
-            self._clock = self.get_clock()
-            self._out = Float64()
-            self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
-            # lockstep: each sample is handled at the sim time it belongs to (see SimTimeOrderGate)
-            self._order = SimTimeOrderGate(self._clock, self._process,
-                                           enabled=bool(self.get_parameter("use_sim_time").value),
-                                           on_late_duplicate=late_duplicate_reporter(self.get_logger()))
-            self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
-            self._params = add_validated_param_callback(self, DELAY_SCHEMA, lambda upd: None,
-                                                        values=values)
-            self.get_logger().info(f"delay {values['delay_s']:g} s: {values['input_topic']} -> "
-                                   f"{values['output_topic']}")
-        except BaseException:
-            self.destroy_node()
-            raise
+        super().__init__(node_name, DELAY_SCHEMA, **kwargs)
 
-    def _on_j(self, msg: Float64) -> None:
-        t_ns = self._clock.now().nanoseconds
-        if self._order.offer(msg.data, t_ns):
-            self._process(msg.data, t_ns)
+    def _setup(self, values) -> str:
+        self.line = delay_line_from_values(values)
+        self._capacity = values["capacity"]
+        self._full_warned = False
+        return f"delay {values['delay_s']:g} s"
 
     def _process(self, value: float, t_ns: int) -> None:
-        self._out.data = self.line(ns_to_s(t_ns), value)
-        self._pub.publish(self._out)
+        self._emit(self.line(ns_to_s(t_ns), value))
         if not self._full_warned and len(self.line) >= self._capacity:
             self._full_warned = True
             self.get_logger().warning(

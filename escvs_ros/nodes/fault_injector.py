@@ -20,47 +20,25 @@ import math
 import sys
 from collections.abc import Sequence
 
-from rclpy.node import Node
-from std_msgs.msg import Float64
-
 from escvs_ros.core.faults import F_DROP, FaultLine
-from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter
-from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
-from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.injector import JInjectorNode
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.injector import FAULT_NODE, FAULT_SCHEMA, fault_model_from_values
 from escvs_ros.util.timeconv import ns_to_s
 
 
-class FaultInjectorNode(Node):
+class FaultInjectorNode(JInjectorNode):
     """Seeded J faults on a Float64 topic."""
 
     def __init__(self, node_name: str = FAULT_NODE, **kwargs) -> None:
-        super().__init__(node_name, **kwargs)
-        try:
-            values = declare_schema(self, FAULT_SCHEMA)
-            self.line = FaultLine(fault_model_from_values(values), capacity=values["capacity"])
-            self._clock = self.get_clock()
-            self._sim = bool(self.get_parameter("use_sim_time").value)
-            self._out = Float64()
-            #: samples received, dropped (NaN or not published), and altered.
-            self.counts = {"received": 0, "dropped": 0, "altered": 0}
-            self._in_drop = False
-            self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
-            self._order = SimTimeOrderGate(self._clock, self._process, enabled=self._sim,
-                                           on_late_duplicate=late_duplicate_reporter(self.get_logger()))
-            self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
-            self._params = add_validated_param_callback(self, FAULT_SCHEMA, lambda upd: None, values=values)
-            self.get_logger().info(f"faults (seed {values['seed']}, episodes {list(values['episodes'])}): "
-                                   f"{values['input_topic']} -> {values['output_topic']}")
-        except BaseException:
-            self.destroy_node()
-            raise
+        super().__init__(node_name, FAULT_SCHEMA, **kwargs)
 
-    def _on_j(self, msg: Float64) -> None:
-        t_ns = self._clock.now().nanoseconds
-        if self._order.offer(msg.data, t_ns):
-            self._process(msg.data, t_ns)
+    def _setup(self, values) -> str:
+        self.line = FaultLine(fault_model_from_values(values), capacity=values["capacity"])
+        #: samples received, dropped (NaN or not published), and altered.
+        self.counts = {"received": 0, "dropped": 0, "altered": 0}
+        self._in_drop = False
+        return f"faults (seed {values['seed']}, episodes {list(values['episodes'])})"
 
     def _process(self, value: float, t_ns: int) -> None:
         t = ns_to_s(t_ns)
@@ -72,12 +50,11 @@ class FaultInjectorNode(Node):
             self.get_logger().info(f"J dropout {'begins' if dropped else 'ends'} at {t:.3f} s")
         if dropped:
             self.counts["dropped"] += 1
-            if not self._sim:
+            if not self.sim_time:
                 return
         elif out != value and not (math.isnan(out) and math.isnan(value)):
             self.counts["altered"] += 1
-        self._out.data = out
-        self._pub.publish(self._out)
+        self._emit(out)
 
     def destroy_node(self) -> None:
         """Log the counts, then destroy."""

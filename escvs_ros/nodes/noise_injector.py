@@ -18,47 +18,22 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from rclpy.node import Node
-from std_msgs.msg import Float64
-
-from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter
-from escvs_ros.ros.node_params import add_validated_param_callback, declare_schema
-from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.injector import JInjectorNode
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.injector import NOISE_NODE, NOISE_SCHEMA, noise_model_from_values
 from escvs_ros.util.timeconv import ns_to_s
 
 
-class NoiseInjectorNode(Node):
+class NoiseInjectorNode(JInjectorNode):
     """Additive seeded noise on a Float64 topic."""
 
     def __init__(self, node_name: str = NOISE_NODE, **kwargs) -> None:
-        super().__init__(node_name, **kwargs)
-        try:
-            values = declare_schema(self, NOISE_SCHEMA)
-            self.noise = noise_model_from_values(values)
-            self._clock = self.get_clock()
-            self._back_warned = False
-            self._out = Float64()
-            self._pub = self.create_publisher(Float64, values["output_topic"], J_QOS)
-            # lockstep: each sample is handled at the sim time it belongs to (see SimTimeOrderGate)
-            self._order = SimTimeOrderGate(self._clock, self._process,
-                                           enabled=bool(self.get_parameter("use_sim_time").value),
-                                           on_late_duplicate=late_duplicate_reporter(self.get_logger()))
-            self._sub = self.create_subscription(Float64, values["input_topic"], self._on_j, J_QOS)
-            self._params = add_validated_param_callback(self, NOISE_SCHEMA, lambda upd: None,
-                                                        values=values)
-            self.get_logger().info(
-                f"{values['distribution']} noise std {values['std']:g} seed {values['seed']}: "
-                f"{values['input_topic']} -> {values['output_topic']}")
-        except BaseException:
-            self.destroy_node()
-            raise
+        super().__init__(node_name, NOISE_SCHEMA, **kwargs)
 
-    def _on_j(self, msg: Float64) -> None:
-        t_ns = self._clock.now().nanoseconds
-        if self._order.offer(msg.data, t_ns):
-            self._process(msg.data, t_ns)
+    def _setup(self, values) -> str:
+        self.noise = noise_model_from_values(values)
+        self._back_warned = False
+        return f"{values['distribution']} noise std {values['std']:g} seed {values['seed']}"
 
     def _process(self, value: float, t_ns: int) -> None:
         t = ns_to_s(t_ns)
@@ -71,8 +46,7 @@ class NoiseInjectorNode(Node):
                 self.get_logger().warning(
                     f"time {t} s is before the first message ({self.noise.t0_s} s): using the "
                     "first noise value (warned once)")
-        self._out.data = value + n
-        self._pub.publish(self._out)
+        self._emit(value + n)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
