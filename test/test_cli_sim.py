@@ -427,3 +427,20 @@ def test_plotting_import_has_no_backend_side_effect():
     r = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env={'PYTHONPATH': str(ROOT), 'MPLBACKEND': 'Agg'},
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_plot_run_shades_fault_episodes(tmp_path):
+    """Fault episodes (escvs-analyze passes the bag's) are shaded on the time axes: the figures
+    with one J dropout differ from those without."""
+    import matplotlib.image as mpimg
+
+    t = np.arange(5000) * 1e-3
+    cols = {'t': t, 'J': np.exp(-t) + 1e-4, 'uhat': np.sin(t), 'h': 0 * t, 'x': t, 'y': t, 'heading': t,
+            'W': t, 'v': t, 'cmd.torque.z': t, 'cmd.force.x': t}
+    plain = plot_run(cols, 'unicycle', tmp_path / 'a')
+    shaded = plot_run(cols, 'unicycle', tmp_path / 'b',
+                      episodes=[{'kind': 'J dropout', 'start_s': 2.0, 'length_s': 0.5}])
+    for p, q in zip(plain, shaded):
+        a, b = mpimg.imread(p), mpimg.imread(q)
+        assert a.shape == b.shape
+        assert not np.array_equal(a, b), q.name

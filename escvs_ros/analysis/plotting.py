@@ -32,6 +32,8 @@ if TYPE_CHECKING:                   # matplotlib itself is imported lazily (Agg 
 MAX_POINTS = 4000
 
 AVERAGED_LABEL = "averaged (VOC) prediction"
+#: Shading colour of each fault-episode kind (escvs_ros.analysis.fault_episodes).
+_EPISODE_COLORS = {"J gap": "tab:orange", "command gap": "tab:red", "J dropout": "tab:purple"}
 
 _SYSTEM_ALIASES = {"quad": "quadcopter", "satellite_sim": "satellite", "quadcopter_sim": "quadcopter",
                    "unicycle_sim": "unicycle", "sat": "satellite"}
@@ -174,8 +176,21 @@ class _Panel:
         self.refs, self.kind, self.custom = tuple(refs), kind, custom
 
 
+def _shade_episodes(ax: Axes, episodes: Sequence[Mapping[str, Any]]) -> int:
+    """Shade each fault episode's span (start_s, length_s) on ``ax``, one legend entry per kind;
+    returns the number of spans drawn."""
+    seen: set[str] = set()
+    for e in episodes:
+        kind = str(e.get("kind", "episode"))
+        a, d = float(e["start_s"]), float(e["length_s"])
+        ax.axvspan(a, a + max(d, 0.0), color=_EPISODE_COLORS.get(kind, "0.5"), alpha=0.2, lw=0,
+                   label=None if kind in seen else kind)
+        seen.add(kind)
+    return len(episodes)
+
+
 def _draw_series(ax: Axes, cols: Mapping[str, np.ndarray], panel: _Panel, averaged: Mapping[str, np.ndarray] | None,
-                 t_fail: float | None) -> None:
+                 t_fail: float | None, episodes: Sequence[Mapping[str, Any]] = ()) -> None:
     t = cols["t"]
     drawn = []
     any_avg = False
@@ -207,13 +222,15 @@ def _draw_series(ax: Axes, cols: Mapping[str, np.ndarray], panel: _Panel, averag
     _finite_limits(ax, drawn, log=panel.log)
     if t_fail is not None:
         ax.axvline(t_fail, color="red", lw=1.0, ls="-.", label="plant error")
+    _shade_episodes(ax, episodes)
     ax.set_title(panel.title, fontsize=10)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(panel.ylabel)
     ax.grid(True, which="major", alpha=0.3)
     if panel.log:
         ax.grid(True, which="minor", alpha=0.1)
-    if drawn and (len(panel.names) > 1 or panel.refs or averaged is not None or t_fail is not None):
+    if drawn and (len(panel.names) > 1 or panel.refs or averaged is not None or t_fail is not None
+                  or len(episodes) > 0):
         ax.legend(fontsize=7, loc="best", framealpha=0.8)
 
 
@@ -334,7 +351,7 @@ def _experiment_info(result: Any) -> tuple[str, dict[str, float], Sequence[float
 # ----------------------------------------------------------------------------- public API
 def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
              averaged: Mapping[str, np.ndarray] | None = None, title_extra: str = "",
-             dpi: int = 100) -> list[Path]:
+             episodes: Sequence[Mapping[str, Any]] = (), dpi: int = 100) -> list[Path]:
     """Write the paper's panels of one run as PNGs; returns the written paths.
 
     Args:
@@ -345,6 +362,8 @@ def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
         averaged: optional averaged-system prediction ``{"t": ..., <column>: ...}``; drawn
             dashed over the same-named columns.
         title_extra: appended to the figure title.
+        episodes: fault episodes (:func:`escvs_ros.analysis.fault_episodes.find_episodes`: kind,
+            start_s and length_s on the columns' time axis), shaded on every time axis.
     """
     plt = _pyplot()
     cols, result = _as_columns(columns_or_result)
@@ -371,7 +390,7 @@ def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
             if panel.kind == "path":
                 _draw_path(ax, cols, target, averaged)
             else:
-                _draw_series(ax, cols, panel, averaged, t_fail)
+                _draw_series(ax, cols, panel, averaged, t_fail, episodes)
         for ax in flat[len(panels):]:
             ax.set_visible(False)
         fig.suptitle(title + (f"\n{sub}" if sub else ""), fontsize=11)
@@ -414,6 +433,7 @@ def plot_run(columns_or_result: Any, system: str, out_dir: str | Path, *,
             _finite_limits(ax, drawn, log=log)
             if t_fail is not None:
                 ax.axvline(t_fail, color="red", lw=1.0, ls="-.", label="plant error")
+            _shade_episodes(ax, episodes)
             ax.set_xlabel("t [s]")
             ax.set_ylabel(f"J [{ju}]")
             ax.set_title("objective J" + (" (log axis)" if log else ""), fontsize=10)

@@ -283,7 +283,8 @@ def case_plots(run, out: Path, *, averaged: bool, title_extra: str) -> tuple[lis
     try:
         from escvs_ros.analysis.plotting import plot_run
 
-        written = plot_run(run, run.system or "unknown", out, averaged=avg, title_extra=title_extra)
+        written = plot_run(run, run.system or "unknown", out, averaged=avg, title_extra=title_extra,
+                           episodes=run.metrics.get("fault_episodes") or ())
     except Exception as exc:  # noqa: BLE001 - reported as an error with its cause
         errors.append(f"plots not written: {type(exc).__name__}: {exc}")
         written = []
