@@ -97,7 +97,8 @@ def test_parameter_reference_lists_every_node_of_setup_py():
 @pytest.mark.parametrize("cmd, node", [
     (["-m", "escvs_ros.nodes.controller", "--help"], "escvs_controller"),
     (["-m", "plant_sims.nodes", "quadcopter", "-h"], "quadcopter_sim"),
-], ids=["controller", "quadcopter_sim"])
+    (["-m", "escvs_ros.nodes.fault_injector", "--help"], "fault_injector"),
+], ids=["controller", "quadcopter_sim", "fault_injector"])
 def test_node_help_prints_parameters(cmd, node):
     """``controller --help`` used to stop with ``parameter 'escvs_controller.C' is required``."""
     schema = next(s for s, _ in node_schemas() if s.node == node)

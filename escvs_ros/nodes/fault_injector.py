@@ -66,7 +66,7 @@ class FaultInjectorNode(JInjectorNode):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``fault_injector --ros-args -p episodes:="['dropout@5+0.5']"``."""
-    return run_node(FaultInjectorNode, argv=argv)
+    return run_node(FaultInjectorNode, argv=argv, schema=FAULT_SCHEMA)
 
 
 if __name__ == "__main__":
