@@ -21,6 +21,12 @@ Fixtures
                      Context) with publish/subscribe helpers, ``spin_until(cond, timeout)``,
                      ``wait_matched`` and ``call`` (spin_once loops only, never spin()).
     ``params_file`` -- ``params_file(node_name, params, name=None) -> Path`` writes a params YAML.
+    ``postgres``  -- :class:`support.servers.PostgresServer`: a started throwaway PostgreSQL
+                     server (``.url()``: its SQLAlchemy URL; ``stop()``/``start()``: a restart);
+                     skipped, naming the package, where PostgreSQL is not installed.
+    ``dask_cluster`` -- :class:`support.servers.DaskCluster`: a dask scheduler (``.address``) and
+                     two worker processes (``.kill(name)``: SIGKILL one).
+    Both are stopped by PID and removed at teardown, also when the test fails.
 
 Other shared pieces (import them from ``support``, never from another test module): the
 quadcopter's parameters (:mod:`support.params`), the J feeder (:mod:`support.feed`), the
@@ -40,6 +46,7 @@ from typing import Any
 import pytest
 from support.harness import ProcessHarness, RosProbe, make_ros_env
 from support.params import write_params
+from support.servers import PG_MISSING, DaskCluster, PostgresServer, pg_bindir
 
 
 @pytest.fixture(scope="session")
@@ -88,3 +95,26 @@ def ros_probe(ros_ns: str) -> Iterable[RosProbe]:
         yield probe
     finally:
         probe.close()
+
+
+@pytest.fixture
+def postgres() -> Iterable[PostgresServer]:
+    """A started PostgreSQL server of this test (see :mod:`support.servers`)."""
+    bindir = pg_bindir()
+    if bindir is None:
+        pytest.skip(PG_MISSING)
+    server = PostgresServer(bindir)
+    try:
+        yield server.start()
+    finally:
+        server.close()
+
+
+@pytest.fixture
+def dask_cluster() -> Iterable[DaskCluster]:
+    """A dask scheduler and two worker processes of this test (see :mod:`support.servers`)."""
+    cluster = DaskCluster(2)
+    try:
+        yield cluster
+    finally:
+        cluster.close()

@@ -10,9 +10,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import signal
+import socket
 import sqlite3
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -517,3 +522,170 @@ def test_report_labels_a_failed_run_failed_with_the_part_before_the_failure(tmp_
     assert "| unstable | 00 | FAILED at 1.092 s | 0-1.092 | " in rep
     assert "| unstable | diverged (1 run) |" in rep
     assert summary["per_set"]["unstable"]["n_diverged"] == 1
+
+
+# ----------------------------------------------------------------------------- PostgreSQL, several workers
+#: Runs long enough that a trial is caught between its first and last scenario (3 runs of 30 s:
+#: about 0.1-0.3 s each here), a heartbeat of 1 s and a grace of 2 s: a dead worker's trial is
+#: failed and re-run within seconds.
+PG_ARGS = ["--duration", "30", "--n-scenarios", "3", "--no-progress", "--heartbeat", "1", "--grace", "2"]
+
+
+def _tune_cmd(out: Path, url: str, *args: str) -> list[str]:
+    return [sys.executable, "-m", "escvs_ros.cli.tune", QUAD, "--out", str(out), "--storage", url,
+            "--study", "shared", "--space", str(_space(out.parent)), *PG_ARGS, *args]
+
+
+_STORAGES: dict[str, object] = {}
+
+
+def _storage(url: str):
+    """One Optuna storage per server for the test's own queries (opening one costs ~0.1 s)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if url not in _STORAGES:
+        # the workers create the tables (the test does not race them for it)
+        _STORAGES[url] = optuna.storages.RDBStorage(url, engine_kwargs={"pool_pre_ping": True},
+                                                    skip_table_creation=True)
+    return _STORAGES[url]
+
+
+def _pg_trials(url: str) -> list:
+    import optuna
+
+    return optuna.load_study(study_name="shared", storage=_storage(url)).get_trials(deepcopy=False)
+
+
+def _wait_for(cond, what: str, procs=(), timeout_s: float = 120.0):
+    """Poll ``cond()`` (a study query) until it returns something truthy; fail if a process died."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = cond()
+        if got:
+            return got
+        for p in procs:
+            assert p.poll() is None, f"exited ({p.returncode}) before {what}: {p.communicate()[1]}"
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_workers_on_postgresql_survive_a_worker_killed_mid_trial(tmp_path, postgres):
+    """Two escvs-tune commands started independently on one PostgreSQL study, as on two machines,
+    --until-complete 5: the first is SIGKILLed in the middle of a trial (after its first scenario).
+    That trial is failed through its stale heartbeat and re-run once with the same parameters;
+    the study ends with exactly 5 COMPLETE trials, all different, and the survivor's best.yaml
+    is the best of them."""
+    import optuna
+
+    S = optuna.trial.TrialState
+    url = postgres.url()
+    n = 5
+    procs = [subprocess.Popen(_tune_cmd(tmp_path / "a", url, "--until-complete", str(n)),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)]
+    procs.append(subprocess.Popen(_tune_cmd(tmp_path / "b", url, "--until-complete", str(n)),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+    victim, survivor = procs
+    try:
+        me = f"{socket.gethostname()}:{victim.pid}"
+        # the victim's trial once its first scenario is reported (the batch is under way)
+        killed = _wait_for(lambda: next((t.number for t in _pg_trials(url) if t.state == S.RUNNING
+                                         and t.user_attrs.get("worker") == me and t.intermediate_values), None)
+                           if _study_exists(url) else None, "a running trial of the first worker", procs)
+        os.kill(victim.pid, signal.SIGKILL)
+        victim.wait(timeout=30)
+        out, err = survivor.communicate(timeout=180)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert survivor.returncode in (0, NOT_CONVERGED), err
+    assert "Traceback" not in err, err
+    trials = _pg_trials(url)
+    by_number = {t.number: t for t in trials}
+    assert by_number[killed].state == S.FAIL
+    complete = [t for t in trials if t.state == S.COMPLETE]
+    assert len(complete) == n, [(t.number, t.state.name) for t in trials]
+    assert len({tuple(sorted(t.params.items())) for t in complete}) == n         # none ran twice
+    retries = [t for t in trials if t.system_attrs.get("failed_trial") == killed]
+    assert len(retries) == 1 and retries[0].state == S.COMPLETE
+    assert retries[0].params == by_number[killed].params
+    assert retries[0].user_attrs["worker"] != me
+    # nothing left over: the others are surplus trials the last race pruned before they ran
+    rest = [t for t in trials if t.state not in (S.COMPLETE, S.FAIL)]
+    assert all(t.state == S.PRUNED and t.user_attrs["pruned_reason"].startswith("surplus") for t in rest), rest
+    assert [t.number for t in trials if t.state == S.FAIL] == [killed]
+    # best.yaml: the best of the complete trials, whoever ran them
+    best = min(complete, key=lambda t: (t.values[0], t.number))
+    doc = json.loads((tmp_path / "b" / "best_metrics.json").read_text())
+    assert doc["best_trial"] == best.number
+    written = yaml.safe_load((tmp_path / "b" / "best.yaml").read_text())["escvs_controller"]["ros__parameters"]
+    for k, v in best.user_attrs["controller"].items():
+        assert written[k] == v, k
+    assert f"study 'shared': {len(trials)} trials" in out
+    assert not (tmp_path / "a" / "best.yaml").exists()
+
+
+def _study_exists(url: str) -> bool:
+    import optuna
+
+    try:
+        return "shared" in {s.study_name for s in optuna.get_all_study_summaries(_storage(url))}
+    except Exception:  # noqa: BLE001 - not created yet (tables missing)
+        return False
+
+
+def _stderr_lines(path: Path) -> list[str]:
+    return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+
+
+def test_a_worker_rides_out_a_server_restart_and_stops_with_one_line_when_it_is_gone(tmp_path, postgres):
+    """The server stops mid-study: the worker says so in one line, retries, and continues when it
+    is back (the study still ends with exactly --until-complete COMPLETE trials). Then a worker
+    whose server stays away stops after --storage-patience with one line and exit 3."""
+    import optuna
+
+    S = optuna.trial.TrialState
+    url = postgres.url()
+    err_a = tmp_path / "a.err"
+    with open(err_a, "w") as f:
+        p = subprocess.Popen(_tune_cmd(tmp_path / "a", url, "--until-complete", "6", "--storage-patience", "60"),
+                             stdout=subprocess.PIPE, stderr=f, text=True)
+    try:
+        _wait_for(lambda: _study_exists(url) and any(t.state == S.COMPLETE for t in _pg_trials(url)),
+                  "a complete trial", [p])
+        postgres.stop()
+        _wait_for(lambda: any("unreachable" in ln for ln in _stderr_lines(err_a)), "the outage line", [p])
+        postgres.start()
+        out, _ = p.communicate(timeout=180)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    lines = _stderr_lines(err_a)
+    assert p.returncode in (0, NOT_CONVERGED), lines
+    assert "Traceback" not in err_a.read_text()
+    assert len(lines) == 2, lines
+    assert "unreachable" in lines[0] and "retrying for up to 60 s" in lines[0]
+    assert "back after" in lines[1] and "continuing" in lines[1]
+    assert sum(t.state == S.COMPLETE for t in _pg_trials(url)) == 6
+    # gone for good: --storage-patience 2, then one line (and the outage's first line), exit 3
+    err_b = tmp_path / "b.err"
+    with open(err_b, "w") as f:
+        p = subprocess.Popen(_tune_cmd(tmp_path / "b", url, "--until-complete", "1000", "--storage-patience", "2"),
+                             stdout=subprocess.PIPE, stderr=f, text=True)
+    try:
+        _wait_for(lambda: sum(t.state == S.COMPLETE for t in _pg_trials(url)) > 6, "a new complete trial", [p])
+        postgres.stop()
+        p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    lines = _stderr_lines(err_b)
+    assert p.returncode == tune.EXIT_RUN, lines
+    assert "Traceback" not in err_b.read_text()
+    assert len(lines) == 2 and "unreachable" in lines[0], lines
+    assert lines[1].startswith("escvs-tune: error: storage ") and re.search(r"unreachable for \d+ s", lines[1]), lines
+    assert "--storage-patience 2" in lines[1] and "run the same command to continue" in lines[1]

@@ -201,3 +201,72 @@ def test_ros_mode_runs_each_scenario_in_real_time_over_dds(tmp_path):
     p = _cli([QUAD, "--region", str(region), "--out", str(tmp_path / "x"), "--ros", "--jobs", "2"])
     _, err = p.communicate(timeout=120)
     assert p.returncode == 2 and "--jobs" in err, err
+
+
+#: 32 satellite starts of 10 s (about 0.1-0.3 s of computing each here): long enough to kill a dask
+#: worker in the middle of a run.
+DASK_REGION = {**REGION, "count": 32, "duration_s": 10.0,
+               "criteria": {"below": 0.3, "within_s": 10.0, "stay_to_end": False}}
+
+
+def _records(path: Path) -> list[dict]:
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def _without_wall(rec: dict) -> dict:
+    return {k: v for k, v in rec.items() if k != "wall_s"}
+
+
+def test_verification_on_a_dask_cluster_survives_a_killed_worker(tmp_path, dask_cluster):
+    """escvs-verify --scheduler on a real scheduler with two worker processes; one worker is
+    SIGKILLed while it runs a scenario, once some results are in. Its scenario is re-run on the
+    other worker: every index is stored exactly once, and every record (wall time aside) and
+    results.json equal a local run's, bit for bit."""
+    from distributed import Client
+
+    args = [SAT, "--region", str(_region(tmp_path, DASK_REGION))]
+    ref = tmp_path / "ref"
+    assert verify.main([*args, "--out", str(ref), "--no-progress", "--no-plots"]) in (0, 1)
+    out = tmp_path / "dask"
+    p = _cli([*args, "--out", str(out), "--scheduler", dask_cluster.address])
+    try:
+        with Client(dask_cluster.address, timeout=60, set_as_default=False) as c:
+            addr = next(a for a, w in c.scheduler_info()["workers"].items() if w["name"] == "w0")
+            deadline = time.monotonic() + 120
+            running: list = []
+            while not running:
+                assert p.poll() is None, p.communicate()
+                assert time.monotonic() < deadline, "no run caught on worker w0"
+                if _lines(out / "results.jsonl") >= 4:
+                    running = [k for k in c.processing([addr]).get(addr, []) if "escvs-verify-" in str(k)]
+                time.sleep(0.01)
+            dask_cluster.kill("w0")
+            assert _lines(out / "results.jsonl") < DASK_REGION["count"]        # killed mid-way
+        stdout, err = p.communicate(timeout=300)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+    assert p.returncode in (0, 1), err
+    assert f"{DASK_REGION['count']} to run, on the dask scheduler {dask_cluster.address}" in stdout
+    recs = _records(out / "results.jsonl")
+    assert sorted(r["index"] for r in recs) == list(range(DASK_REGION["count"]))     # none lost, none twice
+    local = {r["index"]: r for r in _records(ref / "results.jsonl")}
+    for r in recs:
+        assert _without_wall(r) == _without_wall(local[r["index"]]), r["index"]
+    assert json.loads((out / "results.json").read_text()) == json.loads((ref / "results.json").read_text())
+
+
+def test_scheduler_option_is_refused_with_ros_or_jobs_and_an_unreachable_one_is_one_line(tmp_path, capsys,
+                                                                                      monkeypatch):
+    from escvs_ros.verify import runs
+
+    args = [SAT, "--region", str(_region(tmp_path)), "--out", str(tmp_path / "o"), "--no-progress"]
+    assert verify.main([*args, "--scheduler", "tcp://127.0.0.1:1", "--jobs", "2"]) == verify.EXIT_CONFIG
+    assert "--jobs" in capsys.readouterr().err
+    assert verify.main([*args, "--scheduler", "tcp://127.0.0.1:1", "--ros"]) == verify.EXIT_CONFIG
+    assert "--ros" in capsys.readouterr().err
+    monkeypatch.setattr(runs, "SCHEDULER_CONNECT_S", 0.5)
+    assert verify.main([*args, "--scheduler", "tcp://127.0.0.1:1"]) == verify.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--scheduler 'tcp://127.0.0.1:1': cannot connect" in err, err

@@ -2,15 +2,24 @@
 # SPDX-License-Identifier: Apache-2.0
 """escvs-tune: robust tuning of the ESC-VS controller with Optuna, on the offline simulator.
 
-    escvs-tune CONFIG.yaml [CONFIG2.yaml ...] --out DIR [--trials N] [--jobs J] [--storage URL]
-               [--study NAME] [--space FILE] [--scenarios FILE] [--objective tail|t1pct|settle|multi]
+    escvs-tune CONFIG.yaml [CONFIG2.yaml ...] --out DIR [--trials N | --until-complete N] [--jobs J]
+               [--storage URL] [--heartbeat S] [--grace S] [--storage-patience S] [--study NAME]
+               [--space FILE] [--scenarios FILE] [--objective tail|t1pct|settle|multi]
                [--quantile Q] [--max-wheel-speed RAD_S] [--max-command X] [--max-tail X]
                [--duration S] [--timeout S] [--seed N] [--sampler tpe|random|nsga2]
 
 Each trial runs the whole scenario batch (:mod:`escvs_ros.tuning.scenarios`) and is scored by
 :mod:`escvs_ros.tuning.objective`. The study lives in ``sqlite:///DIR/study.db`` unless
 ``--storage`` names another SQLAlchemy URL (PostgreSQL, MySQL: Optuna's distributed mode);
-the same command run again adds ``--trials`` more trials to it. Outputs in DIR: ``best.yaml``,
+the same command run again adds ``--trials`` more trials to it.
+
+Several machines (docs/distributed.md): every machine runs the same command with the same
+``--storage`` server URL and ``--study`` name (each with its own ``--jobs`` and ``--out``) and
+``--until-complete N``: every worker stops once the study holds N COMPLETE trials, counted over
+all of them. A trial whose worker dies (SIGKILL, a lost machine) stops sending its heartbeat
+(every ``--heartbeat`` s); after ``--grace`` s another worker marks it FAIL and enqueues it again
+(same parameters). A worker that loses the server retries with backoff for ``--storage-patience``
+s, then stops with one line (exit 3). Outputs in DIR: ``best.yaml``,
 ``scenarios/sNN.yaml``, ``best_metrics.json``, ``trials.csv``, ``report.md`` and PNGs.
 
 Exit codes (also in ``--help``; the outputs are written in cases 0, 4 and 5):
@@ -37,6 +46,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from escvs_ros.tuning.storage import GRACE_S, HEARTBEAT_S, PATIENCE_S
+
 PROG = "escvs-tune"
 EXIT_OK, EXIT_CONFIG, EXIT_RUN, EXIT_INFEASIBLE, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 4, 5, 130
 
@@ -54,10 +65,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("configs", nargs="+", metavar="CONFIG.yaml",
                    help="params file(s) (e.g. config/quad.yaml); later win")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (holds the SQLite study by default)")
-    p.add_argument("--trials", type=int, default=50, metavar="N", help="new trials in this run (default 50)")
+    p.add_argument("--trials", type=int, metavar="N", help="new trials in this run (default 50)")
+    p.add_argument("--until-complete", type=int, metavar="N",
+                   help="instead of --trials: run trials until the study holds N COMPLETE trials, counted over "
+                   "every worker on it (several machines on one --storage)")
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes on the study (default 1)")
     p.add_argument("--storage", metavar="URL", help="Optuna storage URL (default sqlite:///DIR/study.db)")
     p.add_argument("--study", metavar="NAME", help="study name (default escvs-<config stem>-<objective>)")
+    p.add_argument("--heartbeat", type=int, default=HEARTBEAT_S, metavar="S",
+                   help=f"heartbeat of a running trial in the storage, every S s (default {HEARTBEAT_S})")
+    p.add_argument("--grace", type=int, default=GRACE_S, metavar="S",
+                   help=f"a running trial without heartbeat for S s (its worker died) is failed and re-run "
+                   f"(default {GRACE_S})")
+    p.add_argument("--storage-patience", type=float, default=PATIENCE_S, metavar="S",
+                   help=f"a worker that loses the storage server retries for S s, then stops (default {PATIENCE_S:g})")
     p.add_argument("--space", metavar="FILE", help="search space YAML (default: derived from the controller schema)")
     p.add_argument("--paper-law", action="store_true",
                    help="default space without the law variants (kp, leak, demod_phase pinned off)")
@@ -95,8 +116,18 @@ def _settings(args: argparse.Namespace):
     from escvs_ros.tuning.space import default_space, load_space
     from escvs_ros.tuning.study import TuneSettings
 
-    if args.trials < 0:
+    if args.trials is not None and args.until_complete is not None:
+        raise ConfigError("--trials and --until-complete: give one of them", parameter="until_complete")
+    if args.trials is not None and args.trials < 0:
         raise ConfigError(f"--trials = {args.trials}: must be >= 0", parameter="trials")
+    if args.until_complete is not None and args.until_complete < 1:
+        raise ConfigError(f"--until-complete = {args.until_complete}: must be >= 1", parameter="until_complete")
+    for name in ("heartbeat", "grace", "storage_patience"):
+        if not getattr(args, name) > 0:
+            raise ConfigError(f"--{name.replace('_', '-')} = {getattr(args, name)}: must be > 0", parameter=name)
+    if args.grace <= args.heartbeat:
+        raise ConfigError(f"--grace = {args.grace}: must be longer than --heartbeat = {args.heartbeat}",
+                          parameter="grace")
     if args.jobs < 1:
         raise ConfigError(f"--jobs = {args.jobs}: must be >= 1", parameter="jobs")
     if not 0.0 < args.quantile <= 1.0:
@@ -127,7 +158,9 @@ def _settings(args: argparse.Namespace):
     storage = args.storage or f"sqlite:///{(out / 'study.db').resolve()}"
     name = args.study or f"escvs-{Path(configs[0]).stem}-{args.objective}"
     return TuneSettings(configs=configs, space=space.describe(), scenarios=spec, objective=obj, duration_s=duration,
-                        study_name=name, storage=storage, sampler=args.sampler, seed=args.seed), out
+                        study_name=name, storage=storage, sampler=args.sampler, seed=args.seed,
+                        heartbeat_s=args.heartbeat, grace_s=args.grace,
+                        storage_patience_s=args.storage_patience), out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -148,7 +181,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.report_only:
             study, wall, n_new = open_study(settings), 0.0, 0
         else:
-            res = run(settings, args.trials, args.jobs, args.timeout, progress=not args.no_progress)
+            n_trials = None if args.until_complete is not None else (50 if args.trials is None else args.trials)
+            res = run(settings, n_trials, args.jobs, args.timeout, progress=not args.no_progress,
+                      until_complete=args.until_complete)
             study, wall, n_new = res["study"], res["wall_s"], res["n_new"]
         summary = write_outputs(out, study, settings, command=command, wall_s=wall, n_new=n_new)
     except ConfigError as exc:
@@ -164,12 +199,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    except Exception as exc:
+        from escvs_ros.tuning.storage import describe, redact, storage_error
+
+        err = storage_error(exc)
+        if err is None:
+            raise
+        url = args.storage or f"sqlite:///{Path(args.out).resolve() / 'study.db'}"
+        print(f"{PROG}: error: storage {redact(url)}: {describe(err)}", file=sys.stderr)
+        return EXIT_RUN
     from escvs_ros.tuning.objective import CONVERGED_TAIL
     from escvs_ros.tuning.report import fmt_value
 
     print(f"{PROG}: study '{settings.study_name}': {summary['n_trials']} trials "
           f"({', '.join(f'{k.lower()} {v}' for k, v in summary['states'].items())}); {n_new} run now "
-          f"(of --trials {0 if args.report_only else args.trials}) in {wall:.1f} s")
+          + (f"by this worker (until {args.until_complete} complete)" if args.until_complete is not None else
+             f"(of --trials {0 if args.report_only else (50 if args.trials is None else args.trials)})")
+          + f" in {wall:.1f} s")
     if not summary["feasible"]:
         print(f"{PROG}: no trial met the constraints (exit {EXIT_INFEASIBLE}); see {out / 'report.md'}"
               + (f" (least violating: trial {summary['best_trial']}, {out / 'closest_infeasible.yaml'})"

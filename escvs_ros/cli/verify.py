@@ -3,12 +3,15 @@
 """escvs-verify: Monte-Carlo verification of a config over a region of initial states,
 plant perturbations, delay and noise (offline, the simulator of escvs-sim).
 
-    escvs-verify CONFIG.yaml [CONFIG2.yaml ...] --region FILE --out DIR [--count N] [--jobs J]
-                 [--seed S] [--duration S] [--ros] [--no-plots] [--no-progress]
+    escvs-verify CONFIG.yaml [CONFIG2.yaml ...] --region FILE --out DIR [--count N]
+                 [--jobs J | --scheduler ADDRESS] [--seed S] [--duration S] [--ros] [--no-plots] [--no-progress]
 
 With ``--ros`` each scenario is a real-time run over DDS instead (:mod:`escvs_ros.cli.verify_ros`:
 escvs-run's nodes, one run at a time), so offline and real-time pass rates can be compared on
-the same scenarios (same --seed and --count; another --out directory).
+the same scenarios (same --seed and --count; another --out directory). With ``--scheduler
+ADDRESS`` (e.g. ``tcp://10.0.0.5:8786``) the runs go to the workers of that dask.distributed
+scheduler (docs/distributed.md) instead of local processes: the same results, bit for bit; a
+scenario whose worker dies is re-run on another one and counted once.
 
 The region file is a scenario file (:mod:`escvs_ros.tuning.scenarios`, with ``region``) plus
 pass criteria and a target pass rate (:mod:`escvs_ros.verify.region`); shipped ones are in
@@ -50,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumable)")
     p.add_argument("--count", type=int, metavar="N", help="runs (default: the region file's count)")
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes (default 1)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the scenarios on the workers of this dask.distributed scheduler "
+                   "(e.g. tcp://10.0.0.5:8786) instead of local processes")
     p.add_argument("--seed", type=int, metavar="S", help="sampling seed (default: the region file's seed)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="run length [s] (default: the region file's duration_s, else the config's)")
@@ -69,6 +75,12 @@ def _plan(args: argparse.Namespace) -> Plan:
 
     if args.jobs < 1:
         raise ConfigError(f"--jobs = {args.jobs}: must be >= 1", parameter="jobs")
+    if args.scheduler is not None and args.jobs != 1:
+        raise ConfigError(f"--jobs = {args.jobs} with --scheduler: the scheduler's workers run the scenarios",
+                          parameter="jobs")
+    if args.scheduler is not None and args.ros:
+        raise ConfigError("--scheduler with --ros: real-time runs go one at a time on this machine",
+                          parameter="scheduler")
     if args.ros and args.jobs != 1:
         raise ConfigError(f"--jobs = {args.jobs} with --ros: real-time runs go one at a time (they must not "
                           "compete for the cores)", parameter="jobs")
@@ -102,7 +114,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     n = len(plan.scenarios)
     print(f"{PROG}: {plan.base.system}, {n} {'real-time runs over DDS' if args.ros else 'runs'} of "
           f"{plan.duration_s:g} s over {args.region} "
-          f"({len(done)} done before, {len(todo)} to run, {args.jobs} job(s))", flush=True)
+          f"({len(done)} done before, {len(todo)} to run, "
+          + (f"on the dask scheduler {args.scheduler})" if args.scheduler else f"{args.jobs} job(s))"), flush=True)
 
     from tqdm import tqdm
 
@@ -124,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         runner = ros_runner(out)
     t0 = time.perf_counter()
     try:
-        run_all(plan, todo, args.jobs, on_result, runner=runner)
+        run_all(plan, todo, args.jobs, on_result, runner=runner, scheduler=args.scheduler)
     except KeyboardInterrupt:
         bar.close()
         print(f"{PROG}: interrupted: {len(done)} of {n} runs kept in {store.path}; run the same command to "

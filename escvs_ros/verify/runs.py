@@ -16,6 +16,10 @@ scenario.yaml`` builds from the scenario's params file), so a run's metrics are 
 * ``not_settled`` (stay_to_end) / ``not_reached``: J not below the level in time;
 * ``pass``.
 
+The runs go one at a time in this process, over ``jobs`` local worker processes, or onto the
+workers of a ``dask.distributed`` scheduler (:func:`run_on_scheduler`: the same records, bit
+for bit; a scenario whose worker died is re-run on another, and each index is reported once).
+
 The store: ``DIR/verify.json`` (what the runs are: configs, region, duration; a later run with
 other settings is refused) and ``DIR/results.jsonl``, one JSON line per finished run, appended
 as runs finish (in any order); a rerun skips the indices it holds.
@@ -36,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.analysis.results import flag_divergence, to_jsonable
-from escvs_ros.errors import ConfigError
+from escvs_ros.errors import ConfigError, EscVsError
 from escvs_ros.offline.sim import Experiment, SimResult, simulate
 from escvs_ros.tuning.objective import experiment_for, settle_time
 from escvs_ros.tuning.scenarios import Scenario, build_scenarios
@@ -46,6 +50,8 @@ from escvs_ros.verify.region import Criteria, Region
 ENVELOPE_POINTS = 400
 KINDS = ("pass", "not_reached", "not_settled", "wheel_limit", "command_limit", "diverged", "nonfinite",
          "plant_error", "run_error")
+#: How long a client waits to connect to a dask scheduler [s].
+SCHEDULER_CONNECT_S = 30.0
 #: How the runs are made: offline (escvs-sim's simulator) or ros (real time over DDS, escvs-run's nodes).
 MODES = ("offline", "ros")
 STORE_VERSION = 1
@@ -286,12 +292,74 @@ def _work(index: int) -> dict[str, Any]:
     return run_one(_PLAN, _PLAN.scenarios[index])
 
 
+def _plan_task(plan: Plan) -> Plan:
+    return plan
+
+
+def _scenario_task(plan: Plan, index: int) -> dict[str, Any]:
+    return run_one(plan, plan.scenarios[index])
+
+
+def run_on_scheduler(plan: Plan, todo: Sequence[int], address: str,
+                     on_result: Callable[[dict[str, Any]], None]) -> None:
+    """Run the scenarios ``todo`` on the workers of the dask scheduler at ``address``.
+
+    The plan goes to the cluster once, as the result of a task of its own (if every worker
+    holding it dies, the scheduler computes it again); each scenario is one task of it and its
+    index. A task whose worker dies is rescheduled on another by the scheduler (up to dask's
+    ``distributed.scheduler.allowed-failures``, default 3 deaths), so a run may execute twice,
+    but its index is reported once (the first result): none lost, none counted twice. The
+    workers need the same escvs_ros (and any file a config names, e.g. a MuJoCo model, at the
+    same path); the results are those of :func:`run_one` here, bit for bit.
+
+    Raises:
+        ConfigError: the scheduler cannot be reached.
+        EscVsError: a scenario failed on the cluster (e.g. its workers died too often).
+    """
+    import uuid
+
+    from distributed import Client, as_completed
+
+    try:
+        client = Client(address, timeout=SCHEDULER_CONNECT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise ConfigError(f"--scheduler '{address}': cannot connect: {type(exc).__name__}: {exc}",
+                          parameter="scheduler") from None
+    tag = uuid.uuid4().hex[:12]
+    with client:
+        plan_f = client.submit(_plan_task, plan, key=f"escvs-verify-plan-{tag}", pure=False)
+        futures = {client.submit(_scenario_task, plan_f, int(i), key=f"escvs-verify-{tag}-{int(i):06d}",
+                                 pure=False): int(i) for i in todo}
+        seen: set[int] = set()
+        try:
+            for f in as_completed(list(futures), loop=client.loop):
+                i = futures[f]
+                try:
+                    rec = f.result()
+                except EscVsError:
+                    raise
+                except Exception as exc:   # noqa: BLE001 - e.g. KilledWorker: one line
+                    raise EscVsError(f"scenario {i} failed on the cluster: {type(exc).__name__}: {exc}") from None
+                if i not in seen:
+                    seen.add(i)
+                    on_result(rec)
+        except BaseException:
+            client.cancel([*futures, plan_f])
+            raise
+
+
 def run_all(plan: Plan, todo: Sequence[int], jobs: int, on_result: Callable[[dict[str, Any]], None],
-            runner: Callable[[Plan, Scenario], dict[str, Any]] | None = None) -> None:
+            runner: Callable[[Plan, Scenario], dict[str, Any]] | None = None, scheduler: str | None = None) -> None:
     """Run the scenarios ``todo`` (indices), ``jobs`` at a time (1: in this process; else spawned
     worker processes, each rebuilding the plan from the files), calling ``on_result`` as each
     finishes (in completion order). ``runner`` (in this process, one at a time) replaces
-    :func:`run_one` (the ``--ros`` runs)."""
+    :func:`run_one` (the ``--ros`` runs). ``scheduler``: the address of a dask scheduler whose
+    workers run them instead (:func:`run_on_scheduler`; ``jobs`` is not used)."""
+    if scheduler is not None:
+        if runner is not None:
+            raise ConfigError("--scheduler runs offline scenarios; not with --ros", parameter="scheduler")
+        run_on_scheduler(plan, todo, scheduler, on_result)
+        return
     if jobs <= 1 or runner is not None:
         for i in todo:
             on_result((runner or run_one)(plan, plan.scenarios[i]))
