@@ -689,3 +689,54 @@ def test_a_worker_rides_out_a_server_restart_and_stops_with_one_line_when_it_is_
     assert len(lines) == 2 and "unreachable" in lines[0], lines
     assert lines[1].startswith("escvs-tune: error: storage ") and re.search(r"unreachable for \d+ s", lines[1]), lines
     assert "--storage-patience 2" in lines[1] and "run the same command to continue" in lines[1]
+
+
+def test_a_trial_waits_for_its_place_and_a_surplus_one_is_refused():
+    """--until-complete's admission (real Optuna study, in memory): trial numbers decide, a place
+    given up (pruned) is taken by the next, and once N are complete a later trial is surplus."""
+    import threading
+
+    import optuna
+
+    from escvs_ros.tuning.study import admit
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study()
+    t = [study.ask() for _ in range(3)]
+    study.tell(t[0], 1.0)
+    # N = 2: below trial 2 are trial 0 (complete) and 1 (running): it waits until 1 is pruned
+    timer = threading.Timer(0.2, lambda: study.tell(t[1], state=optuna.trial.TrialState.PRUNED))
+    timer.start()
+    try:
+        assert admit(study, 2, 2, poll_s=0.01) is True
+    finally:
+        timer.join()
+    assert study.trials[1].state == optuna.trial.TrialState.PRUNED
+    study.tell(t[2], 2.0)
+    assert admit(study, study.ask().number, 2, poll_s=0.01) is False      # 2 complete: surplus
+
+
+def test_storage_guard_rides_out_an_outage_and_gives_up_with_one_line():
+    from sqlalchemy.exc import OperationalError
+
+    from escvs_ros.errors import EscVsError
+    from escvs_ros.tuning.storage import StorageGuard
+
+    lines: list[str] = []
+    calls = [0]
+
+    def flaky() -> str:
+        calls[0] += 1
+        if calls[0] <= 2:
+            raise OperationalError("SELECT 1", {}, Exception("connection refused\nmore detail"))
+        return "ok"
+
+    g = StorageGuard("postgresql+psycopg://u:secret@db/x", 60.0, log=lines.append, sleep=lambda s: None)
+    assert g.call(flaky) == "ok" and calls[0] == 3
+    assert len(lines) == 2 and "unreachable" in lines[0] and "back after" in lines[1]
+    assert "secret" not in "".join(lines) and "connection refused" in lines[0] and "more detail" not in lines[0]
+    with pytest.raises(ValueError):                   # other errors are not the guard's business
+        g.call(lambda: int("x"))
+    calls[0] = 0
+    with pytest.raises(EscVsError, match="unreachable for 0 s"):
+        StorageGuard("sqlite:///x.db", 0.0, log=lines.append, sleep=lambda s: None).call(flaky)

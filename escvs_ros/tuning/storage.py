@@ -129,6 +129,16 @@ def storage_for(url: str, *, heartbeat_s: int | None = HEARTBEAT_S, grace_s: int
     raise AssertionError("unreachable")
 
 
+def fail_stale(study) -> None:
+    """Optuna's ``fail_stale_trials`` (fail the trials of dead workers and enqueue their retries),
+    without its ExperimentalWarning."""
+    import optuna
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        optuna.storages.fail_stale_trials(study)
+
+
 class StorageGuard:
     """Runs storage work, riding out an outage of the server for at most ``patience_s``.
 

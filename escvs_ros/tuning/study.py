@@ -41,7 +41,15 @@ from escvs_ros.tuning.objective import (
 )
 from escvs_ros.tuning.scenarios import Scenario, ScenarioSpec, build_scenarios
 from escvs_ros.tuning.space import SearchSpace, space_from_description
-from escvs_ros.tuning.storage import GRACE_S, HEARTBEAT_S, PATIENCE_S, StorageGuard, quiet_storage_errors, storage_for
+from escvs_ros.tuning.storage import (
+    GRACE_S,
+    HEARTBEAT_S,
+    PATIENCE_S,
+    StorageGuard,
+    fail_stale,
+    quiet_storage_errors,
+    storage_for,
+)
 
 ATTR = "escvs_tune"
 SAMPLERS = ("tpe", "random", "nsga2")
@@ -169,15 +177,13 @@ def admit(study, number: int, until_complete: int, poll_s: float = POLL_S) -> bo
     ones; in between it waits (failing stale trials meanwhile). Trial numbers grow with creation,
     and a trial that gave its place up (failed, pruned) never takes it back, so the study ends
     with at most ``until_complete`` COMPLETE trials however many workers race for the last ones."""
-    import optuna
-
     while True:
         trials = study.get_trials(deepcopy=False)
         if holders_before(trials, number) < until_complete:
             return True
         if n_complete(trials) >= until_complete:
             return False
-        optuna.storages.fail_stale_trials(study)
+        fail_stale(study)
         time.sleep(poll_s)
 
 
@@ -396,7 +402,7 @@ def worker(settings: TuneSettings, n_trials: int | None, worker_id: int, timeout
             if complete >= until_complete:
                 break
             if len(trials) >= until_complete:        # every place taken: watch for a stale trial
-                guard.call(lambda: optuna.storages.fail_stale_trials(study))
+                guard.call(lambda: fail_stale(study))
                 time.sleep(POLL_S)
                 continue
         guard.call(lambda: one_trial())
