@@ -90,7 +90,9 @@ class PostgresServer:
     def __init__(self, bindir: Path) -> None:
         self.bindir = bindir
         self.user = pg_os_user()
-        self.root = Path(tempfile.mkdtemp(prefix="escvs_pg_"))   # short: a socket path has ~100 bytes
+        # short (a socket path has ~100 bytes); as root in /tmp, which the server's user can enter
+        # (a TMPDIR under /root could not be)
+        self.root = Path(tempfile.mkdtemp(prefix="escvs_pg_", dir="/tmp" if self.user is not None else None))
         if self.user is not None:
             os.chown(self.root, self.user.pw_uid, self.user.pw_gid)
         self.data = self.root / "data"
