@@ -740,3 +740,19 @@ def test_storage_guard_rides_out_an_outage_and_gives_up_with_one_line():
     calls[0] = 0
     with pytest.raises(EscVsError, match="unreachable for 0 s"):
         StorageGuard("sqlite:///x.db", 0.0, log=lines.append, sleep=lambda s: None).call(flaky)
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--trials", "3", "--until-complete", "3"], ["--trials and --until-complete"]),
+    (["--until-complete", "0"], ["--until-complete = 0"]),
+    (["--heartbeat", "5", "--grace", "5"], ["--grace = 5", "--heartbeat = 5"]),
+    (["--storage-patience", "0"], ["--storage-patience = 0"]),
+    # a server that cannot be reached at start-up: at once, password hidden
+    (["--storage", "postgresql+psycopg://u:pw@127.0.0.1:1/x"], ["cannot open", "u:***@127.0.0.1:1", "refused"]),
+])
+def test_bad_distributed_options_are_one_clear_error(tmp_path, capsys, extra, words):
+    assert tune.main([QUAD, "--out", str(tmp_path / "o"), *extra, *SHORT]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "pw" not in line
+    for w in words:
+        assert w in line, line
