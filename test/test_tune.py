@@ -42,7 +42,9 @@ QUAD = str(REPO / "config" / "quad.yaml")
 #: quadcopter is steep in the gains: a +-2.5 % box already spans 0.07-0.23 in 3 s nominal runs.)
 SPACE = {"params": {"k": {"low": 3.948, "high": 3.952, "log": True}, "omega": {"low": 24.99, "high": 25.01},
                     "A": {"low": 0.9995, "high": 1.0005}, "e": {"low": 3.998, "high": 4.002}}}
-SHORT = ["--duration", "3", "--n-scenarios", "2", "--no-progress"]
+#: Short studies; the figures only where a test looks at them (they are most of a short study's time).
+SHORT_WITH_PLOTS = ["--duration", "3", "--n-scenarios", "2", "--no-progress"]
+SHORT = [*SHORT_WITH_PLOTS, "--no-plots"]
 NOT_CONVERGED, INFEASIBLE = tune.EXIT_NOT_CONVERGED, tune.EXIT_INFEASIBLE
 
 
@@ -81,6 +83,9 @@ def test_study_resumes_and_trial_count_adds_up(tmp_path):
     assert all(s in ("COMPLETE", "PRUNED") for _, s in second)
     rows = (out / "trials.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + 6
+    # --no-plots: every output but the figures, and the report names none
+    assert (out / "best.yaml").is_file() and (out / "best_metrics.json").is_file()
+    assert not list(out.glob("*.png")) and "## Figures" not in (out / "report.md").read_text()
     # the second run did not replay the first one's samples (sampler seeded by the trial count)
     import optuna
     st = optuna.load_study(study_name="escvs-quad-tail", storage=f"sqlite:///{out / 'study.db'}")
@@ -307,7 +312,7 @@ def test_default_space_is_derived_from_the_schema_and_scenarios_are_seeded():
 def test_multi_objective_reports_a_pareto_front(tmp_path):
     out = tmp_path / "multi"
     rc = tune.main([QUAD, "--out", str(out), "--trials", "5", "--objective", "multi",
-                    "--space", str(_space(tmp_path)), *SHORT])
+                    "--space", str(_space(tmp_path)), *SHORT_WITH_PLOTS])
     assert rc == NOT_CONVERGED
     import optuna
     st = optuna.load_study(study_name="escvs-quad-multi", storage=f"sqlite:///{out / 'study.db'}")
@@ -417,7 +422,7 @@ def test_a_converging_study_exits_0_and_says_what_that_means(tmp_path, capsys):
     """The nominal scenario alone, 8 s runs: the config's values end at J_tail_mean/J0 = 0.04."""
     out = tmp_path / "ok"
     assert tune.main([QUAD, "--out", str(out), "--trials", "2", "--space", str(_space(tmp_path)), "--duration", "8",
-                      "--n-scenarios", "1", "--no-progress"]) == tune.EXIT_OK
+                      "--n-scenarios", "1", "--no-progress", "--no-plots"]) == tune.EXIT_OK
     text = capsys.readouterr().out
     assert ("exit 0: the best trial meets no constraint (none given) and converges in every scenario "
             "(J_tail_mean/J0 < 0.1)") in text
@@ -460,7 +465,8 @@ def test_max_wheel_speed_constrains_the_satellite_and_is_refused_elsewhere(tmp_p
     assert "no reaction wheels" in _one_error_line(capsys.readouterr().err)
     out = tmp_path / "sat"
     rc = tune.main([str(REPO / "config" / "satellite.yaml"), "--out", str(out), "--trials", "1",
-                    "--max-wheel-speed", "1e-9", "--duration", "1", "--n-scenarios", "1", "--no-progress"])
+                    "--max-wheel-speed", "1e-9", "--duration", "1", "--n-scenarios", "1", "--no-progress",
+                    "--no-plots"])
     assert rc == INFEASIBLE
     import csv
     rows = list(csv.DictReader((out / "trials.csv").open()))
@@ -486,14 +492,14 @@ def test_sampler_flags(tmp_path, capsys):
         out = tmp_path / tag
         assert tune.main([QUAD, "--out", str(out), "--trials", "3", "--space", str(_space(tmp_path)),
                           "--sampler", "random", "--seed", seed, "--duration", "1", "--n-scenarios", "1",
-                          "--no-progress"]) == NOT_CONVERGED
+                          "--no-progress", "--no-plots"]) == NOT_CONVERGED
         st = optuna.load_study(study_name="escvs-quad-tail", storage=f"sqlite:///{out / 'study.db'}")
         return [t.params for t in st.trials]
     a, b = params("r1", "3"), params("r2", "3")
     assert a == b and len({tuple(sorted(p.items())) for p in a}) == 3
     assert tune.main([QUAD, "--out", str(tmp_path / "n"), "--sampler", "nsga2", "--objective", "multi",
                       "--trials", "2", "--space", str(_space(tmp_path)), "--duration", "1", "--n-scenarios", "1",
-                      "--no-progress"]) == NOT_CONVERGED
+                      "--no-progress", "--no-plots"]) == NOT_CONVERGED
     capsys.readouterr()
     assert tune.main([QUAD, "--out", str(tmp_path / "x"), "--sampler", "cmaes", *SHORT]) == 2
     assert "cmaes" in capsys.readouterr().err
@@ -508,7 +514,7 @@ def test_report_labels_a_failed_run_failed_with_the_part_before_the_failure(tmp_
 
     out = tmp_path / "f"
     argv = [QUAD, "--out", str(out), "--trials", "1", "--space", str(_space(tmp_path)), "--n-scenarios", "1",
-            "--duration", "3", "--no-progress"]
+            "--duration", "3", "--no-progress", "--no-plots"]
     assert tune.main(argv) == NOT_CONVERGED
     settings = tune._settings(tune.build_parser().parse_args(argv))[0]
     unstable = {"k": 5.0, "omega": 20.0, "e": 0.0}
@@ -528,7 +534,7 @@ def test_report_labels_a_failed_run_failed_with_the_part_before_the_failure(tmp_
 #: Runs long enough that a trial is caught between its first and last scenario (3 runs of 30 s:
 #: about 0.1-0.3 s each here), a heartbeat of 1 s and a grace of 2 s: a dead worker's trial is
 #: failed and re-run within seconds.
-PG_ARGS = ["--duration", "30", "--n-scenarios", "3", "--no-progress", "--heartbeat", "1", "--grace", "2"]
+PG_ARGS = ["--duration", "30", "--n-scenarios", "3", "--no-progress", "--no-plots", "--heartbeat", "1", "--grace", "2"]
 
 
 def _tune_cmd(out: Path, url: str, *args: str) -> list[str]:

@@ -6,7 +6,7 @@
                [--storage URL] [--heartbeat S] [--grace S] [--storage-patience S] [--study NAME]
                [--space FILE] [--scenarios FILE] [--objective tail|t1pct|settle|multi]
                [--quantile Q] [--max-wheel-speed RAD_S] [--max-command X] [--max-tail X]
-               [--duration S] [--timeout S] [--seed N] [--sampler tpe|random|nsga2]
+               [--duration S] [--timeout S] [--seed N] [--sampler tpe|random|nsga2] [--no-plots]
 
 Each trial runs the whole scenario batch (:mod:`escvs_ros.tuning.scenarios`) and is scored by
 :mod:`escvs_ros.tuning.objective`. The study lives in ``sqlite:///DIR/study.db`` unless
@@ -101,6 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="sampler seed (default 0)")
     p.add_argument("--sampler", choices=("tpe", "random", "nsga2"), default="tpe")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true",
+                   help="do not write the figures (history, importances, Pareto front, best J); "
+                        "report.md, trials.csv, best.yaml and best_metrics.json are written as always")
     p.add_argument("--report-only", action="store_true", help="run no trial; rewrite the outputs from the study")
     return p
 
@@ -185,7 +188,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             res = run(settings, n_trials, args.jobs, args.timeout, progress=not args.no_progress,
                       until_complete=args.until_complete)
             study, wall, n_new = res["study"], res["wall_s"], res["n_new"]
-        summary = write_outputs(out, study, settings, command=command, wall_s=wall, n_new=n_new)
+        summary = write_outputs(out, study, settings, command=command, wall_s=wall, n_new=n_new,
+                                plots=not args.no_plots)
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG

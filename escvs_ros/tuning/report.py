@@ -210,8 +210,10 @@ def _eig_text(s: Mapping[str, Any]) -> str:
 
 
 def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence[str], wall_s: float,
-                  n_new: int, variants: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
-    """Write every output; returns a summary (best trial, paths, feasibility)."""
+                  n_new: int, variants: Mapping[str, Mapping[str, Any]] | None = None,
+                  plots: bool = True) -> dict[str, Any]:
+    """Write every output (the figures only with ``plots``); returns a summary (best trial,
+    paths, feasibility)."""
     import optuna
 
     problem = Problem.build(settings)
@@ -222,7 +224,8 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     sfiles = [write_scenario_file(sdir / f"s{sc.index:02d}.yaml", sc, plant_node, settings.duration_s,
                                   problem.noise_distribution) for sc in problem.scenarios]
     written: list[Path] = [write_trials_csv(out / "trials.csv", study, settings)]
-    written += _plots(out, study, settings)
+    if plots:
+        written += _plots(out, study, settings)
     trials = study.get_trials(deepcopy=False)
     states = {s.name: sum(1 for t in trials if t.state == s) for s in optuna.trial.TrialState}
     best = pick_best(study, settings)
@@ -285,7 +288,8 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
     lin = {label: _eig_row(Experiment.from_files([str(bpath)]) if label == "tuned" else
                            Experiment.from_files(list(settings.configs)).with_overrides(controller=ctl or None))
            for label, ctl in sets.items()}
-    written.append(_j_plot(out, problem, sets))
+    if plots:
+        written.append(_j_plot(out, problem, sets))
     metrics_doc = {"study": settings.study_name, "storage": settings.storage, "best_trial": best.number,
                    "values": list(best.values), "controller": controller,
                    "scenarios": [{"index": sc.index, "label": sc.label(), "file": str(sf.relative_to(out))}
@@ -366,7 +370,9 @@ def write_outputs(out: Path, study, settings: TuneSettings, *, command: Sequence
           "|---|---|---|---|"]
     for label, s in lin.items():
         L.append(f"| {label} | {_eig_text(s)} | {s.get('n_zero', '-')} | {s.get('n_unstable', '-')} |")
-    L += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in written if p.suffix == ".png"]
+    figures = [f"![{p.stem}]({p.name})" for p in written if p.suffix == ".png"]
+    if figures:
+        L += ["", "## Figures", ""] + figures
     L += ["", f"Files: {', '.join(p.name for p in written)}, scenarios/*.yaml", ""]
     (out / "report.md").write_text("\n".join(L))
     summary["written"] = [str(p) for p in written] + [str(out / "report.md")]

@@ -479,11 +479,20 @@ def run(settings: TuneSettings, n_trials: int | None, jobs: int, timeout_s: floa
     else:
         bar = tqdm(total=n_trials, desc="escvs-tune", unit="trial", disable=not progress, dynamic_ncols=True)
     names = {worker_name()}
+    # trials of earlier runs are not this run's, even from the same process (an in-process
+    # caller running twice has one worker name); a waiting (enqueued) trial is still to be run
+    import optuna
+
+    before = {t.number for t in study.get_trials(deepcopy=False)
+              if t.state != optuna.trial.TrialState.WAITING}
+
+    def ours(t) -> bool:
+        return t.number not in before and t.user_attrs.get("worker") in names
 
     def show() -> None:
         trials = study.get_trials(deepcopy=False)
         n = (n_complete(trials) if until_complete is not None
-             else sum(1 for t in finished_trials(study) if t.user_attrs.get("worker") in names))
+             else sum(1 for t in finished_trials(study) if ours(t)))
         if bar.total is not None:
             n = min(n, bar.total)
         if n != bar.n:
@@ -525,7 +534,7 @@ def run(settings: TuneSettings, n_trials: int | None, jobs: int, timeout_s: floa
         bar.close()
     wall = time.perf_counter() - t0
     study = open_study(settings)
-    mine = [t for t in finished_trials(study) if t.user_attrs.get("worker") in names]
+    mine = [t for t in finished_trials(study) if ours(t)]
     return {"study": study, "wall_s": wall, "n_new": len(mine), "n_total": len(study.trials)}
 
 
