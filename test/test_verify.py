@@ -56,7 +56,7 @@ def test_interrupted_verification_resumes_to_the_same_results(tmp_path):
     args = [SAT, "--region", str(region)]
     # the uninterrupted reference
     ref = tmp_path / "ref"
-    assert verify.main([*args, "--out", str(ref), "--no-progress"]) in (0, 1)
+    assert verify.main([*args, "--out", str(ref), "--no-progress", "--no-plots"]) in (0, 1)
     # interrupted by SIGINT once the first run is stored
     out = tmp_path / "out"
     p = _cli([*args, "--out", str(out)])
