@@ -53,6 +53,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from escvs_ros.cli.args import parse_or_exit_code
+
 PROG = "escvs-analyze"
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -334,11 +336,9 @@ def analyze_one(path: Path, out: Path, *, csv: bool, plots: bool, averaged: bool
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of escvs-analyze; returns the exit code (see the module docstring)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_USAGE)
+    if isinstance(args, int):
+        return args
 
     from escvs_ros.analysis.bags import BagError
     from escvs_ros.analysis.repair import repair_bag

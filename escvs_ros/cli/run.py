@@ -73,6 +73,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 # Re-exported: ``escvs_ros.cli.run`` keeps every name it had before the split (tests, launch checks).
+from escvs_ros.cli.args import parse_or_exit_code
 from escvs_ros.cli.run_plan import (  # noqa: F401
     ACK_TELEMETRY_MAX_EVERY,
     CONTROLLER,
@@ -181,11 +182,9 @@ def _load(args):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``escvs-run``; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_CONFIG)
+    if isinstance(args, int):
+        return args
 
     from escvs_ros.analysis.results import flag_divergence, write_metrics_json, write_timeseries_csv
     from escvs_ros.errors import ConfigError

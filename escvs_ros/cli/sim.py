@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from escvs_ros.cli.args import parse_or_exit_code
+
 PROG = "escvs-sim"
 
 EXIT_OK = 0
@@ -161,11 +163,9 @@ def _summary(m: dict[str, Any], exp, paths: Sequence[Path], sim_s: float, writte
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``escvs-sim``; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: usage error (2) or --help (0), message already printed
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_CONFIG)
+    if isinstance(args, int):
+        return args
 
     from escvs_ros.analysis.results import write_metrics_json, write_timeseries_csv
     from escvs_ros.errors import ConfigError

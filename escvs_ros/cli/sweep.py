@@ -52,6 +52,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from escvs_ros.cli.args import parse_or_exit_code
+
 PROG = "escvs-sweep"
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -263,11 +265,9 @@ def run_case(case: Case, case_dir: Path, args, config: Path, domain: int) -> dic
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of escvs-sweep; returns the exit code (see the module docstring)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_USAGE)
+    if isinstance(args, int):
+        return args
     from escvs_ros.errors import ConfigError
     from escvs_ros.schemas.files import find_config
 

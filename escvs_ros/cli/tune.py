@@ -46,6 +46,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from escvs_ros.cli.args import parse_or_exit_code
 from escvs_ros.tuning.storage import GRACE_S, HEARTBEAT_S, PATIENCE_S
 
 PROG = "escvs-tune"
@@ -168,11 +169,9 @@ def _settings(args: argparse.Namespace):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``escvs-tune``; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_CONFIG)
+    if isinstance(args, int):
+        return args
     from escvs_ros.errors import ConfigError, EscVsError
     from escvs_ros.tuning.report import write_outputs
     from escvs_ros.tuning.study import Problem, open_study, run

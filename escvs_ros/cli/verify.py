@@ -36,6 +36,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from escvs_ros.cli.args import parse_or_exit_code
+
 if TYPE_CHECKING:
     from escvs_ros.verify.runs import Plan
 
@@ -92,11 +94,9 @@ def _plan(args: argparse.Namespace) -> Plan:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``escvs-verify``; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_CONFIG
+    args = parse_or_exit_code(build_parser(), argv, usage_code=EXIT_CONFIG)
+    if isinstance(args, int):
+        return args
 
     from escvs_ros.errors import ConfigError, EscVsError
     from escvs_ros.verify.report import headline, write_outputs
