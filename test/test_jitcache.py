@@ -4,12 +4,17 @@
 
 from __future__ import annotations
 
+import ast
+import importlib
+import pkgutil
 import types
+from pathlib import Path
 
 from numba import njit
+from numba.core.dispatcher import Dispatcher
 
 from escvs_ros.core import law
-from escvs_ros.offline import sim
+from escvs_ros.offline import mujoco_loop, sim
 from escvs_ros.util.jitcache import depend_on, source_hash
 from plant_sims import kernels
 
@@ -20,10 +25,46 @@ def test_simulator_loop_cache_key_depends_on_callee_sources():
     key = cache._index_key((), codegen)
     # the loop calls the shared controller step, the law, the delay/noise and J fault models and
     # the plant kernels: an edit of any of them must reach the loop's cache entry
-    assert key[1] == source_hash(sim.ls, law, sim.measmod, kernels, sim.faultmod)
+    assert key[1] == source_hash(sim.ls, *law.KERNEL_MODULES, sim.measmod, kernels, sim.faultmod)
     step = sim.ls.controller_step
     assert step._cache._index_key((), step.targetctx.codegen())[1] == \
-        source_hash(law, sim.measmod, sim.ls.faultmod)
+        source_hash(*law.KERNEL_MODULES, sim.measmod, sim.ls.faultmod)
+
+
+def _salt(dispatcher) -> str:
+    return dispatcher._cache._index_key((), dispatcher.targetctx.codegen())[1]
+
+
+def _law_submodules() -> list[types.ModuleType]:
+    return [importlib.import_module(f"{law.__name__}.{m.name}") for m in pkgutil.iter_modules(law.__path__)]
+
+
+def test_law_package_kernel_modules_are_all_in_the_cache_keys():
+    """The law is a package of several files (escvs_ros/core/law/): numba invalidates a kernel's
+    cache entry only when the kernel's own file changes, so each kernel and each compiled loop
+    that calls one must key on every file of the package that kernels are compiled from."""
+    kernel_mods = set(law.KERNEL_MODULES)
+    for mod in _law_submodules():
+        defined = [v for v in vars(mod).values()
+                   if isinstance(v, Dispatcher) and v.py_func.__module__ == mod.__name__]
+        if defined:
+            assert mod in kernel_mods, f"{mod.__name__} defines kernels but is not in law.KERNEL_MODULES"
+        if mod in kernel_mods:
+            # what a kernel module compiles in (callees, layout constants) is a kernel module too
+            for node in ast.walk(ast.parse(Path(mod.__file__).read_text())):
+                if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(law.__name__ + "."):
+                    dep = importlib.import_module(node.module)
+                    assert dep in kernel_mods, f"{mod.__name__} imports {dep.__name__}, not in KERNEL_MODULES"
+        for d in defined:
+            assert _salt(d) == source_hash(*law.KERNEL_MODULES), f"{mod.__name__}.{d.py_func.__name__}"
+    assert law.layout in kernel_mods and law.step in kernel_mods and law.channels in kernel_mods
+    # the compiled loops outside the package: the ODE plants' (single and batch), the MuJoCo one
+    # and the controller step they share
+    assert _salt(sim._closed_loop) == source_hash(sim.ls, *law.KERNEL_MODULES, sim.measmod, kernels, sim.faultmod)
+    assert _salt(sim._closed_loop_batch) == _salt(sim._closed_loop)
+    assert _salt(mujoco_loop._mujoco_closed_loop) == source_hash(
+        mujoco_loop.ls, *law.KERNEL_MODULES, mujoco_loop.measmod, mujoco_loop.mk, mujoco_loop.mo,
+        mujoco_loop.faultmod)
 
 
 def test_depend_on_changes_key_with_the_dependency(tmp_path):

@@ -2,7 +2,7 @@
 # 0.7 rad/s), whose figures the README's "Robust law" and "Tuning" sections report; config/quad_robust.yaml
 # is now the set certified over config/regions/quad.yaml. Paths below that say config/quad_robust.yaml
 # meant this file. Quadcopter attitude ESC-VS, ROBUST law: the paper's Table 2 (plant and law values exactly as in
-# config/quad.yaml) plus the proportional path of escvs_ros/core/law.py:
+# config/quad.yaml) plus the proportional path of escvs_ros/core/law/:
 #   u = C*(uhat + kp*z) + A*omega*cos(omega t),  z = 3-stage low-pass (0.7 rad/s) of uhat's rate.
 # Why: the paper's averaged loop s^2 (s + d) + k a c has no s term (a marginal pair of poles);
 # kp supplies it (kp * k a c * s). The low-pass keeps the dither ripple (amplitude ~ k J omega at

@@ -1,5 +1,5 @@
 # Search space for the quadcopter robust law (escvs-tune --space): the paper's gains and the
-# robust options of escvs_ros/core/law.py. A is a factor of the starting config's A.
+# robust options of escvs_ros/core/law/. A is a factor of the starting config's A.
 params:
   k:          {low: 0.2, high: 10.0, log: true}
   omega:      {low: 20.0, high: 200.0, log: true}

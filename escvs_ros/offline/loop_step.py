@@ -108,4 +108,4 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     return r
 
 
-depend_on(controller_step, lawmod, measmod, faultmod)
+depend_on(controller_step, *lawmod.KERNEL_MODULES, measmod, faultmod)

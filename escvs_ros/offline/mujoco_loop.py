@@ -81,7 +81,7 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     return 0, n_steps, r
 
 
-depend_on(_mujoco_closed_loop, ls, lawmod, measmod, mk, mo, faultmod)
+depend_on(_mujoco_closed_loop, ls, *lawmod.KERNEL_MODULES, measmod, mk, mo, faultmod)
 
 
 def run(plant: Any, n_steps: int, dt_ns: int, lstate: np.ndarray, law_args: Sequence[Any], in_index: np.ndarray,

@@ -263,8 +263,8 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_l
         status_out[rr] = st
 
 
-depend_on(_closed_loop, ls, lawmod, measmod, pk, faultmod)
-depend_on(_closed_loop_batch, ls, lawmod, measmod, pk, faultmod)
+depend_on(_closed_loop, ls, *lawmod.KERNEL_MODULES, measmod, pk, faultmod)
+depend_on(_closed_loop_batch, ls, *lawmod.KERNEL_MODULES, measmod, pk, faultmod)
 
 
 @dataclass

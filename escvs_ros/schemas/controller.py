@@ -90,7 +90,7 @@ CONTROLLER_SCHEMA = Schema(
                   min=1.0, max=1.0e6, dynamic=True),
         ParamSpec("hold_compensation", "bool", True,
                   "publish the law averaged over the coming hold interval (1/rate_hz) instead "
-                  "of its point value: removes the zero-order hold's half-period lag (see law.py)",
+                  "of its point value: removes the zero-order hold's half-period lag (see escvs_ros.core.law)",
                   dynamic=True),
         ParamSpec("trigger", "string", "timer",
                   "what starts a control step: 'timer' (rate_hz on the node clock) or "
@@ -113,7 +113,7 @@ CONTROLLER_SCHEMA = Schema(
                   min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "
                   "(N or N m); empty = none", allow_empty=True, min=0.0, dynamic=True),
-        # ---- robust options (escvs_ros/core/law.py, EscVsParams); all off by default = the paper's law
+        # ---- robust options (escvs_ros/core/law/, EscVsParams); all off by default = the paper's law
         ParamSpec("kp", "double", 0.0,
                   "proportional path gain kp [s]: u = C*(uhat + kp*z) + dither + bias, z an "
                   "lpf_stages-stage low-pass of the demodulated signal (uhat's rate); 0 = off",
