@@ -75,6 +75,7 @@ from escvs_ros.core.law.channels import entry_estimates, hold_estimate_output, l
 from escvs_ros.core.law.escvs_law import EscVsLaw, warm_up
 from escvs_ros.core.law.kernel import advance_law, dither_integrals
 from escvs_ros.core.law.layout import (
+    CHANNEL_RESONANCE_MARGIN,
     E_MIN,
     FLAG_NONFINITE_J,
     FLAG_NOT_STARTED,
@@ -114,7 +115,7 @@ from escvs_ros.core.law.layout import (
     S_ZTMP,
     STATE_SIZE,
 )
-from escvs_ros.core.law.params import CHANNEL_RESONANCE_MARGIN, EscVsParams
+from escvs_ros.core.law.params import EscVsParams
 from escvs_ros.core.law.predictor import advance_predictor
 from escvs_ros.core.law.robust import (
     advance_bounded,

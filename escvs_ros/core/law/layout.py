@@ -58,3 +58,9 @@ FLAG_UHAT_CLAMPED = 2
 FLAG_SATURATED = 4
 FLAG_TIME_BACKWARDS = 8
 FLAG_NOT_STARTED = 16
+
+#: Relative margin of the channel frequencies' resonance checks (``channel_ratios`` of
+#: :class:`~escvs_ros.core.law.EscVsParams`). It catches (near-)exact resonances only: a
+#: near-resonance leaves a beat at the frequency difference, which averages out only if it is well
+#: above the loop's bandwidth (a property of the plant, not checked here).
+CHANNEL_RESONANCE_MARGIN = 0.01

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.core.law.layout import (
+    CHANNEL_RESONANCE_MARGIN,
     E_MIN,
     MAX_DELAY_COMP_S,
     MAX_GAIN_POWER,
@@ -42,13 +43,6 @@ def _vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"{name} = {arr.tolist()} contains NaN or inf", parameter=name)
     return arr
-
-
-#: Relative margin of the channel frequencies' resonance checks (:func:`_channels`). It catches
-#: (near-)exact resonances only: a near-resonance leaves a beat at the frequency difference, which
-#: averages out only if it is well above the loop's bandwidth (a property of the plant, not
-#: checked here).
-CHANNEL_RESONANCE_MARGIN = 0.01
 
 
 def _channels(channels: Any, ratios: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -216,7 +210,7 @@ class EscVsParams:
     estimate. The averaging needs the frequencies free of the low-order resonances of J
     (Ariyur and Krstic's conditions for multi-parameter extremum seeking): ``r_a != r_b``,
     ``r_a != 2 r_b``, ``r_a != r_b + r_c`` and ``2 r_a != r_b + r_c``, each checked with a
-    1 % margin (:data:`CHANNEL_RESONANCE_MARGIN`).
+    1 % margin (:data:`~escvs_ros.core.law.layout.CHANNEL_RESONANCE_MARGIN`).
 
     Attributes:
         channels: Channel of each entry, length n, integers 0..m-1 each used; None or empty:
