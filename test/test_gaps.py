@@ -6,6 +6,7 @@ the resume policies (keep / decay / reseed, re-phase of the dither), ROS-free
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -151,3 +152,86 @@ def test_stall_spec_parse_and_overlap():
     check_stalls([parse_stall("plant@1+1"), parse_stall("plant@2+1"), parse_stall("controller@1.5+1")])
     with pytest.raises(ConfigError, match="overlapping"):
         check_stalls([parse_stall("plant@1+1"), parse_stall("plant@1.5+1")])
+
+
+@pytest.mark.parametrize("policy", [{}, {"resume_rephase": False}, {"resume_policy": "decay", "resume_decay_s": 0.3},
+                                    {"resume_policy": "reseed"}])
+def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy):
+    """The offline loop's J-gap resume (escvs_ros.offline.loop_step.resume_law) is the node's
+    (GuardedLaw._resume): a 0.7 s dropout (stale after j_timeout_s = 0.5 s, then resumed) replayed
+    step by step through GuardedLaw and the plant gives the offline commands bit for bit, for each
+    policy (the default re-phases the dither); the policies give different runs."""
+    import dataclasses
+
+    import numpy as np
+    from support.params import QUAD_YAML
+
+    from escvs_ros.core.faults import FaultLine
+    from escvs_ros.offline.sim import Experiment, simulate
+    from escvs_ros.util.timeconv import s_to_ns
+
+    base = Experiment.from_files([QUAD_YAML], duration_s=1.5)
+    exp = dataclasses.replace(base, controller_values={**base.controller_values, **policy},
+                              fault_values={"episodes": ["dropout@0.3+0.7"]})
+    off = simulate(exp)
+    cfg = exp.controller
+    plant = exp.plant()
+    line = FaultLine(exp.faults())
+    core = GuardedLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action, now_ns=0,
+                      gap=cfg.gap)
+    imap = exp.input_map
+    dt_ns = s_to_ns(exp.dt_s)
+    cmds = np.empty((exp.n_steps, cfg.n))
+    for kk in range(exp.n_steps):
+        t_ns = kk * dt_ns
+        core.on_j(line(t_ns / 1e9, plant.objective()), t_ns)
+        core.step(t_ns)
+        cmds[kk] = core.cmd
+        plant.step(np.array([core.cmd[i] if i >= 0 else 0.0 for i in imap]), exp.dt_s)
+    assert [e.kind for e in core.pop_events() if e.kind in (EV_RESUMED,)] == [EV_RESUMED]
+    np.testing.assert_array_equal(cmds, off.command)
+    if policy:
+        default = simulate(dataclasses.replace(exp, controller_values=base.controller_values))
+        assert not np.array_equal(default.command, off.command)
+
+
+def test_realtime_input_queue_and_chain_gate_parameters():
+    """j_queue_depth (controller) and realtime_queue_depth / start_output_subscribers (fault
+    injector): safe defaults, refused out of range with the parameter's name."""
+    from escvs_ros.schemas.injector import FAULT_SCHEMA
+
+    assert ControllerConfig.from_values(QUAD_CONTROLLER).j_queue_depth == 10
+    assert ControllerConfig.from_values({**QUAD_CONTROLLER, "j_queue_depth": 1}).j_queue_depth == 1
+    with pytest.raises(ConfigError) as ei:
+        ControllerConfig.from_values({**QUAD_CONTROLLER, "j_queue_depth": 0})
+    assert ei.value.parameter == "j_queue_depth"
+    v = FAULT_SCHEMA.resolve({})
+    assert v["realtime_queue_depth"] == 10 and v["start_output_subscribers"] == 0
+    for bad in ({"realtime_queue_depth": 0}, {"start_output_subscribers": -1}):
+        with pytest.raises(ConfigError) as ei:
+            FAULT_SCHEMA.resolve(bad)
+        assert ei.value.parameter == next(iter(bad))
+
+
+def test_realtime_plan_command_timeout_is_a_quarter_dither_period_and_the_injector_waits():
+    """escvs-run in real time: the plant's command_timeout_s is a quarter of the fastest dither
+    period (a held dither sample is an impulse), unless the config sets it; the fault injector
+    subscribes its input once the controller and the recorder read its output."""
+    from support.harness import REPO
+
+    from escvs_ros.cli.run_plan import FAULT, make_plan, realtime_command_timeout_s
+    from escvs_ros.offline.sim import Experiment
+
+    best = Experiment.from_files([REPO / "docs" / "tuning" / "quad_channels_paper" / "best.yaml"])
+    robust = Experiment.from_files([REPO / "config" / "quad_robust.yaml"])
+    assert realtime_command_timeout_s(best.controller) == pytest.approx(0.25 * TWO_PI / (36.87349331952042 * 1.73))
+    assert realtime_command_timeout_s(robust.controller) == pytest.approx(0.0185, abs=2e-4)
+    plan = make_plan(best, lockstep=False)
+    assert plan.params["quadcopter_sim"]["command_timeout_s"] == realtime_command_timeout_s(best.controller)
+    faulty = dataclasses.replace(best, fault_values={"episodes": ["dropout@1+0.5"]})
+    recorded = make_plan(faulty, lockstep=False, record_dir="/nonexistent/rec")
+    assert recorded.params[FAULT]["start_output_subscribers"] == 2
+    assert make_plan(faulty, lockstep=False).params[FAULT]["start_output_subscribers"] == 1
+    assert "start_output_subscribers" not in make_plan(faulty, lockstep=True).params[FAULT]
+    set_ = dataclasses.replace(best, plant_values={**best.plant_values, "command_timeout_s": 0.05})
+    assert make_plan(set_, lockstep=False).params["quadcopter_sim"]["command_timeout_s"] == 0.05

@@ -58,10 +58,29 @@ RECORD_WINDOW = 500
 #: Lockstep recording: the recorder's acknowledgements (recorder ``ack_topic``, plant
 #: ``record_ack_topic``), relative to the run's namespace.
 RECORD_ACK_TOPIC = "recorder/acked"
-#: Real time: the plant's command_timeout_s set by escvs-run when the config has none (at least) [s].
-REALTIME_COMMAND_TIMEOUT_S = 0.1
+#: Real time: the plant's command_timeout_s set by escvs-run when the config has none is this
+#: fraction of the fastest dither period (:func:`realtime_command_timeout_s`).
+COMMAND_TIMEOUT_DITHER_FRACTION = 0.25
+#: ... and at least this many controller periods.
+COMMAND_TIMEOUT_MIN_PERIODS = 5.0
 #: Telemetry topics join the acknowledged set only when published at least this often [steps].
 ACK_TELEMETRY_MAX_EVERY = 50
+
+
+def realtime_command_timeout_s(controller) -> float:
+    """The plant's ``command_timeout_s`` escvs-run sets in real time when the config has none:
+    a quarter of the fastest dither period ``2 pi / omega_max``, at least 5 controller periods.
+
+    A held command of a vibrational controller is one sample of its dither: held for a time T
+    it is an impulse of up to ``A omega T`` per axis that the dither's next half-period would
+    have cancelled (docs/faults.md). A quarter period is where the held sample's sign would
+    have changed; after it the plant's safe input (zero: no impulse) is the better guess. For
+    the tuned quadcopter (fastest channel 63.8 rad/s) that is 24.6 ms; for config/quad_robust.yaml
+    (85 rad/s) 18.5 ms."""
+    import math
+
+    quarter = COMMAND_TIMEOUT_DITHER_FRACTION * 2.0 * math.pi / controller.law.omega_max
+    return max(quarter, COMMAND_TIMEOUT_MIN_PERIODS / controller.rate_hz)
 
 
 def recorded_topics(plant_cls, delay: bool, noise: bool) -> list[str]:
@@ -264,6 +283,11 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         # end (the controller's j_topic) and the controller (escvs_ros.core.faults)
         params[FAULT] = {**exp.fault_values, "input_topic": str(ctrl.get("j_topic", "J")),
                          "output_topic": FAULT_TOPIC, **sim}
+        if not lockstep:
+            # real time: the injector subscribes its input once the controller (and the recorder)
+            # read its output, so the plant's start gate on its J readers waits for the whole chain
+            params[FAULT].setdefault("start_output_subscribers",
+                                     1 + int(record_dir is not None and not recorder_topics_set))
         nodes.append(NodeSpec(FAULT, MODULES[FAULT], sim_time=lockstep, role="fault"))
         ctrl["j_topic"] = FAULT_TOPIC
     batches = lockstep and (bool(probe_state) or record_dir is not None)
@@ -293,10 +317,10 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         rec = int(record_dir is not None and not recorder_topics_set)
         pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec)
         if "command_timeout_s" not in exp.plant_values:
-            # actuator side: a command older than 20 controller periods (at least 100 ms) is not
-            # applied: holding one dithered command across a stalled controller is a constant
-            # torque (docs/faults.md)
-            pv["command_timeout_s"] = max(REALTIME_COMMAND_TIMEOUT_S, 20.0 / exp.controller.rate_hz)
+            # actuator side: a command older than a quarter of the fastest dither period is not
+            # applied: holding one dithered command across a stalled or starved controller is an
+            # impulse the dither would have cancelled (docs/faults.md)
+            pv["command_timeout_s"] = realtime_command_timeout_s(exp.controller)
     if lockstep and record_dir is not None:
         # lossless recording by construction: the recorder acknowledges the steps it holds, the
         # plant never runs more than RECORD_WINDOW steps ahead (docs/LOCKSTEP.md, recording)

@@ -516,6 +516,37 @@ def law_resume(state: np.ndarray, t: float, j: float, e: float) -> None:
 
 
 @njit(cache=True, nogil=True)
+def law_reset(state: np.ndarray, uhat0: float, h0: float) -> None:
+    """The initial state in every channel's block: all zero, uhat = ``uhat0``, h = ``h0``
+    (:meth:`EscVsLaw.reset`; the next step starts the law)."""
+    state[:] = 0.0
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_UHAT] = uhat0
+        state[b + S_H] = h0
+
+
+@njit(cache=True, nogil=True)
+def law_rephase(state: np.ndarray, gap_s: float) -> None:
+    """Shift every channel's dither phase reference by ``gap_s`` [s] (:meth:`EscVsLaw.rephase`)."""
+    if state[S_INIT] == 0.0 or not (math.isfinite(gap_s) and gap_s > 0.0):
+        return
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_T0] += gap_s
+
+
+@njit(cache=True, nogil=True)
+def law_decay(state: np.ndarray, factor: float) -> None:
+    """Multiply uhat, the low-pass states and the predictor's window of every channel by
+    ``factor`` clipped to [0, 1] (:meth:`EscVsLaw.decay`)."""
+    f = min(max(factor, 0.0), 1.0)
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_UHAT] *= f
+        for i in range(MAX_LPF_STAGES):
+            state[b + S_Z + i] *= f
+        state[b + S_W] *= f
+
+
+@njit(cache=True, nogil=True)
 def law_step_channels(state: np.ndarray, t: float, j: float, k: float, omegas: np.ndarray, e: float,
                       uhat_limit: float, cs: np.ndarray, as_: np.ndarray, scale: np.ndarray,
                       cmd_limit: np.ndarray, hold: float, opts: np.ndarray, biases: np.ndarray,
@@ -1023,9 +1054,7 @@ class EscVsLaw:
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""
-        self._state[:] = 0.0
-        self._state[S_UHAT::STATE_SIZE] = self._params.uhat0
-        self._state[S_H::STATE_SIZE] = self._params.h0
+        law_reset(self._state, float(self._params.uhat0), float(self._params.h0))
         self._u[:] = 0.0
         self._cmd[:] = 0.0
         self.last_flags = 0
@@ -1054,17 +1083,12 @@ class EscVsLaw:
         dither continues from the phase it had at the last step before the gap instead of
         jumping by ``omega * gap_s``, so the oscillating part of uhat (``k J sin(omega t)``
         for e = 0) stays in phase with the dither. Call before :meth:`resume`."""
-        if self.started and math.isfinite(gap_s) and gap_s > 0.0:
-            self._state[S_T0::STATE_SIZE] += float(gap_s)
+        law_rephase(self._state, float(gap_s))
 
     def decay(self, factor: float) -> None:
         """Multiply uhat, the proportional path's low-pass states and the predictor's window by
         ``factor`` in [0, 1] (every channel): a partial forgetting of what was learned before a gap."""
-        f = min(max(float(factor), 0.0), 1.0)
-        for b in range(0, self._state.size, STATE_SIZE):
-            self._state[b + S_UHAT] *= f
-            self._state[b + S_Z:b + S_Z + MAX_LPF_STAGES] *= f
-            self._state[b + S_W] *= f
+        law_decay(self._state, float(factor))
 
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""

@@ -80,7 +80,7 @@ Gaps and the resume policy (:class:`GapPolicy`: ``max_step_s``, ``resume_policy`
         the law restarts from its initial state (uhat0, h0, filters 0, dither phase 0), as
         after :meth:`GuardedLaw.reset`.
 
-    ``resume_rephase`` (default false) shifts the dither's phase reference by the gap, so the
+    ``resume_rephase`` (default true) shifts the dither's phase reference by the gap, so the
     dither continues from the phase of the last step before the gap (:meth:`EscVsLaw.rephase`)
     instead of jumping by ``omega * gap``; the oscillating part of uhat then stays in phase
     with the dither (see docs/faults.md for why this matters for the averaged system).
@@ -162,7 +162,7 @@ class GapPolicy:
     max_step_s: float = 0.1
     resume_policy: str = "keep"
     resume_decay_s: float = 1.0
-    resume_rephase: bool = False
+    resume_rephase: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_step_s) and self.max_step_s > 0.0):
@@ -396,7 +396,7 @@ class GuardedLaw:
         timeout_action: ``'zero'`` or ``'hold_estimate'`` (see the module docstring).
         enabled: initial enable state (``start_enabled``).
         now_ns: node-clock time at start.
-        gap: what to do across a gap (:class:`GapPolicy`; default: keep, no re-phase).
+        gap: what to do across a gap (:class:`GapPolicy`; default: keep, re-phase).
     """
 
     def __init__(self, params: EscVsParams, *, j_timeout_s: float, timeout_action: str = "zero",

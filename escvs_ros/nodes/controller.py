@@ -11,7 +11,12 @@ DDS and those classes.
 Topics and services (relative names, remappable)
     ``j_topic`` (default ``J``, std_msgs/Float64, in)
         The objective. Each message is classified by :class:`escvs_ros.core.safety.InputGuard`
-        (good / non-finite / out of order) at its node-clock arrival time.
+        (good / non-finite / out of order) at its node-clock arrival time. Reliable, keep_last
+        1000 with the measurement trigger (every J is a step); with the timer trigger best effort,
+        keep_last ``j_queue_depth`` (default 10, :func:`escvs_ros.ros.qos.sensor_volatile`): after a
+        stall or a starved spell the controller takes only the newest queued J, and a lost sample
+        does not hold back the newer ones until it is repaired (each old J would be stepped as if
+        fresh: a measurement delay).
     ``command_topic`` (default ``command``, out)
         geometry_msgs/WrenchStamped (``command_type: wrench``) or geometry_msgs/Vector3Stamped
         (``command_type: vector3``, torque axes only). ``header.stamp`` = node-clock time of the
@@ -99,7 +104,7 @@ Run-time parameters
     window integral at its steady state; switching the gain schedule's mean on seeds it with the
     latest J. Structural parameters (``axes``, ``lpf_stages``, ``bounded_ref``,
     topics, ``trigger``, ``command_type``, ``omega``, ``channels``, ``channel_ratios``,
-    ``input_scale``, ``frame_id``, ``start_enabled``) are refused with a reason.
+    ``input_scale``, ``frame_id``, ``start_enabled``, ``j_queue_depth``) are refused with a reason.
 
 Shutdown
     One zero command (stamped now), waiting up to 0.5 s for it to be acknowledged, exactly
@@ -141,7 +146,7 @@ from escvs_ros.ros.cdr import JointStateCdr, StampedCommandCdr, float64_check, r
 from escvs_ros.ros.clock import SimTimeOrderGate, late_duplicate_reporter, ns_reader, set_stamp
 from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback, declare_schema
 from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
-from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS
+from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS, sensor_volatile
 from escvs_ros.ros.spin import run_node
 from escvs_ros.ros.state_batch import StateBatch
 from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
@@ -314,13 +319,16 @@ class ControllerNode(Node):
     def _start(self) -> None:
         """Subscribe J and start the step and diagnostics timers: the node commands from now on."""
         cfg = self.config
+        # timer trigger: only the newest j_queue_depth J are kept, so a stalled or starved
+        # controller never steps through a backlog of old J as if it were fresh
+        qos = J_QOS if cfg.trigger == "measurement" else sensor_volatile(cfg.j_queue_depth)
         if self._raw:
             cb = self._on_j_step_raw if cfg.trigger == "measurement" else self._on_j_store_raw
-            self._j_sub = self.create_subscription(Float64, cfg.j_topic, cb, J_QOS, raw=True)
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, cb, qos, raw=True)
         elif cfg.trigger == "measurement":
-            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, J_QOS)
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_step, qos)
         else:
-            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, J_QOS)
+            self._j_sub = self.create_subscription(Float64, cfg.j_topic, self._on_j_store, qos)
         # lockstep (sim time, one step per J): each J is handled at the clock time it belongs to
         self._order = SimTimeOrderGate(
             self._clock, self._receive_and_step,

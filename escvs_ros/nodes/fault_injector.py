@@ -10,8 +10,10 @@ Each message on ``input_topic`` goes through a :class:`escvs_ros.core.faults.Fau
 injector) and the result is published on ``output_topic`` at once. A dropout publishes NaN in
 sim time (``use_sim_time``: lockstep, where every step must be answered; the controller holds
 its last good J and goes stale after ``j_timeout_s``, exactly as the offline simulator does)
-and nothing in real time. Counters of each kind are logged at shutdown; each dropout episode
-is logged once (start and length).
+and nothing in real time. In real time the input is read best effort, keep_last
+``realtime_queue_depth``, and with ``start_output_subscribers`` it is subscribed only once the
+output is read (:class:`escvs_ros.ros.injector.JInjectorNode`). Counters of each kind are
+logged at shutdown; each dropout episode is logged once (start and length).
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from escvs_ros.core import faults as faultmod
@@ -31,9 +32,46 @@ from escvs_ros.core.measurement import TIME_TOL_S, delay_push, delay_query, nois
 from escvs_ros.util.jitcache import depend_on
 
 #: Entries of the guard state (an int64 array of :data:`GUARD_SIZE`): the time of the last
-#: finite J [ns] (0 before the first), then flags: a finite J seen, stale, resume at the next step.
-G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME = 0, 1, 2, 3
-GUARD_SIZE = 4
+#: finite J [ns] (0 before the first), then flags: a finite J seen, stale, resume at the next step;
+#: then the time of the law's last step [ns] (the length of a gap is measured from it).
+G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME, G_LAST_NS = 0, 1, 2, 3, 4
+GUARD_SIZE = 5
+#: Entries of the resume policy array (float64, :data:`GAP_SIZE`; :func:`gap_args`): the policy
+#: code (:data:`GAP_KEEP`, :data:`GAP_DECAY`, :data:`GAP_RESEED`), resume_decay_s, resume_rephase
+#: (0/1), uhat0, h0.
+P_POLICY, P_DECAY_S, P_REPHASE, P_UHAT0, P_H0 = 0, 1, 2, 3, 4
+GAP_SIZE = 5
+GAP_KEEP, GAP_DECAY, GAP_RESEED = 0.0, 1.0, 2.0
+_GAP_CODES = {"keep": GAP_KEEP, "decay": GAP_DECAY, "reseed": GAP_RESEED}
+
+
+def gap_args(policy: str, decay_s: float, rephase: bool, uhat0: float, h0: float) -> np.ndarray:
+    """The resume policy array of :func:`controller_step` (GapPolicy's fields and the law's initial
+    state, :class:`escvs_ros.core.safety.GapPolicy`)."""
+    out = np.zeros(GAP_SIZE)
+    out[P_POLICY] = _GAP_CODES[policy]
+    out[P_DECAY_S] = float(decay_s)
+    out[P_REPHASE] = 1.0 if rephase else 0.0
+    out[P_UHAT0] = float(uhat0)
+    out[P_H0] = float(h0)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def resume_law(lstate: np.ndarray, gap_pol: np.ndarray, t: float, jm: float, e: float, gap_ns: int) -> None:
+    """The resume policy across a J gap of ``gap_ns`` (since the law's last step), then the law's
+    J hold restarted at ``t``: what :meth:`escvs_ros.core.safety.GuardedLaw._resume` does, with the
+    same kernels (``reseed``: the law restarts at the next step)."""
+    gap_s = max(0, gap_ns) / 1e9
+    code = gap_pol[P_POLICY]
+    if code == GAP_RESEED:
+        lawmod.law_reset(lstate, gap_pol[P_UHAT0], gap_pol[P_H0])
+        return
+    if code == GAP_DECAY:
+        lawmod.law_decay(lstate, math.exp(-gap_s / gap_pol[P_DECAY_S]))
+    if gap_pol[P_REPHASE] != 0.0:
+        lawmod.law_rephase(lstate, gap_s)
+    lawmod.law_resume(lstate, t, jm, e)
 #: Rows of the controller's work array (float64, shape (:data:`WORK_ROWS`, entries)).
 W_U, W_CMD, W_U_TMP, W_CMD_TMP, W_UHAT_AXIS = 0, 1, 2, 3, 4
 WORK_ROWS = 5
@@ -41,13 +79,13 @@ WORK_ROWS = 5
 
 @njit(cache=True, nogil=True)
 def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold, opts,
-                    biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
+                    biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
                     noise_period, fcode, fval, fperiod, flate, fst, fbt, fbv, fbm, guard, work, tau, record_every,
                     r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd):
     """Step ``kk`` of the controller side, given the plant's clean objective ``jt`` at ``x``;
     fills ``tau`` (the plant inputs, held over the plant step) and returns the records written.
 
-    The law arguments (``k`` .. ``safe_hold``) are :func:`escvs_ros.offline.sim._law_args`, in
+    The law arguments (``k`` .. ``gap_pol``) are :func:`escvs_ros.offline.sim._law_args`, in
     order; ``fcode`` .. ``fbm`` the J fault schedule and its state
     (:func:`escvs_ros.core.faults.fault_apply`; an empty schedule passes J through).
     ``guard`` (int64, :data:`GUARD_SIZE`, zeros at the start) and ``work`` (float64,
@@ -58,7 +96,8 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     only going forward; :class:`escvs_ros.core.safety.GuardedLaw`): the J age is the time since
     the last finite J (since 0 before one); above ``j_timeout_ns`` the controller is stale and
     the law is not stepped, the output is the safe output (zero, or with ``safe_hold`` the held
-    estimate); the next finite J resumes the law (:func:`escvs_ros.core.law.law_resume`).
+    estimate); the next finite J resumes the law with the resume policy ``gap_pol``
+    (:func:`gap_args`, :func:`resume_law`).
     The law is :func:`escvs_ros.core.law.law_step_channels` (one channel: the paper's layout)."""
     u = work[W_U]
     cmd = work[W_CMD]
@@ -81,10 +120,12 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
         guard[G_REF_NS] = t_ns
     if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0:
         if guard[G_RESUME] != 0:
-            lawmod.law_resume(lstate, t, jm, e)
+            started = lstate[lawmod.S_INIT] != 0.0
+            resume_law(lstate, gap_pol, t, jm, e, t_ns - guard[G_LAST_NS] if started else 0)
             guard[G_RESUME] = 0
         lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
                                  opts, biases, chan, u, cmd, work[W_U_TMP], work[W_CMD_TMP])
+        guard[G_LAST_NS] = t_ns
     elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
         uhat_axis = work[W_UHAT_AXIS]
         lawmod.entry_estimates(lstate, chan, uhat_axis)

@@ -47,8 +47,8 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
                         warn_counts,
                         ok, ow, oi, ot, osingle, xquat, site_xpos, x, bad,
                         dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
-                        hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
-                        dmeta, noise, noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x,
+                        hold, opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s, dbuf_t,
+                        dbuf_v, dmeta, noise, noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x,
                         rec_cmd):
     """Compiled closed loop on a MuJoCo plant; returns (status, failing step, records).
 
@@ -71,9 +71,9 @@ def _mujoco_closed_loop(ints, ids, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, q
     for kk in range(n_steps):
         jt = mo.objective_value(ok, ow, oi, ot, osingle, xquat, site_xpos)
         r = ls.controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
-                               opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
-                               dmeta, noise, noise_period, fcode, fz, 1.0, 0.0, fst, fz, fz, fbm, guard, ctl, tau,
-                               record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd)
+                               opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s, dbuf_t,
+                               dbuf_v, dmeta, noise, noise_period, fcode, fz, 1.0, 0.0, fst, fz, fz, fbm, guard, ctl,
+                               tau, record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd)
         status = mk.plant_step(ints, ids, tau, ctrl, xfrc, xmat, f6, mixer, mix_off, qpos, qvel, act, warn,
                                warn_idx, warn_counts, x, bad)
         if status != mk.OK:

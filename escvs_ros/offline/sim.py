@@ -205,8 +205,8 @@ class Experiment:
 
 @njit(cache=True, nogil=True)
 def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit,
-                 hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v, dmeta, noise,
-                 noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd,
+                 hold, opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s, dbuf_t, dbuf_v,
+                 dmeta, noise, noise_period, record_every, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd,
                  fcode, fval, fperiod, flate, fst, fbt, fbv, fbm):
     """Compiled closed loop; returns (status, failing step, records). Records every ``record_every``
     steps. ``fcode`` .. ``fbm``: the J fault schedule and its state (:mod:`escvs_ros.core.faults`;
@@ -224,9 +224,9 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs
     for kk in range(n_steps):
         jt = pk.objective(pid, x, p)
         r = ls.controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
-                               opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dbuf_t, dbuf_v,
-                               dmeta, noise, noise_period, fcode, fval, fperiod, flate, fst, fbt, fbv, fbm, guard,
-                               ctl, tau, record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd)
+                               opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s, dbuf_t,
+                               dbuf_v, dmeta, noise, noise_period, fcode, fval, fperiod, flate, fst, fbt, fbv, fbm,
+                               guard, ctl, tau, record_every, r, rec_t, rec_j, rec_jm, rec_uhat, rec_h, rec_x, rec_cmd)
         status = pk.rk4_step(pid, x, tau, p, dt, work)
         if status != pk.OK:
             return status, kk, r
@@ -235,8 +235,8 @@ def _closed_loop(pid, x, p, dt_ns, n_steps, lstate, k, omegas, e, uhat_limit, cs
 
 @njit(cache=True, nogil=True, parallel=True)
 def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_limit, cs, as_, scale,
-                       cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s, dcap, noise,
-                       noise_period, record_every, rec_j, status_out):
+                       cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index, delay_s,
+                       dcap, noise, noise_period, record_every, rec_j, status_out):
     """Batch of independent runs (one per noise row), parallel over runs; records J only."""
     runs = noise.shape[0]
     nrec = rec_j.shape[1]
@@ -255,9 +255,9 @@ def _closed_loop_batch(pid, x0, p, dt_ns, n_steps, lstate0, k, omegas, e, uhat_l
         rj = np.zeros(nrec)
         fz = np.zeros(0)
         st, kf, nr = _closed_loop(pid, x, p, dt_ns, n_steps, ls, k, omegas, e, uhat_limit, cs, as_, scale,
-                                  cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, in_index, delay_s,
-                                  dbt, dbv, dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx, rc,
-                                  np.zeros(0, dtype=np.int8), fz, 1.0, 0.0, np.zeros(2), fz, fz, np.zeros(2))
+                                  cmd_limit, hold, opts, biases, chan, c, j_timeout_ns, safe_hold, gap_pol, in_index,
+                                  delay_s, dbt, dbv, dm, noise[rr], noise_period, record_every, rt, rj, rjm, ru, rh, rx,
+                                  rc, np.zeros(0, dtype=np.int8), fz, 1.0, 0.0, np.zeros(2), fz, fz, np.zeros(2))
         for i in range(nrec):
             rec_j[rr, i] = rj[i] if i < nr else np.nan
         status_out[rr] = st
@@ -347,7 +347,9 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             np.ascontiguousarray(lp.channel_bias), np.ascontiguousarray(lp.channel_index),
             np.ascontiguousarray(lp.C),
             # the input guard: j_timeout_s on the same integer-ns grid as the node's InputGuard
-            np.int64(guard_timeout_ns(cfg.j_timeout_s)), cfg.timeout_action == "hold_estimate")
+            np.int64(guard_timeout_ns(cfg.j_timeout_s)), cfg.timeout_action == "hold_estimate",
+            # across a J gap: the controller's resume policy (GuardedLaw._resume)
+            ls.gap_args(cfg.gap.resume_policy, cfg.gap.resume_decay_s, cfg.gap.resume_rephase, lp.uhat0, lp.h0))
 
 
 def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:

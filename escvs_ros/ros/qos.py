@@ -51,6 +51,16 @@ def reliable_volatile(depth: int = DEPTH) -> QoSProfile:
 
 
 #: Objective J topics (std_msgs/Float64): J_true, J_delayed, J.
+def sensor_volatile(depth: int = DEPTH) -> QoSProfile:
+    """A new best-effort, keep_last(depth), volatile profile: a real-time reader of measurements
+    (rclcpp's SensorDataQoS shape). It matches the reliable J publishers; a sample lost or late is
+    skipped instead of holding back every newer one until it is repaired (a reliable reader
+    delivers in order: on a loaded machine a repair waits for both processes to be scheduled,
+    measured 100-300 ms of J delay on a 2-core machine with a busy loop)."""
+    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
+                      depth=depth, durability=DurabilityPolicy.VOLATILE)
+
+
 J_QOS = reliable_volatile(DEEP)
 #: Controller command, reader side (the plant): an actuator never works through a backlog.
 COMMAND_QOS = reliable_volatile()

@@ -190,9 +190,16 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("resume_decay_s", "double", 1.0,
                   "resume_policy 'decay': time constant of the forgetting over a gap [s]",
                   min=1.0e-3, max=1.0e6, dynamic=True),
-        ParamSpec("resume_rephase", "bool", False,
+        ParamSpec("resume_rephase", "bool", True,
                   "after a gap, continue the dither's phase from the last step before it (no phase "
                   "jump of omega*gap; keeps uhat's oscillation in phase with the dither)", dynamic=True),
+        ParamSpec("j_queue_depth", "integer", 10,
+                  "timer trigger: history depth (keep_last, best effort) of the J subscription. A controller that "
+                  "was stalled or starved takes at most this many queued J, the newest, instead of "
+                  "working through a backlog of old samples as if they were fresh (1000 queued J are "
+                  "1 s of measurement delay, and a delay D turns the demodulated gradient by omega*D). "
+                  "The measurement trigger keeps 1000 (every J is a step). Structural: not changeable "
+                  "at run time", min=1, max=1000),
         ParamSpec("start_enabled", "bool", True,
                   "start enabled; when false the controller publishes zero commands until "
                   "~/enable (std_srvs/SetBool) is called with true"),
@@ -245,6 +252,8 @@ class ControllerConfig:
     #: Across a gap (escvs_ros.core.safety.GapPolicy).
     gap: GapPolicy = GapPolicy()
     start_enabled: bool = True
+    #: Timer trigger: keep_last depth of the J subscription (``j_queue_depth``).
+    j_queue_depth: int = 10
     diagnostics_period_s: float = 1.0
     health: HealthThresholds = HealthThresholds()
     #: command_type float64_multi_array: joint of each published entry, in array order.
@@ -359,5 +368,6 @@ class ControllerConfig:
                    command_type=v["command_type"], frame_id=v["frame_id"], j_topic=v["j_topic"],
                    command_topic=v["command_topic"], values=dict(v), j_timeout_s=v["j_timeout_s"],
                    timeout_action=v["timeout_action"], gap=gap, start_enabled=v["start_enabled"],
+                   j_queue_depth=int(v["j_queue_depth"]),
                    diagnostics_period_s=v["diagnostics_period_s"], health=health,
                    joints=tuple(joints))

@@ -77,6 +77,13 @@ FAULT_SCHEMA = Schema(
                   check=lambda v: _episodes_check(v)),  # noqa: PLW0108 - defined below
         ParamSpec("capacity", "integer", 65536, "input history for late samples (must cover late_s)",
                   min=2, max=10_000_000),
+        ParamSpec("realtime_queue_depth", "integer", 10, "real time (no use_sim_time): keep_last depth "
+                  "(best effort) of the input subscription; after a stall or a starved spell only the newest "
+                  "queued J are forwarded, not a backlog of old samples published as if fresh (sim time keeps 1000: "
+                  "every step is answered)", min=1, max=1000),
+        ParamSpec("start_output_subscribers", "integer", 0, "subscribe the input only once the output "
+                  "has this many matched subscriptions (0: at once); a plant waiting for its J readers "
+                  "then waits for the readers of this output too", min=0, max=1000),
         ParamSpec("input_topic", "string", "J", "input J topic (std_msgs/Float64)", check=_topic_check),
         ParamSpec("output_topic", "string", "J_faulty", "output J topic (std_msgs/Float64)",
                   check=_topic_check),

@@ -6,7 +6,9 @@ Mode ``realtime``
     A timer at 1/dt on the node clock (wall time unless ``use_sim_time``); each tick integrates
     the elapsed node-clock time since the previous tick in fixed dt RK4 substeps (the remainder
     is carried over; at most ``MAX_SUBSTEPS`` per tick, the rest is dropped with a warning) and
-    publishes J, the state and telemetry stamped with the node clock. The latest command is held;
+    publishes J, the state and telemetry stamped with the node clock. Commands are read with
+    ``COMMAND_QOS`` (keep_last 10): after a stall of the plant only the newest few are taken, not
+    a backlog of old commands. The latest command is held;
     if none arrived for ``input_timeout_s`` (or none yet), the input is the safe input
     (``safe_input``, default zero; logged once per timeout episode). With ``command_timeout_s``
     > 0 the held command is also absent once it is older than that: its age is the node-clock
@@ -38,7 +40,7 @@ import time
 from typing import Any
 
 from escvs_ros.errors import ConfigError, PlantError
-from escvs_ros.ros.qos import J_QOS
+from escvs_ros.ros.qos import COMMAND_QOS
 from escvs_ros.util.timeconv import s_to_ns
 
 #: Realtime: most substeps integrated in one tick (the rest of a long stall is dropped).
@@ -84,10 +86,10 @@ class RealtimeMixin:
         if self._raw_cmd:
             self._cmd_sub = self.create_subscription(
                 cmd_type, values["command_topic"],
-                lambda raw: self._command_realtime(*self._cmd_cdr.read(raw)[::-1]), J_QOS, raw=True)
+                lambda raw: self._command_realtime(*self._cmd_cdr.read(raw)[::-1]), COMMAND_QOS, raw=True)
         else:
             self._cmd_sub = self.create_subscription(cmd_type, values["command_topic"],
-                                                     self._on_command_realtime, J_QOS)
+                                                     self._on_command_realtime, COMMAND_QOS)
         self._need_j = values["start_j_subscribers"]
         self._need_state = values["start_state_subscribers"]
         self._settle_ns = s_to_ns(values["start_settle_s"])
