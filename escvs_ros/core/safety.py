@@ -70,8 +70,7 @@ Gaps and the resume policy (:class:`GapPolicy`: ``max_step_s``, ``resume_policy`
     time since the law's last step. Policies:
 
     ``keep`` (default)
-        uhat and the filters are kept (the behaviour before the policy existed, and the
-        offline simulator's).
+        uhat and the filters are kept (the behaviour before the policy existed).
     ``decay``
         uhat, the proportional path's low-pass states and the predictor's window are
         multiplied by ``exp(-gap / resume_decay_s)``: what was learned fades with the
@@ -84,6 +83,9 @@ Gaps and the resume policy (:class:`GapPolicy`: ``max_step_s``, ``resume_policy`
     dither continues from the phase of the last step before the gap (:meth:`EscVsLaw.rephase`)
     instead of jumping by ``omega * gap``; the oscillating part of uhat then stays in phase
     with the dither (see docs/faults.md for why this matters for the averaged system).
+    The offline loops apply the same policy, with the same kernels, at the end of a J gap
+    (:func:`escvs_ros.offline.loop_step.resume_law`), so lockstep runs with stale episodes
+    still equal the offline simulator bit for bit.
     The output during a controller-clock gap is whatever the actuator does without commands
     (the plants' ``command_timeout_s``: a safe input); during a J gap it is the safe output.
     Each clock gap is a ``gap`` event (one log line) and is counted (:attr:`GuardedLaw.gaps`).
