@@ -19,7 +19,8 @@ domain, loopback only), each analysed with escvs-analyze's episodes
 The run lasts T + D + ``--after`` seconds (default 10, the issue's recovery window). Columns:
 the fault as found in the bag (start, length), ``recovered`` (J below 1 % of J0 within the
 window after the fault's end), the time to get there, the peak of J/J0 from the fault's start
-to then, ``diverged`` (the plant stopped: the Euler singularity or a non-finite state), and
+to then, ``diverged`` (escvs-run's metric: the plant stopped, e.g. at the Euler singularity, or
+J ran away), and
 ``ctrl start``: when the controller's first nonzero command came (a late start moves a fault
 meant "after convergence" into the transient). ``--busy`` starts one busy-loop process (stopped
 by its PID at the end); the load average is printed before and after.
