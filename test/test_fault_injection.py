@@ -138,10 +138,10 @@ def test_find_episodes_lengths_kinds_and_recovery():
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "issue 23: under a busy loop on a loaded 2-core machine (load average 6-9) the loop no longer "
-    "diverges after the stall (0 of 3 runs and 0 of 26 matrix runs, docs/faults.md), but 2 of 3 runs "
-    "failed on the bag's measure of the 0.5 s dropout (0.32 s and 0.21 s): J_faulty has no stamp and "
-    "a starved recorder stamps its reception times (the injector's log had the dropout on time)"))
+    "issue 23: with a busy loop on a loaded 2-core machine, 3 of 6 runs passed; 2 failed on the bag's "
+    "length of the 0.5 s dropout (0.32 s, 0.21 s: J_faulty has no stamp and a starved recorder stamps "
+    "its reception times; the injector's log had it on time) and 1 diverged in the transient before the "
+    "stall, the controller having started 2.1 s late (docs/faults.md, stall recovery under load)"))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
