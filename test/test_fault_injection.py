@@ -138,9 +138,10 @@ def test_find_episodes_lengths_kinds_and_recovery():
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "issue 23 is open: with a busy loop on the other core (a fresh-clone CI run), the 0.5 s "
-    "controller stall once ended in the Euler singularity 0.64 s after SIGCONT; recovery from a "
-    "stall is not yet reliable under load. Idle it recovers (and passes)."))
+    "issue 23: with a busy loop on a loaded 2-core machine, 3 of 6 runs passed; 2 failed on the bag's "
+    "length of the 0.5 s dropout (0.32 s, 0.21 s: J_faulty has no stamp and a starved recorder stamps "
+    "its reception times; the injector's log had it on time) and 1 diverged in the transient before the "
+    "stall, the controller having started 2.1 s late (docs/faults.md, stall recovery under load)"))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after

@@ -4,8 +4,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from escvs_ros.core.law.channels import entry_estimates, law_step_channels
@@ -20,7 +18,6 @@ from escvs_ros.core.law.layout import (
     S_N_NONFINITE,
     S_N_SAT,
     S_PHASE,
-    S_T0,
     S_TPREV,
     S_UHAT,
     S_W,
@@ -28,7 +25,7 @@ from escvs_ros.core.law.layout import (
     STATE_SIZE,
 )
 from escvs_ros.core.law.params import EscVsParams
-from escvs_ros.core.law.step import law_resume
+from escvs_ros.core.law.step import law_decay, law_rephase, law_reset, law_resume
 from escvs_ros.errors import ConfigError
 
 
@@ -92,9 +89,7 @@ class EscVsLaw:
 
     def reset(self) -> None:
         """Return uhat, h and the dither phase to their initial values (next step restarts time)."""
-        self._state[:] = 0.0
-        self._state[S_UHAT::STATE_SIZE] = self._params.uhat0
-        self._state[S_H::STATE_SIZE] = self._params.h0
+        law_reset(self._state, float(self._params.uhat0), float(self._params.h0))
         self._u[:] = 0.0
         self._cmd[:] = 0.0
         self.last_flags = 0
@@ -123,17 +118,12 @@ class EscVsLaw:
         dither continues from the phase it had at the last step before the gap instead of
         jumping by ``omega * gap_s``, so the oscillating part of uhat (``k J sin(omega t)``
         for e = 0) stays in phase with the dither. Call before :meth:`resume`."""
-        if self.started and math.isfinite(gap_s) and gap_s > 0.0:
-            self._state[S_T0::STATE_SIZE] += float(gap_s)
+        law_rephase(self._state, float(gap_s))
 
     def decay(self, factor: float) -> None:
         """Multiply uhat, the proportional path's low-pass states and the predictor's window by
         ``factor`` in [0, 1] (every channel): a partial forgetting of what was learned before a gap."""
-        f = min(max(float(factor), 0.0), 1.0)
-        for b in range(0, self._state.size, STATE_SIZE):
-            self._state[b + S_UHAT] *= f
-            self._state[b + S_Z:b + S_Z + MAX_LPF_STAGES] *= f
-            self._state[b + S_W] *= f
+        law_decay(self._state, float(factor))
 
     def step(self, t_s: float, J: float) -> np.ndarray:
         """Advance to time ``t_s`` [s] with the latest measurement ``J``; return u (a copy)."""
@@ -224,8 +214,9 @@ class EscVsLaw:
 
 
 def warm_up(params: EscVsParams) -> None:
-    """Step a throw-away law twice, so that numba loads the law's compiled kernels from its
-    cache (or compiles them) now.
+    """Step a throw-away law twice and take it through a gap (decay, re-phase, resume, reset),
+    so that numba loads the law's compiled kernels from its cache (or compiles them) now, not
+    at the first gap of a real-time run.
 
     The controller node calls it at start, so that the load does not come at its first J, where
     the delay would look like a J gap to the input guard; ``escvs_ros.cli.precompile`` calls it
@@ -234,3 +225,7 @@ def warm_up(params: EscVsParams) -> None:
     law = EscVsLaw(params)
     law.step(0.0, 1.0)
     law.step(1e-3, 1.0)
+    law.decay(1.0)
+    law.rephase(1e-3)
+    law.resume(2e-3, 1.0)
+    law.reset()

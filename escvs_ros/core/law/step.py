@@ -17,6 +17,7 @@ from escvs_ros.core.law.layout import (
     FLAG_SATURATED,
     FLAG_TIME_BACKWARDS,
     FLAG_UHAT_CLAMPED,
+    MAX_LPF_STAGES,
     N_OPTIONS,
     O_ACTIVE,
     O_BREF,
@@ -208,3 +209,34 @@ def law_resume(state: np.ndarray, t: float, j: float, e: float) -> None:
             state[b + S_JPREV] = j
             if e > 0.0:
                 state[b + S_H] = j / e
+
+
+@njit(cache=True, nogil=True)
+def law_reset(state: np.ndarray, uhat0: float, h0: float) -> None:
+    """The initial state in every channel's block: all zero, uhat = ``uhat0``, h = ``h0``
+    (:meth:`EscVsLaw.reset`; the next step starts the law)."""
+    state[:] = 0.0
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_UHAT] = uhat0
+        state[b + S_H] = h0
+
+
+@njit(cache=True, nogil=True)
+def law_rephase(state: np.ndarray, gap_s: float) -> None:
+    """Shift every channel's dither phase reference by ``gap_s`` [s] (:meth:`EscVsLaw.rephase`)."""
+    if state[S_INIT] == 0.0 or not (math.isfinite(gap_s) and gap_s > 0.0):
+        return
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_T0] += gap_s
+
+
+@njit(cache=True, nogil=True)
+def law_decay(state: np.ndarray, factor: float) -> None:
+    """Multiply uhat, the low-pass states and the predictor's window of every channel by
+    ``factor`` clipped to [0, 1] (:meth:`EscVsLaw.decay`)."""
+    f = min(max(factor, 0.0), 1.0)
+    for b in range(0, state.shape[0], STATE_SIZE):
+        state[b + S_UHAT] *= f
+        for i in range(MAX_LPF_STAGES):
+            state[b + S_Z + i] *= f
+        state[b + S_W] *= f
