@@ -176,3 +176,24 @@ def test_float64_multi_array_command_is_the_command(tmp_path, quad4):
     assert m["command_peak"] == sim_metrics(res)["command_peak"]
     assert m["controller_rate_hz"] == pytest.approx(1000.0)
     assert np.isfinite(m["controller"]["period_p50_s"])
+
+
+def test_realtime_start_of_a_late_publisher_is_counted_from_its_sequence_numbers():
+    """Real time: the controller publishes from t = 0 (safe outputs before any J), the plant's
+    topics begin 0.9 s later. With the recorder's first publication sequence numbers the plant's
+    start is missing exactly ``first - 1`` messages (none when the recorder has its first), not
+    the 900 periods between the controller's first output and the plant's first sample (a busy
+    machine once started the plant that late, and the span counted as 900 lost samples)."""
+    from escvs_ros.analysis.runs import recording_coverage
+
+    ms = 1_000_000
+    series = {"ctrl": np.arange(0, 4000) * ms, "J": np.arange(900, 4000) * ms, "state": np.arange(950, 4000) * ms}
+    kw = dict(sim_time=False, dt_ns=ms, steps_expected=None, duration_s=4.0, run_start_ns=0, start_seen=True)
+    span = recording_coverage(series, **kw)["topics"]
+    assert span["J"]["start_missing_samples"] == 900 and span["ctrl"]["start_missing_samples"] == 0
+    cov = recording_coverage(series, **kw, first_seq={"J": 1, "state": 51})
+    assert cov["topics"]["J"]["start_missing_samples"] == 0
+    assert cov["topics"]["state"]["start_missing_samples"] == 50
+    assert cov["topics"]["state"]["start_missing_s"] == pytest.approx(0.05)
+    assert cov["topics"]["ctrl"]["start_missing_samples"] == 0 and cov["start"] == "missed"
+    assert recording_coverage(series, **kw, first_seq={"J": 1, "state": 1})["start"] == "recorded"

@@ -166,6 +166,11 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert all(n > 100 for n in counts.values()), counts           # it did record the run
     lost = m["recorder_lost"]
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
+    # the recorder's first publication sequence numbers: what a publisher sent before the
+    # recorder's first message is counted exactly (a plant that starts after the controller's
+    # first output published nothing before)
+    first = json.loads((ba.read_metadata(bag).get("custom_data") or {}).get("escvs_recorder_first_seq", "{}"))
+    assert set(key) <= set(first), first
     assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
     # real loop latency (plant J stamp -> the command that used it): positive, and every output

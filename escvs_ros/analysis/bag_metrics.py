@@ -400,6 +400,14 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
         rec_lost = json.loads(reader.custom_data.get(CUSTOM_DATA_LOST, "null"))
     except ValueError:
         rec_lost = None
+    try:
+        from escvs_ros.schemas.recorder import CUSTOM_DATA_FIRST_SEQ
+
+        first_seq = json.loads(reader.custom_data.get(CUSTOM_DATA_FIRST_SEQ, "null"))
+    except ValueError:
+        first_seq = None
+    if not isinstance(first_seq, dict):
+        first_seq = None
     lost = {}
     gaps = {}
     run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
@@ -419,7 +427,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
         series[name] = st
     coverage = _coverage(series, topics, clock_topics, roles, exp, end, info, ctrl_ns, ctrl_flags,
                          steps_expected=steps_expected if (end is not None or plant_error) else None,
-                         dt_ns=run_dt)
+                         dt_ns=run_dt, first_seq=first_seq)
     for name, st in series.items():
         gaps[name] = missing_samples(st)
         if lockstep:
@@ -477,7 +485,7 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
 def _coverage(series: dict[str, np.ndarray], topics: Mapping[str, TopicData], clock_topics: Sequence[str],
               roles: RunTopics, exp: Any, end: Mapping[str, Any] | None, info: Mapping[str, Any] | None,
               ctrl_ns: np.ndarray, ctrl_flags: np.ndarray | None, *, steps_expected: int | None,
-              dt_ns: int | None) -> dict[str, Any]:
+              dt_ns: int | None, first_seq: Mapping[str, int] | None = None) -> dict[str, Any]:
     """:func:`recording_coverage` of a bag: simulated or wall time from the stamps, the run's start
     (lockstep: step 0; real time: the controller's first output when the bag holds it), its end
     (lockstep: the steps of the run-end record; real time: the run-end record's duration).
@@ -514,7 +522,8 @@ def _coverage(series: dict[str, np.ndarray], topics: Mapping[str, TopicData], cl
             run_start = int(ctrl_ns[0])
     duration = float(end["duration_s"]) if (end is not None and end.get("duration_s")) else None
     cov = recording_coverage(on_grid, sim_time=sim, dt_ns=dt_ns, steps_expected=steps_expected,
-                             duration_s=duration, run_start_ns=run_start, start_seen=start_seen)
+                             duration_s=duration, run_start_ns=run_start, start_seen=start_seen,
+                             first_seq=first_seq)
     cov["time"] = "simulated (lockstep step grid)" if sim else "wall clock (real time)"
     if not sim and start_seen is None:
         cov["why_unknown"] = "no controller ~/state in the bag: the run's first J cannot be located"

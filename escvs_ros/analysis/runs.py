@@ -377,7 +377,8 @@ def _floor_periods(span_ns: float, period_ns: float) -> int:
 
 def recording_coverage(series: Mapping[str, np.ndarray], *, sim_time: bool, dt_ns: int | None,
                        steps_expected: int | None, duration_s: float | None,
-                       run_start_ns: int | None, start_seen: bool | None) -> dict[str, Any]:
+                       run_start_ns: int | None, start_seen: bool | None,
+                       first_seq: Mapping[str, int] | None = None) -> dict[str, Any]:
     """Per topic, the span of the run before its first and after its last recorded sample.
 
     ``series``: the sorted distinct sample times [ns] of each topic (header stamps; /clock's
@@ -388,7 +389,11 @@ def recording_coverage(series: Mapping[str, np.ndarray], *, sim_time: bool, dt_n
     it ends ``duration_s`` (the run-end record) after the earliest recorded sample (the plant
     publishes before the first J has gone round the loop), within :data:`REALTIME_SLACK_S`. A topic's
     missing samples count its own periods (median spacing; a decimated topic is judged against
-    its own rate).
+    its own rate). Real time, a topic whose first recorded publication sequence number is known
+    (``first_seq``, this package's recorder): its start is missing exactly the ``first_seq - 1``
+    messages its publisher sent before the recorder's first, none when that is 1, however late
+    after the controller's first output the publisher started (a plant that comes up after the
+    controller published nothing before).
 
     Returns ``{"start": "recorded" | "missed" | "unknown", "end": ..., "topics": {name: {...}}}``;
     each topic has ``first_s``/``last_s`` (from the run's start when known, else from the bag's
@@ -424,6 +429,11 @@ def recording_coverage(series: Mapping[str, np.ndarray], *, sim_time: bool, dt_n
             if not sim_time and start_seen is False:
                 rec["start_missed"] = True        # span unknown: the run's start is not in the bag
                 any_start = True
+        elif not sim_time and first_seq and first_seq.get(name):
+            before = int(first_seq[name]) - 1      # published before the recorder's first message
+            rec["start_missing_s"], rec["start_missing_samples"] = before * per / 1e9, before
+            rec["start_from"] = "publication sequence numbers"
+            any_start = any_start or before > 0
         else:
             gap = int(st[0]) - t_run0
             if gap > tol:

@@ -99,6 +99,7 @@ from escvs_ros.nodes.recorder_bag import (
 from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.spin import run_node
 from escvs_ros.schemas.recorder import (
+    CUSTOM_DATA_FIRST_SEQ,
     CUSTOM_DATA_LOST,
     CUSTOM_DATA_RECORDER,
     CUSTOM_DATA_RUN,
@@ -354,6 +355,8 @@ class RecorderNode(Node):
                 out.append((info[key], tp, got[0], seq))
                 if last and seq > last + 1:
                     lost += seq - last - 1
+                elif not last and seq and not tp.first_seq:
+                    tp.first_seq = seq
                 if seq > last:
                     last = seq
                 n += 1
@@ -508,8 +511,11 @@ class RecorderNode(Node):
         if sink is None or sink.closed:
             return
         lost = {t: tp.lost for t, tp in getattr(self, "topics", {}).items() if tp.record and tp.lost}
+        first = {t: tp.first_seq for t, tp in getattr(self, "topics", {}).items()
+                 if tp.record and tp.track_seq and tp.first_seq}
         try:
             sink.set_custom_data(CUSTOM_DATA_LOST, json.dumps(lost, sort_keys=True))
+            sink.set_custom_data(CUSTOM_DATA_FIRST_SEQ, json.dumps(first, sort_keys=True))
         except Exception:  # noqa: BLE001
             pass
         blocked = False

@@ -118,14 +118,15 @@ class BagSink:
 class RecordedTopic:
     """One recorded (or internal) subscription."""
 
-    __slots__ = ("name", "msgtype", "conn", "sub", "count", "record", "last_seq", "lost", "track_seq",
-                 "stamped", "batch", "last_t")
+    __slots__ = ("name", "msgtype", "conn", "sub", "count", "record", "last_seq", "first_seq", "lost",
+                 "track_seq", "stamped", "batch", "last_t")
 
     def __init__(self, name: str, msgtype: str, conn: Any, sub: Any, record: bool, track_seq: bool) -> None:
         self.name, self.msgtype, self.conn, self.sub = name, msgtype, conn, sub
         self.count = 0
         self.record = record
         self.last_seq = 0
+        self.first_seq = 0         # the first recorded publication sequence number (0: none yet)
         self.lost = 0              # gaps in the publication sequence numbers (one publisher only)
         self.track_seq = track_seq
         self.stamped = False       # first field is a std_msgs/Header

@@ -28,6 +28,9 @@ SIDECAR_NAME = "escvs_run.json"
 CUSTOM_DATA_RUN = "escvs_run"
 #: ``custom_data`` key: messages lost per topic (publication sequence gaps), JSON, set at close.
 CUSTOM_DATA_LOST = "escvs_recorder_lost"
+#: ``custom_data`` key: the first recorded publication sequence number per topic (one publisher
+#: only), JSON, set at close: ``first - 1`` messages were published before the recorder's first.
+CUSTOM_DATA_FIRST_SEQ = "escvs_recorder_first_seq"
 #: Name of the run's end record written by escvs-run next to the sidecar (completed, plant
 #: summary, exit codes): what the analysis reads to tell a completed run from a stopped one.
 RUN_END_NAME = "escvs_run_end.json"
