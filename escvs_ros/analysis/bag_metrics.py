@@ -28,7 +28,8 @@ plus the bag-only figures:
 * ``recording_coverage``: per topic the span of the run before its first and after its last
   recorded sample (:func:`escvs_ros.analysis.runs.recording_coverage`: lockstep by the step grid
   and the run-end record, real time by the controller's first output and the run-end record's
-  duration); those samples are in ``missing_samples`` (None when the span is unknown), and
+  duration; a topic whose first publication sequence number the recorder stored misses exactly
+  the messages published before that one); those samples are in ``missing_samples`` (None when the span is unknown), and
   ``metric_labels`` names every metric that needs a part the bag lacks or may lack
   (:func:`escvs_ros.analysis.runs.coverage_labels`), also listed in ``bag.notes``.
 * ``completed`` / ``error`` / ``plant_error``: from the run's own end record
