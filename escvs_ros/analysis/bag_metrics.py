@@ -395,20 +395,10 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     m["measured_delay_s"] = delay_info.get("delay_s")
     m["measured_noise_std"] = delay_info.get("noise_std")
     m["delay_estimate"] = delay_info
-    try:
-        from escvs_ros.schemas.recorder import CUSTOM_DATA_LOST
+    from escvs_ros.schemas.recorder import CUSTOM_DATA_FIRST_SEQ, CUSTOM_DATA_LOST
 
-        rec_lost = json.loads(reader.custom_data.get(CUSTOM_DATA_LOST, "null"))
-    except ValueError:
-        rec_lost = None
-    try:
-        from escvs_ros.schemas.recorder import CUSTOM_DATA_FIRST_SEQ
-
-        first_seq = json.loads(reader.custom_data.get(CUSTOM_DATA_FIRST_SEQ, "null"))
-    except ValueError:
-        first_seq = None
-    if not isinstance(first_seq, dict):
-        first_seq = None
+    rec_lost = _custom_json(reader, CUSTOM_DATA_LOST)
+    first_seq = _custom_json(reader, CUSTOM_DATA_FIRST_SEQ)
     lost = {}
     gaps = {}
     run_dt = int(exp.dt_ns) if exp is not None else (dt_ns or None)
@@ -529,6 +519,16 @@ def _coverage(series: dict[str, np.ndarray], topics: Mapping[str, TopicData], cl
     if not sim and start_seen is None:
         cov["why_unknown"] = "no controller ~/state in the bag: the run's first J cannot be located"
     return cov
+
+
+def _custom_json(reader: BagReader, key: str) -> dict[str, Any] | None:
+    """The JSON object the recorder stored under ``key`` in the bag's custom data (None when it
+    is absent, not JSON or not an object: a bag from another tool)."""
+    try:
+        v = json.loads(reader.custom_data.get(key, "null"))
+    except ValueError:
+        return None
+    return v if isinstance(v, dict) else None
 
 
 def _cmd_col(td: TopicData, axis: str, is_wrench: bool) -> np.ndarray:
