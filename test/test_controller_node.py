@@ -366,3 +366,30 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
         assert by_state[ns] == rows[ns]                  # ~/state and the batch row agree exactly
     p.send_signal(signal.SIGINT)
     assert p.wait(timeout=10) == 0, spawn.stderr(p)
+
+
+def test_start_gate_subscribes_j_only_once_the_outputs_are_read(spawn, ros_probe, params_file):
+    """``start_command_subscribers`` / ``start_state_subscribers``: the controller subscribes J
+    (and the plant, waiting for its J readers, starts) only once its command and ~/state have that
+    many matched readers, so a recorder subscribing on discovery holds every output from the first
+    (escvs-run sets both in real time). With only ~/state read the gate stays shut: no J
+    subscription, no output; once the command is read too, the outputs start from their first."""
+    pf = params_file(NODE, {**QUAD, "start_command_subscribers": 1, "start_state_subscribers": 1})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    assert spawn.wait_stderr(p, "start gate: waiting for 1 command and 1 ~/state", timeout=30.0), spawn.stderr(p)
+    state = ros_probe.subscribe(JointState, f"{NODE}/state", STATE_QOS)
+    assert ros_probe.wait_matched(state), spawn.stderr(p)
+    j_topic = f"{ros_probe.namespace}/J"
+
+    def j_readers() -> int:
+        return len(ros_probe.node.get_subscriptions_info_by_topic(j_topic))
+
+    # the gate checks every 20 ms: a second with ~/state matched and the command unread opens nothing
+    assert not ros_probe.spin_until(lambda: j_readers() > 0 or len(state) > 0, 1.0), \
+        (j_readers(), len(state), spawn.stderr(p)[-1500:])
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
+    assert ros_probe.spin_until(lambda: j_readers() == 1 and len(cmd) >= 3 and len(state) >= 3), \
+        (j_readers(), len(cmd), spawn.stderr(p)[-1500:])
+    assert "start gate open" in spawn.stderr(p)
+    assert _state(state.msgs[0])["flags"] == FLAG_NOT_STARTED      # no J yet: zero commands, flag 16
+    assert spawn.stop(p) == 0, spawn.stderr(p)[-2000:]

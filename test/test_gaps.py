@@ -233,5 +233,13 @@ def test_realtime_plan_command_timeout_is_a_quarter_dither_period_and_the_inject
     assert recorded.params[FAULT]["start_output_subscribers"] == 2
     assert make_plan(faulty, lockstep=False).params[FAULT]["start_output_subscribers"] == 1
     assert "start_output_subscribers" not in make_plan(faulty, lockstep=True).params[FAULT]
+    # the controller's start gate: command read by the plant (+ the recorder), ~/state by the
+    # probe (+ the recorder); none in lockstep (the plant's /clock gate orders the start there)
+    ctrl = "escvs_controller"
+    gate = ("start_command_subscribers", "start_state_subscribers")
+    assert [recorded.params[ctrl][k] for k in gate] == [2, 2]
+    assert [plan.params[ctrl][k] for k in gate] == [1, 1]
+    assert [make_plan(best, lockstep=False, probe=False).params[ctrl][k] for k in gate] == [1, 0]
+    assert not set(gate) & set(make_plan(best, lockstep=True, record_dir="/nonexistent/rec").params[ctrl])
     set_ = dataclasses.replace(best, plant_values={**best.plant_values, "command_timeout_s": 0.05})
     assert make_plan(set_, lockstep=False).params["quadcopter_sim"]["command_timeout_s"] == 0.05

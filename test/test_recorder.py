@@ -166,20 +166,14 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
     assert all(n > 100 for n in counts.values()), counts           # it did record the run
     lost = m["recorder_lost"]
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
-    # the recorder's first publication sequence numbers: what a publisher sent before the
-    # recorder's first message is counted exactly (a plant that starts after the controller's
-    # first output published nothing before)
+    # the recorder's first publication sequence numbers: every topic from its first message. The
+    # plant holds its start until its readers (the recorder among them) are matched, and the
+    # controller subscribes J only once its command and ~/state have theirs (escvs-run's start
+    # gate): before that gate, the recorder (which subscribes a topic when it discovers its
+    # publisher) missed the controller's first 30-48 outputs under the hog
     first = json.loads((ba.read_metadata(bag).get("custom_data") or {}).get("escvs_recorder_first_seq", "{}"))
-    assert set(key) <= set(first), first
-    # the plant holds its start until the recorder's subscriptions match: nothing of it is lost
-    plant = [f"{ros_ns}/{t}" for t in ("J", "satellite_sim/state")]
-    assert {t: m["missing_samples"][t] for t in plant} == {t: 0 for t in plant}, m["missing_samples"]
-    # the controller's timer publishes from its start; the recorder subscribes a topic when it
-    # discovers its publisher, so under the hog it can miss the controller's first messages
-    # (seen: 30 commands, 47 states; a known defect, in the issue note). They are counted, exactly
-    # the messages published before the recorder's first
-    ctrl = [t for t in key if t not in plant]
-    assert {t: m["missing_samples"][t] for t in ctrl} == {t: first[t] - 1 for t in ctrl}, (m["missing_samples"], first)
+    assert {t: first.get(t) for t in key} == {t: 1 for t in key}, first
+    assert {t: m["missing_samples"][t] for t in key} == {t: 0 for t in key}, m["missing_samples"]
     assert m["completed"] is True, m["error"]
     # real loop latency (plant J stamp -> the command that used it): positive, and every output
     # that used a J is matched (no injector: the controller uses the plant's own floats). The

@@ -348,6 +348,18 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
 
         extra = [str(ctrl.get("command_topic", "command")), "imu"]
         params[RECORDER]["topics"] = [*DEFAULT_TOPICS, *(t for t in extra if t not in DEFAULT_TOPICS)]
+    if not lockstep:
+        # real time: the controller subscribes J once its outputs have their readers (the plant,
+        # the probe and the recorder), so the plant's start gate on its J readers waits for them
+        # and the bag holds every command and ~/state from the first (the recorder subscribes a
+        # topic only once it has discovered its publisher)
+        from escvs_ros.schemas.recorder import DEFAULT_TOPICS
+
+        rec_topics = set(params[RECORDER].get("topics", DEFAULT_TOPICS)) if (
+            RECORDER in params and not recorder_topics_set) else set()
+        ctrl.setdefault("start_command_subscribers",
+                        1 + int(str(ctrl.get("command_topic", "command")) in rec_topics))
+        ctrl.setdefault("start_state_subscribers", probe_state + int(f"{CONTROLLER}/state" in rec_topics))
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME],
                      remaps=[] if objective is not None else remaps["plant"], role="plant")
     nodes.append(plant)

@@ -199,6 +199,8 @@ STATE_TAIL = ("stale", "j_age_s", "enabled", "n_nonfinite_j", "n_uhat_clamped", 
 #: HealthMonitor step counters behind the ``n_*`` entries of STATE_TAIL (same order).
 _TAIL_COUNTERS = ("nonfinite_j", "uhat_clamped", "saturated", "time_backwards", "stale")
 
+#: Start gate (``start_command_subscribers``, ``start_state_subscribers``): check period [s, steady].
+START_GATE_PERIOD_S = 0.02
 #: Per-J warnings (non-finite / out-of-order J) are logged at most once per this long [ns].
 LOG_THROTTLE_NS = 5_000_000_000
 
@@ -238,6 +240,32 @@ class ControllerNode(Node):
     def _setup(self) -> None:
         values = declare_schema(self, CONTROLLER_SCHEMA)
         self._build(values)
+        self._start_gate = None
+        if self._outputs_read():
+            self._start()
+        else:
+            # start gate: J is subscribed (and the plant, waiting for its J readers, starts) only
+            # once the outputs have their readers, so a recorder holds every output from the first
+            self.get_logger().info(
+                f"start gate: waiting for {self._need_cmd} command and {self._need_state} ~/state "
+                "subscriber(s) before subscribing J")
+            self._start_gate = self.create_timer(START_GATE_PERIOD_S, self._check_start_gate,
+                                                 clock=self._wall)
+
+    def _outputs_read(self) -> bool:
+        """The start gate (``start_command_subscribers``, ``start_state_subscribers``) is open."""
+        self._need_cmd = int(self.config.values.get("start_command_subscribers", 0))
+        self._need_state = int(self.config.values.get("start_state_subscribers", 0))
+        return (self._cmd_pub.get_subscription_count() >= self._need_cmd
+                and self._state_pub.get_subscription_count() >= self._need_state)
+
+    def _check_start_gate(self) -> None:
+        if self._start_gate is None or self._finished or not self._outputs_read():
+            return
+        self.destroy_timer(self._start_gate)
+        self._start_gate = None
+        self.get_logger().info("start gate open: the outputs have their readers; subscribing J")
+        self._make_core()                 # the law's time origin: now, not the node's start
         self._start()
 
     def _build(self, values: dict) -> None:
@@ -582,7 +610,7 @@ class ControllerNode(Node):
         if self._finished:
             return
         self._finished = True
-        for t in (self._timer, self._watchdog, self._diag_timer):
+        for t in (self._timer, self._watchdog, self._diag_timer, getattr(self, "_start_gate", None)):
             if t is not None:
                 t.cancel()
         if self._batch is not None:

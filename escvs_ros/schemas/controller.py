@@ -203,6 +203,14 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("start_enabled", "bool", True,
                   "start enabled; when false the controller publishes zero commands until "
                   "~/enable (std_srvs/SetBool) is called with true"),
+        ParamSpec("start_command_subscribers", "integer", 0,
+                  "start gate: subscribe J and start the step timer only once the command output has this "
+                  "many matched subscriptions (0: at once). With start_state_subscribers, a recorder that "
+                  "subscribes a topic when it discovers its publisher holds every output from the first; "
+                  "escvs-run sets both in real time. Checked every 20 ms on the steady clock; the plain "
+                  "node only (the lifecycle node starts at activate)", min=0, max=1000),
+        ParamSpec("start_state_subscribers", "integer", 0,
+                  "start gate: as start_command_subscribers, for ~/state", min=0, max=1000),
         ParamSpec("state_batch", "integer", 0,
                   "also publish ~/state in batches of N outputs on ~/state_batch "
                   "(std_msgs/Float64MultiArray, one row [sec, nanosec, ~/state fields...] per "

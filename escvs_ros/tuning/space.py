@@ -41,7 +41,8 @@ from escvs_ros.schemas.files import read_yaml
 #: Controller parameters that are never tuned (wiring, topics, safety, diagnostics, initial states).
 NOT_TUNABLE = frozenset({
     "axes", "input_scale", "rate_hz", "trigger", "command_type", "frame_id", "j_topic", "command_topic",
-    "j_timeout_s", "timeout_action", "start_enabled", "diagnostics_period_s", "h0", "uhat0",
+    "j_timeout_s", "timeout_action", "start_enabled", "start_command_subscribers",
+    "start_state_subscribers", "diagnostics_period_s", "h0", "uhat0",
     # the law's structure: which entries share an estimate, and the channels' frequency ratios
     # (omega scales them all; a common factor of the ratios would be omega again)
     "channels", "channel_ratios",
