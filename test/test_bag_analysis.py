@@ -245,6 +245,33 @@ def test_loop_latency_matches_each_output_to_the_plant_sample_whose_j_it_used():
     assert (lat3["matched"], lat3["unmatched"], lat3["no_j"], lat3["outputs"]) == (4, 0, 6, 4)
 
 
+def test_plant_times_of_samples_time_a_dropout_by_the_plant_stamps_not_a_starved_reception():
+    """A 1 kHz J forwarded by an injector with a 0.5 s dropout (samples 1000-1499 not published),
+    received 0.4 ms after each plant stamp, except that the recorder was starved from 0.9 s to
+    1.2 s, into the dropout: samples 900-999 are all received at 1.2 s. By reception times the
+    dropout reads 0.3 s (after a 0.3 s gap that is the starved spell); by the plant's stamps 0.5 s,
+    and nothing else. A non-finite sample (an outlier) gets its reception time less the median
+    lag; a stream with noise (no value matches) gives None."""
+    from escvs_ros.analysis.fault_episodes import stream_gaps
+    from escvs_ros.analysis.runs import plant_times_of_samples
+
+    n = 3000
+    plant_ns = np.arange(n, dtype=np.int64) * 1_000_000
+    plant_j = 1.0 + np.exp(-np.arange(n) / 700.0)          # distinct values
+    keep = np.r_[0:1000, 1500:n]
+    recv = plant_ns[keep] + 400_000
+    recv[900:1000] = 1_200_000_000                          # the starved spell
+    vals = plant_j[keep].copy()
+    vals[2000] = np.nan
+    gaps_recv = stream_gaps(recv / 1e9, min_gap_s=0.05, gap_factor=10.0)
+    src = plant_times_of_samples(plant_ns, plant_j, recv, vals)
+    gaps_src = stream_gaps(src / 1e9, min_gap_s=0.05, gap_factor=10.0)
+    assert [(round(a, 3), round(d, 3)) for a, d in gaps_recv] == [(0.899, 0.301), (1.2, 0.3)]    # too short
+    assert [(round(a, 3), round(d, 3)) for a, d in gaps_src] == [(0.999, 0.501)]
+    assert src[2000] == recv[2000] - 400_000                # unmatched: reception less the median lag
+    assert plant_times_of_samples(plant_ns, plant_j, recv, vals + 1e-9) is None
+
+
 def test_analyze_averaged_overlay_failure_is_an_error_with_its_cause(tmp_path, quad_run, monkeypatch, capsys):
     """escvs-analyze's averaged overlay raising: an error line with the cause and exit 4, the
     metrics and summary still written (it was swallowed into a note before)."""

@@ -137,16 +137,17 @@ def test_find_episodes_lengths_kinds_and_recovery():
     assert eps[2]["recover_s"] == 0.0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 23: with a busy loop on a loaded 2-core machine, 3 of 6 runs passed; 2 failed on the bag's "
-    "length of the 0.5 s dropout (0.32 s, 0.21 s: J_faulty has no stamp and a starved recorder stamps "
-    "its reception times; the injector's log had it on time) and 1 diverged in the transient before the "
-    "stall, the controller having started 2.1 s late (docs/faults.md, stall recovery under load)"))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
     each, and escvs-analyze's episodes hold both, with their lengths (among the scheduling gaps
-    a loaded machine adds)."""
+    a loaded machine adds).
+
+    Was an expected failure: with a busy loop, 3 of 6 runs passed. Two read the 0.5 s dropout as
+    0.32 s and 0.21 s, timed by the reception times of a starved recorder (the analysis now times
+    the controller's input by the plant's stamps of the J it forwards); one diverged in the
+    transient, the controller having started 2.1 s after the plant (the controller's start gate
+    now holds the plant until the whole chain and the recorder read their inputs)."""
     import json
 
     import yaml

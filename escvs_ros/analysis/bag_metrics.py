@@ -38,6 +38,11 @@ plus the bag-only figures:
   record (a bag from ``ros2 bag record``) a lockstep bag with every step is complete, else
   unknown (None). ``error`` (and the red "plant error" line of the figures) only when the plant
   raised one (or the run failed).
+* ``fault_episodes`` (:func:`escvs_ros.analysis.fault_episodes.find_episodes`): gaps of J and of
+  the command, dropouts of the controller's input (``J_faulty``, else the measured J). In real
+  time that input's samples are timed by the plant's stamps of the J they forward
+  (:func:`escvs_ros.analysis.runs.plant_times_of_samples`), not by the recorder's reception
+  times; ``fault_input_times`` says which (``reception`` with noise in the chain).
 * ``bag``: path, storage, files, topics with types and counts, roles, duplicates, notes, the run
   description, analysis time.
 
@@ -78,6 +83,7 @@ from escvs_ros.analysis.runs import (
     identify_topics,
     is_sim_time,
     loop_latency,
+    plant_times_of_samples,
     missing_samples,
     period_stats,
     read_run_end,
@@ -379,16 +385,17 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     latency: dict[str, Any] = {"p50_s": None, "p99_s": None, "max_s": None, "matched": 0,
                                "outputs": int(ctrl_ns.size)}
     # (J from the plant state needs the plant's parameters, i.e. the run description)
-    if roles.plant_state and plant_cls is not None and plant_cls.STATE_NAMES and ctrl_j_used.size \
-            and exp is not None:
+    plant_j: tuple[np.ndarray, np.ndarray] | None = None     # (stamps [ns], J) of the plant's samples
+    if roles.plant_state and plant_cls is not None and plant_cls.STATE_NAMES and exp is not None:
         ps = topics[roles.plant_state]
         pst, pidx = _by_stamp(ps)
         names = ps.joint_names()
         if all(n in names for n in plant_cls.STATE_NAMES):
             px = np.column_stack([ps.cols[f"position.{n}"][pidx] for n in plant_cls.STATE_NAMES])
             pp = exp.plant()
-            pj = np.array([pp.objective(np.ascontiguousarray(row)) for row in px])
-            latency = loop_latency(pst, pj, ctrl_ns, ctrl_j_used, ctrl_flags)
+            plant_j = (pst, np.array([pp.objective(np.ascontiguousarray(row)) for row in px]))
+    if plant_j is not None and ctrl_j_used.size:
+        latency = loop_latency(*plant_j, ctrl_ns, ctrl_j_used, ctrl_flags)
     m["loop_latency"] = latency
     m["loop_latency_p50_s"] = latency["p50_s"]
     m["loop_latency_p99_s"] = latency["p99_s"]
@@ -462,9 +469,14 @@ def analyze_bag(path: str | Path, *, averaged: bool = True) -> BagRun:
     cmd_times = (_dedupe(topics[roles.command].log_ns)[0] - t0) / 1e9 if roles.command in topics else None
     in_topic = sorted(faulty)[0] if faulty else meas_topic
     measured = None
+    m["fault_input_times"] = None
     if in_topic and in_topic in topics:
         f_ns, f_val = _dedupe(topics[in_topic].log_ns, topics[in_topic].cols.get("data", np.zeros(0)))
-        measured = ((f_ns - t0) / 1e9, f_val)
+        # real time: the input's samples timed by the plant's stamps of the J they forward, not
+        # by a possibly starved recorder's reception times (lockstep: the bag time is sim time)
+        src = None if lockstep or plant_j is None else plant_times_of_samples(*plant_j, f_ns, f_val)
+        m["fault_input_times"] = "reception" if src is None else "plant stamps of the forwarded J"
+        measured = (((f_ns if src is None else src) - t0) / 1e9, f_val)
     m["fault_episodes"] = find_episodes(t, J, command_times_s=cmd_times, measured=measured)
     m["bag"]["analysis_s"] = time.perf_counter() - t_start
     m["bag"]["roles"]["clean_J"] = clean_topic

@@ -280,6 +280,44 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
             "unmatched": sum(1 for c in unmatched_at if c >= settled), "no_j": no_j}
 
 
+def plant_times_of_samples(plant_ns: np.ndarray, plant_j: np.ndarray, recv_ns: np.ndarray,
+                           values: np.ndarray, *, min_matched: float = 0.9) -> np.ndarray | None:
+    """Times of an unstamped J stream [ns] from the plant's stamps instead of its reception times.
+
+    A real-time bag stamps an unstamped topic (``J_faulty``, the fault injector's output) with its
+    reception time, so a recorder starved just before a dropout stamps the last sample before it
+    late and the dropout reads shorter than it was (seen: 0.32 s and 0.21 s for 0.5 s). Each
+    sample whose value is bit for bit a J the plant published (an injector that delays or drops
+    forwards the plant's own floats; noise matches nothing) gets the stamp of the latest plant
+    sample with that J received at or before it; a sample that matches none (non-finite,
+    outliers) gets its reception time less the median lag of the matched ones. None if fewer
+    than ``min_matched`` of the finite samples match (noise on J): use the reception times.
+    """
+    if plant_ns.size == 0 or recv_ns.size == 0:
+        return None
+    po = np.argsort(plant_ns, kind="stable")
+    p_ns, p_j = plant_ns[po], plant_j[po]
+    ro = np.argsort(recv_ns, kind="stable")
+    latest: dict[float, int] = {}
+    out = np.empty(recv_ns.size, dtype=np.int64)
+    hit = np.zeros(recv_ns.size, dtype=bool)
+    i = 0
+    for k, r, v in zip(ro.tolist(), recv_ns[ro].tolist(), values[ro].tolist()):
+        while i < p_ns.size and p_ns[i] <= r:
+            latest[float(p_j[i])] = int(p_ns[i])
+            i += 1
+        s = latest.get(v)
+        if s is not None:
+            out[k] = s
+            hit[k] = True
+    finite = np.isfinite(values)
+    if not finite.any() or np.count_nonzero(hit) < min_matched * np.count_nonzero(finite):
+        return None
+    lag = int(np.median(recv_ns[hit] - out[hit]))
+    out[~hit] = recv_ns[~hit] - lag
+    return out
+
+
 def read_run_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any] | None:
     """The run description: ``<bag>/escvs_run.json``, else the metadata custom_data, else None."""
     path = Path(path)
