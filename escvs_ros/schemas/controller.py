@@ -20,7 +20,7 @@ from escvs_ros.core.health import HealthThresholds
 from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
 from escvs_ros.core.safety import RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
 from escvs_ros.errors import ConfigError
-from escvs_ros.schemas.params import ParamSpec, Schema, same_length
+from escvs_ros.schemas.params import ParamSpec, Schema, same_length, topic_check
 
 NODE_NAME = "escvs_controller"
 #: Command messages: WrenchStamped, Vector3Stamped, std_msgs/Float64MultiArray (ros2_control).
@@ -34,26 +34,6 @@ AXIS_NAMES = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z
 #: attenuated by sinc(1/N); the averaged gradient estimate scales with cos(pi/N). N = 10 keeps
 #: that factor above 0.95 (lag 18 deg); below it the averaging argument no longer applies.
 MIN_SAMPLES_PER_DITHER_PERIOD = 10
-
-
-def _topic_check(v: str) -> str | None:
-    """ROS 2 topic name rules (relative, absolute or private ``~/name``; no substitutions)."""
-    if not v:
-        return "must not be empty"
-    allowed = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/~")
-    if any(ch not in allowed for ch in v):
-        return "only letters, digits, '_', '/' and '~' are allowed in a ROS topic name"
-    if "~" in v[1:] or (v.startswith("~") and len(v) > 1 and v[1] != "/"):
-        return "'~' is only allowed at the start, as '~' or '~/name'"
-    body = v[1:] if v.startswith("~") else v
-    if v.endswith("/") or "//" in v or "__" in v:
-        return "not a valid ROS topic name (trailing '/', '//' or '__')"
-    tokens = [t for t in body.split("/") if t]
-    if not tokens and v != "~":
-        return "not a valid ROS topic name"
-    if any(t[0].isdigit() for t in tokens):
-        return "a name token must not start with a digit"
-    return None
 
 
 def _positive(v: float) -> str | None:
@@ -107,8 +87,8 @@ CONTROLLER_SCHEMA = Schema(
                   allow_empty=True),
         ParamSpec("frame_id", "string", "base_link", "frame_id of the published command"),
         ParamSpec("j_topic", "string", "J", "objective input topic (std_msgs/Float64)",
-                  check=_topic_check),
-        ParamSpec("command_topic", "string", "command", "command output topic", check=_topic_check),
+                  check=topic_check),
+        ParamSpec("command_topic", "string", "command", "command output topic", check=topic_check),
         ParamSpec("uhat_limit", "double", math.inf, "bound on |uhat| (anti-windup); inf = none",
                   min=0.0, dynamic=True, check=lambda v: None if v > 0 else "must be > 0"),
         ParamSpec("command_limit", "double_array", [], "per-axis bound on |command| "

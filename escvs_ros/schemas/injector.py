@@ -13,8 +13,7 @@ from typing import Any
 
 from escvs_ros.core.faults import FaultModel, parse_episode
 from escvs_ros.core.measurement import NOISE_DISTRIBUTIONS, DelayLine, NoiseModel
-from escvs_ros.schemas.controller import _topic_check
-from escvs_ros.schemas.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
 
 DELAY_NODE = "delay_injector"
 NOISE_NODE = "noise_injector"
@@ -27,9 +26,9 @@ DELAY_SCHEMA = Schema(
                   min=0.0, max=3600.0),
         ParamSpec("capacity", "integer", 65536, "maximum buffered samples (must cover delay_s "
                   "at the input rate)", min=2, max=10_000_000),
-        ParamSpec("input_topic", "string", "J_true", "input J topic (std_msgs/Float64)", check=_topic_check),
+        ParamSpec("input_topic", "string", "J_true", "input J topic (std_msgs/Float64)", check=topic_check),
         ParamSpec("output_topic", "string", "J_delayed", "output J topic (std_msgs/Float64)",
-                  check=_topic_check),
+                  check=topic_check),
     ),
 )
 
@@ -44,8 +43,8 @@ NOISE_SCHEMA = Schema(
         ParamSpec("sample_period_s", "double", 0.001, "a new noise value is drawn every "
                   "sample_period_s seconds and held in between [s]", min=1e-9),
         ParamSpec("input_topic", "string", "J_delayed", "input J topic (std_msgs/Float64)",
-                  check=_topic_check),
-        ParamSpec("output_topic", "string", "J", "output J topic (std_msgs/Float64)", check=_topic_check),
+                  check=topic_check),
+        ParamSpec("output_topic", "string", "J", "output J topic (std_msgs/Float64)", check=topic_check),
     ),
 )
 
@@ -84,9 +83,9 @@ FAULT_SCHEMA = Schema(
         ParamSpec("start_output_subscribers", "integer", 0, "subscribe the input only once the output "
                   "has this many matched subscriptions (0: at once); a plant waiting for its J readers "
                   "then waits for the readers of this output too", min=0, max=1000),
-        ParamSpec("input_topic", "string", "J", "input J topic (std_msgs/Float64)", check=_topic_check),
+        ParamSpec("input_topic", "string", "J", "input J topic (std_msgs/Float64)", check=topic_check),
         ParamSpec("output_topic", "string", "J_faulty", "output J topic (std_msgs/Float64)",
-                  check=_topic_check),
+                  check=topic_check),
     ),
 )
 

@@ -24,8 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from escvs_ros.errors import ConfigError
-from escvs_ros.schemas.controller import _topic_check
-from escvs_ros.schemas.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
 
 NODE_NAME = "objective"
 
@@ -55,11 +54,11 @@ OBJECTIVE_SCHEMA = Schema(
                   "type of the input: odometry (nav_msgs/Odometry), pose (geometry_msgs/PoseStamped), "
                   "pose_with_covariance (geometry_msgs/PoseWithCovarianceStamped) or imu "
                   "(sensor_msgs/Imu, orientation only)", choices=INPUT_TYPES),
-        ParamSpec("input_topic", "string", "odom", "input topic", check=_topic_check),
-        ParamSpec("output_topic", "string", "J_true", "output J topic (std_msgs/Float64)", check=_topic_check),
+        ParamSpec("input_topic", "string", "odom", "input topic", check=topic_check),
+        ParamSpec("output_topic", "string", "J_true", "output J topic (std_msgs/Float64)", check=topic_check),
         ParamSpec("goal_topic", "string", "goal_pose",
                   "geometry_msgs/PoseStamped goal (as nav2's goal_pose): sets target_position and "
-                  "target_quat/target_euler; '' = none", check=lambda v: None if not v else _topic_check(v)),
+                  "target_quat/target_euler; '' = none", check=lambda v: None if not v else topic_check(v)),
         ParamSpec("terms", "string_array", ["orientation"], "objective terms, summed with `weights`: "
                   "position, orientation, euler", choices=TERMS, check=_terms_check),
         ParamSpec("weights", "double_array", [], "weight of each term (empty = 1 each) [-]",

@@ -236,3 +236,23 @@ def same_length(values: Mapping[str, Any], names: Sequence[str], *, node: str) -
 def finite_positive(v: float) -> str | None:
     """Check helper: value must be finite and > 0."""
     return None if (math.isfinite(v) and v > 0.0) else "must be finite and > 0"
+
+
+def topic_check(v: str) -> str | None:
+    """ROS 2 topic name rules (relative, absolute or private ``~/name``; no substitutions)."""
+    if not v:
+        return "must not be empty"
+    allowed = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/~")
+    if any(ch not in allowed for ch in v):
+        return "only letters, digits, '_', '/' and '~' are allowed in a ROS topic name"
+    if "~" in v[1:] or (v.startswith("~") and len(v) > 1 and v[1] != "/"):
+        return "'~' is only allowed at the start, as '~' or '~/name'"
+    body = v[1:] if v.startswith("~") else v
+    if v.endswith("/") or "//" in v or "__" in v:
+        return "not a valid ROS topic name (trailing '/', '//' or '__')"
+    tokens = [t for t in body.split("/") if t]
+    if not tokens and v != "~":
+        return "not a valid ROS topic name"
+    if any(t[0].isdigit() for t in tokens):
+        return "a name token must not start with a digit"
+    return None

@@ -17,8 +17,7 @@ import re
 import time
 from pathlib import Path
 
-from escvs_ros.schemas.controller import _topic_check
-from escvs_ros.schemas.params import ParamSpec, Schema
+from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
 
 NODE_NAME = "recorder"
 
@@ -59,7 +58,7 @@ STORAGES = ("mcap", "sqlite3")
 
 def _topics_check(v: list[str]) -> str | None:
     for t in v:
-        reason = _topic_check(t)
+        reason = topic_check(t)
         if reason:
             return f"topic {t!r}: {reason}"
     if len(set(v)) != len(v):
@@ -109,7 +108,7 @@ RECORDER_SCHEMA = Schema(
                   "step of which every sample of the ack_topics was received and written, on this "
                   "topic (relative names are resolved in the recorder's namespace); a lockstep "
                   "plant with record_window > 0 never runs more than record_window steps ahead of "
-                  "it. Empty = off", check=lambda v: _topic_check(v) if v else None),
+                  "it. Empty = off", check=lambda v: topic_check(v) if v else None),
         ParamSpec("ack_topics", "string_array", [],
                   "topics whose samples the acknowledgement (ack_topic) covers; empty = every "
                   "recorded topic. Only topics published at most every few steps belong here",
