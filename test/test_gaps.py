@@ -225,7 +225,7 @@ def test_realtime_plan_command_timeout_is_a_quarter_dither_period_and_the_inject
     best = Experiment.from_files([REPO / "docs" / "tuning" / "quad_channels_paper" / "best.yaml"])
     robust = Experiment.from_files([REPO / "config" / "quad_robust.yaml"])
     assert realtime_command_timeout_s(best.controller) == pytest.approx(0.25 * TWO_PI / (36.87349331952042 * 1.73))
-    assert realtime_command_timeout_s(robust.controller) == pytest.approx(0.0185, abs=2e-4)
+    assert realtime_command_timeout_s(robust.controller) == pytest.approx(0.25 * TWO_PI / (46.77962280768162 * 1.73))
     plan = make_plan(best, lockstep=False)
     assert plan.params["quadcopter_sim"]["command_timeout_s"] == realtime_command_timeout_s(best.controller)
     faulty = dataclasses.replace(best, fault_values={"episodes": ["dropout@1+0.5"]})

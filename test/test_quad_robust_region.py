@@ -22,14 +22,15 @@ REGION = REPO / "config" / "regions" / "quad.yaml"
 
 
 def test_certification_draws_rerun_to_their_verdicts():
-    """Draws 1 and 31 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
-    (results.jsonl there: draw 1 passed, t_settle 2.18 s; draw 31 diverged, the body turning over
-    with finite states). A change of the set or of the sampler shows here."""
-    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=32))
-    won, lost = (run_one(plan, plan.scenarios[i]) for i in (1, 31))
-    assert won["kind"] == "pass" and won["t_settle_s"] <= 5.0, won
-    assert lost["kind"] == "diverged", lost
-    assert math.isfinite(lost["J_final"]) and lost["command_peak_max"] <= 1.0 + 1e-12, lost
+    """Draws 1 and 36 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
+    (results.jsonl there: draw 1 passed, t_settle 1.54 s; draw 36 not settled by 5 s, settling at
+    15.86 s with finite states and the torques within their limit: the set's failures are slow,
+    none diverges). A change of the set or of the sampler shows here."""
+    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=37))
+    won, slow = (run_one(plan, plan.scenarios[i]) for i in (1, 36))
+    assert won["kind"] == "pass" and won["t_settle_s"] == pytest.approx(1.541, abs=1e-9), won
+    assert slow["kind"] == "not_settled" and slow["t_settle_s"] == pytest.approx(15.858, abs=1e-9), slow
+    assert math.isfinite(slow["J_final"]) and slow["command_peak_max"] <= 1.0 + 1e-12, slow
 
 
 @pytest.mark.parametrize("name", ["config/quad_robust", "docs/tuning/quad_channels"])

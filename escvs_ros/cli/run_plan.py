@@ -76,7 +76,7 @@ def realtime_command_timeout_s(controller) -> float:
     have cancelled (docs/faults.md). A quarter period is where the held sample's sign would
     have changed; after it the plant's safe input (zero: no impulse) is the better guess. For
     the tuned quadcopter (fastest channel 63.8 rad/s) that is 24.6 ms; for config/quad_robust.yaml
-    (85 rad/s) 18.5 ms."""
+    (80.9 rad/s) 19.4 ms."""
     import math
 
     quarter = COMMAND_TIMEOUT_DITHER_FRACTION * 2.0 * math.pi / controller.law.omega_max
