@@ -762,3 +762,36 @@ def test_bad_distributed_options_are_one_clear_error(tmp_path, capsys, extra, wo
     assert "pw" not in line
     for w in words:
         assert w in line, line
+
+
+def test_a_running_trial_without_a_heartbeat_is_failed_and_retried_after_the_grace(tmp_path):
+    """A trial created (RUNNING) whose worker lost the server or died before its first heartbeat
+    has no heartbeat row, so Optuna never finds it stale, and a worker with --until-complete
+    waited for it without end (a fresh-clone run of the server-restart test: 180 s, killed).
+    fail_stale fails such an orphan once it is older than the grace period and enqueues its
+    retry (same parameters); a trial with a heartbeat, or younger than the grace, is left."""
+    import datetime
+
+    import optuna
+
+    from escvs_ros.tuning.storage import fail_orphans, fail_stale, orphan_trial_ids, storage_for
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = storage_for(f"sqlite:///{tmp_path / 'study.db'}", heartbeat_s=1, grace_s=2)
+    study = optuna.create_study(storage=storage, study_name="orphans")
+    orphan = study.ask({"x": optuna.distributions.FloatDistribution(0.0, 1.0)})   # RUNNING, no heartbeat
+    beating = study.ask({"x": optuna.distributions.FloatDistribution(0.0, 1.0)})
+    study._storage.record_heartbeat(beating._trial_id)
+    now = datetime.datetime.now()
+    assert orphan_trial_ids(study, now=now) == []                       # younger than the grace
+    later = now + datetime.timedelta(seconds=3)
+    assert orphan_trial_ids(study, now=later) == [orphan._trial_id]
+    assert fail_orphans(study, now=later) == [orphan._trial_id]
+    S = optuna.trial.TrialState
+    trials = study.get_trials(deepcopy=False)
+    assert [t.state for t in trials] == [S.FAIL, S.RUNNING, S.WAITING]
+    assert trials[2].params == {"x": orphan.params["x"]}                 # the retry, same point
+    assert trials[2].system_attrs["retry_history"] == [orphan.number]
+    assert fail_orphans(study, now=later) == []                         # once
+    fail_stale(study)                                                   # the beating trial stays
+    assert study.get_trials(deepcopy=False)[1].state == S.RUNNING

@@ -51,12 +51,18 @@ def _cli(args: list[str]) -> subprocess.Popen:
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+#: The resume test's region: runs long enough (about 0.3 s each here) that a SIGINT sent once
+#: the first run is stored lands while the others run; with REGION's 6 s runs all six took
+#: 0.1 s, and a fresh-clone run with a busy loop sent it after the last (exit 1, not 130).
+RESUME_REGION = {**REGION, "duration_s": 100.0, "criteria": {**REGION["criteria"], "within_s": 100.0}}
+
+
 def test_interrupted_verification_resumes_to_the_same_results(tmp_path):
-    region = _region(tmp_path)
+    region = _region(tmp_path, RESUME_REGION)
     args = [SAT, "--region", str(region)]
-    # the uninterrupted reference
+    # the uninterrupted reference (target 50 % missed: exit 1)
     ref = tmp_path / "ref"
-    assert verify.main([*args, "--out", str(ref), "--no-progress", "--no-plots"]) in (0, 1)
+    assert verify.main([*args, "--out", str(ref), "--no-progress", "--no-plots"]) == 1
     # interrupted by SIGINT once the first run is stored
     out = tmp_path / "out"
     p = _cli([*args, "--out", str(out)])
@@ -75,7 +81,7 @@ def test_interrupted_verification_resumes_to_the_same_results(tmp_path):
     # same arguments: the stored runs are skipped, the rest run (in two worker processes)
     p = _cli([*args, "--out", str(out), "--jobs", "2"])
     stdout, err = p.communicate(timeout=300)
-    assert p.returncode in (0, 1), err
+    assert p.returncode == 1, err
     assert f"{kept} done before, {REGION['count'] - kept} to run" in stdout
     assert _lines(out / "results.jsonl") == REGION["count"]
     assert json.loads((out / "results.json").read_text()) == json.loads((ref / "results.json").read_text())

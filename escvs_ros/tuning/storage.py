@@ -19,6 +19,7 @@ opened at start-up (wrong URL, password, server down) is a one-line ConfigError 
 
 from __future__ import annotations
 
+import datetime
 import logging
 import sys
 import threading
@@ -131,12 +132,67 @@ def storage_for(url: str, *, heartbeat_s: int | None = HEARTBEAT_S, grace_s: int
 
 def fail_stale(study) -> None:
     """Optuna's ``fail_stale_trials`` (fail the trials of dead workers and enqueue their retries),
-    without its ExperimentalWarning."""
+    without its ExperimentalWarning, and the same for the orphans Optuna never finds stale
+    (:func:`orphan_trial_ids`)."""
     import optuna
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
+        fail_orphans(study)
+
+
+def orphan_trial_ids(study, *, now: datetime.datetime | None = None) -> list[int]:
+    """RUNNING trials that never recorded a heartbeat and started more than the grace period ago.
+
+    Optuna fails a running trial as stale only from its heartbeat row; a trial whose worker lost
+    the server (or died) between creating it and its first heartbeat has none and would hold its
+    place forever (a worker with --until-complete then waits for it without end: seen once in a
+    fresh-clone run of the server-restart test). The first heartbeat is written as the trial
+    starts, so a trial without one after ``grace_s`` is an orphan. Times are the workers'
+    ``datetime_start`` clocks (Optuna's own), compared with this worker's: keep the machines'
+    clocks within the grace period. [] without an RDB storage or a heartbeat."""
+    import optuna
+
+    storage = getattr(study._storage, "_backend", study._storage)
+    if not isinstance(storage, optuna.storages.RDBStorage) or storage.heartbeat_interval is None:
+        return []
+    grace = storage.grace_period if storage.grace_period is not None else 2 * storage.heartbeat_interval
+    limit = (now or datetime.datetime.now()) - datetime.timedelta(seconds=grace)
+    running = [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+               if t.datetime_start is not None and t.datetime_start < limit]
+    if not running:
+        return []
+    from optuna.storages._rdb import models
+
+    ids = [t._trial_id for t in running]
+    session = storage.scoped_session()
+    try:
+        beating = {r[0] for r in session.query(models.TrialHeartbeatModel.trial_id)
+                   .filter(models.TrialHeartbeatModel.trial_id.in_(ids)).all()}
+    finally:
+        storage.scoped_session.remove()
+    return [i for i in ids if i not in beating]
+
+
+def fail_orphans(study, *, now: datetime.datetime | None = None) -> list[int]:
+    """Fail the :func:`orphan_trial_ids` and enqueue their retries as for a stale trial; the ids."""
+    import copy
+
+    import optuna
+
+    failed = []
+    for tid in orphan_trial_ids(study, now=now):
+        try:
+            if study._storage.set_trial_state_values(tid, state=optuna.trial.TrialState.FAIL):
+                failed.append(tid)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            pass                      # another worker failed it first
+    retry = study._storage.get_heartbeat_stale_trial_callback() if failed else None
+    for tid in failed:
+        if retry is not None:
+            retry(study, copy.deepcopy(study._storage.get_trial(tid)))
+    return failed
 
 
 class StorageGuard:

@@ -402,7 +402,8 @@ def worker(settings: TuneSettings, n_trials: int | None, worker_id: int, timeout
             if complete >= until_complete:
                 break
             if len(trials) >= until_complete:        # every place taken: watch for a stale trial
-                guard.call(lambda: fail_stale(study))
+                # (this worker's own trial cut short by an outage first: it may have no heartbeat)
+                guard.call(lambda: (watch.recover(study), fail_stale(study)))
                 time.sleep(POLL_S)
                 continue
         guard.call(lambda: one_trial())
