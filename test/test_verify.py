@@ -45,10 +45,28 @@ def _lines(path: Path) -> int:
     return len(path.read_text().splitlines()) if path.exists() else 0
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT unblocked and at its default, as a user's Ctrl-C meets
+    it. An ignored SIGINT is inherited through exec, and a suite started as a background job of
+    a non-interactive shell (``make test &``, a CI runner's script) runs with SIGINT ignored
+    (POSIX); two fresh-clone runs started so had the child run to its end through the SIGINT
+    (exit 1, nothing on stderr). Reproduced: this test under a parent with SIGINT ignored fails
+    so without this reset and passes with it."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _parent_sigint() -> str:
+    """The test process's SIGINT state, for the failure message."""
+    return (f"parent SIGINT handler {signal.getsignal(signal.SIGINT)!r}, "
+            f"blocked: {signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])}")
+
+
 def _cli(args: list[str]) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.Popen([sys.executable, "-m", "escvs_ros.cli.verify", *args, "--no-progress", "--no-plots"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
 
 
 #: The resume test's region: runs long enough (about 0.3 s each here) that a SIGINT sent once
@@ -69,10 +87,11 @@ def test_interrupted_verification_resumes_to_the_same_results(tmp_path):
     deadline = time.monotonic() + 120
     while _lines(out / "results.jsonl") < 1 and p.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
+    at_signal = _lines(out / "results.jsonl")
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
+    so, err = p.communicate(timeout=120)
     kept = _lines(out / "results.jsonl")
-    assert p.returncode == 130, err
+    assert p.returncode == 130, (err, so, f"{at_signal} stored when signalled", _parent_sigint())
     assert "interrupted" in err and 1 <= kept < REGION["count"]
     assert not (out / "results.json").exists()
     # a torn last line (a write cut short) is dropped, not fatal
