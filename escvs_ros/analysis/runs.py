@@ -255,29 +255,40 @@ def loop_latency(plant_ns: np.ndarray, plant_j: np.ndarray, ctrl_ns: np.ndarray,
              "unmatched": None, "no_j": no_j}
     if plant_ns.size == 0 or ctrl_ns.size == 0:
         return empty
+    stamps, hit = matched_plant_stamps(plant_ns, plant_j, ctrl_ns, ctrl_j)
+    unmatched = ~hit & np.isfinite(ctrl_j)
+    if not hit.any():
+        return {**empty, "unmatched": int(np.count_nonzero(unmatched))}
+    ages = ctrl_ns[hit] - stamps[hit]
+    a = ages.astype(np.float64) / 1e9
+    settled = int(plant_ns.min()) + int(ages.max())
+    return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
+            "max_s": float(a.max()), "matched": int(np.count_nonzero(hit)), "outputs": int(ctrl_ns.size),
+            "unmatched": int(np.count_nonzero(unmatched & (ctrl_ns >= settled))), "no_j": no_j}
+
+
+def matched_plant_stamps(plant_ns: np.ndarray, plant_j: np.ndarray, at_ns: np.ndarray,
+                         values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each event (time ``at_ns`` [ns], a J ``values``), the stamp [ns] of the latest plant
+    sample stamped at or before it whose J is bit for bit that value (the controller and the
+    injectors pass the plant's floats on unchanged). Returns ``(stamps, hit)`` in the events'
+    order; ``stamps`` is meaningful only where ``hit``."""
     po = np.argsort(plant_ns, kind="stable")
     p_ns, p_j = plant_ns[po], plant_j[po]
-    co = np.argsort(ctrl_ns, kind="stable")
+    eo = np.argsort(at_ns, kind="stable")
     latest: dict[float, int] = {}
-    ages = []
-    unmatched_at = []
+    stamps = np.zeros(at_ns.size, dtype=np.int64)
+    hit = np.zeros(at_ns.size, dtype=bool)
     i = 0
-    for c, j in zip(ctrl_ns[co].tolist(), ctrl_j[co].tolist()):
-        while i < p_ns.size and p_ns[i] <= c:
+    for k, t, v in zip(eo.tolist(), at_ns[eo].tolist(), values[eo].tolist()):
+        while i < p_ns.size and p_ns[i] <= t:
             latest[float(p_j[i])] = int(p_ns[i])
             i += 1
-        s = latest.get(j)
-        if s is not None:
-            ages.append(c - s)
-        elif math.isfinite(j):
-            unmatched_at.append(c)
-    if not ages:
-        return {**empty, "unmatched": len(unmatched_at)}
-    a = np.asarray(ages, dtype=np.float64) / 1e9
-    settled = int(p_ns[0]) + int(max(ages))
-    return {"p50_s": float(np.percentile(a, 50)), "p99_s": float(np.percentile(a, 99)),
-            "max_s": float(a.max()), "matched": len(ages), "outputs": int(ctrl_ns.size),
-            "unmatched": sum(1 for c in unmatched_at if c >= settled), "no_j": no_j}
+        st = latest.get(v)
+        if st is not None:
+            stamps[k] = st
+            hit[k] = True
+    return stamps, hit
 
 
 def plant_times_of_samples(plant_ns: np.ndarray, plant_j: np.ndarray, recv_ns: np.ndarray,
@@ -295,21 +306,7 @@ def plant_times_of_samples(plant_ns: np.ndarray, plant_j: np.ndarray, recv_ns: n
     """
     if plant_ns.size == 0 or recv_ns.size == 0:
         return None
-    po = np.argsort(plant_ns, kind="stable")
-    p_ns, p_j = plant_ns[po], plant_j[po]
-    ro = np.argsort(recv_ns, kind="stable")
-    latest: dict[float, int] = {}
-    out = np.empty(recv_ns.size, dtype=np.int64)
-    hit = np.zeros(recv_ns.size, dtype=bool)
-    i = 0
-    for k, r, v in zip(ro.tolist(), recv_ns[ro].tolist(), values[ro].tolist()):
-        while i < p_ns.size and p_ns[i] <= r:
-            latest[float(p_j[i])] = int(p_ns[i])
-            i += 1
-        s = latest.get(v)
-        if s is not None:
-            out[k] = s
-            hit[k] = True
+    out, hit = matched_plant_stamps(plant_ns, plant_j, recv_ns, values)
     finite = np.isfinite(values)
     if not finite.any() or np.count_nonzero(hit) < min_matched * np.count_nonzero(finite):
         return None
