@@ -240,7 +240,8 @@ class ControllerNode(Node):
     def _setup(self) -> None:
         values = declare_schema(self, CONTROLLER_SCHEMA)
         self._build(values)
-        self._start_gate = None
+        self._need_cmd = int(self.config.values.get("start_command_subscribers", 0))
+        self._need_state = int(self.config.values.get("start_state_subscribers", 0))
         if self._outputs_read():
             self._start()
         else:
@@ -254,8 +255,6 @@ class ControllerNode(Node):
 
     def _outputs_read(self) -> bool:
         """The start gate (``start_command_subscribers``, ``start_state_subscribers``) is open."""
-        self._need_cmd = int(self.config.values.get("start_command_subscribers", 0))
-        self._need_state = int(self.config.values.get("start_state_subscribers", 0))
         return (self._cmd_pub.get_subscription_count() >= self._need_cmd
                 and self._state_pub.get_subscription_count() >= self._need_state)
 
@@ -282,6 +281,7 @@ class ControllerNode(Node):
         self._log_last: dict[str, int] = {}
         self._finished = False
         self._timer = None
+        self._start_gate = None           # the plain node's start gate timer (_setup), if shut
         self._watchdog = None
         self._diag_timer = None
         self._j_sub = None
@@ -610,7 +610,7 @@ class ControllerNode(Node):
         if self._finished:
             return
         self._finished = True
-        for t in (self._timer, self._watchdog, self._diag_timer, getattr(self, "_start_gate", None)):
+        for t in (self._timer, self._watchdog, self._diag_timer, self._start_gate):
             if t is not None:
                 t.cancel()
         if self._batch is not None:
