@@ -38,6 +38,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/config/fastdds_profile.xml
 export PYTHONUNBUFFERED := 1
 
 PYTEST_ARGS ?=
+TEST_WORKERS ?= 2
 DEMO_CONFIG ?= config/quad.yaml
 DEMO_ARGS   ?= --duration 60
 DEMO_DIR    ?= runs/demo
@@ -84,9 +85,13 @@ register: $(STAMP)
 	  ln -sfn $(CURDIR)/$$src $(SHARE)/$$f; done
 	@for exe in $(EXECUTABLES); do ln -sfn ../../bin/$$exe $(VENV)/lib/$(PKG)/$$exe; done
 
+# Two test processes (pytest-xdist): most of a test's time is its nodes starting and waiting on
+# one another, so two run side by side even on a 2-core machine with a core already busy; each
+# worker takes its own block of ROS domains above ROS_DOMAIN_ID (test/support/harness.py).
+# TEST_WORKERS=0 runs the suite in one process.
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	$(PY) -m pytest -q test $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) test $(PYTEST_ARGS)
 
 # The main job: a lockstep closed loop over DDS (plant, controller and recorder in separate
 # processes), recorded to a rosbag2 bag, then the bag analysed offline (metrics + figures).

@@ -43,7 +43,7 @@ setup(
     license='Apache-2.0',
     python_requires='>=3.10',
     extras_require={
-        'test': ['pytest', 'hypothesis', 'scipy'],
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'scipy'],
     },
     entry_points={
         'console_scripts': [

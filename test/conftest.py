@@ -3,7 +3,8 @@
 """The fixtures of the suite; their machinery lives in the ``test/support`` package.
 
 Importing :mod:`support.harness` sets the session's ROS environment (LOCALHOST discovery, one
-ROS_DOMAIN_ID per session: the environment's, else 57; a temporary ROS_LOG_DIR; the venv as
+ROS_DOMAIN_ID per test process: the environment's, else 57, plus a block per pytest-xdist
+worker; a temporary ROS_LOG_DIR; the venv as
 ament prefix; the Fast DDS profile) before any rclpy.init in this process. On top of the
 domain, each test gets its own ROS namespace (fixture ``ros_ns``): nodes are started with
 ``-r __ns:=<ns>`` and ``-r /clock:=<ns>/clock``, the probe lives in the same namespace, so

@@ -137,11 +137,6 @@ def test_find_episodes_lengths_kinds_and_recovery():
     assert eps[2]["recover_s"] == 0.0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 23: after the plant-stamp timing and the start gate it passed in 3 of 4 fresh-clone suite runs "
-    "with a busy loop and 3 of 3 alone; the fourth found a scheduling command gap at 12.4 s, near the run's "
-    "end, longer than the stall's, and the test takes the longest gap of each kind as the injected one "
-    "(it should take the gap that holds the stall's own window)"))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
@@ -152,7 +147,10 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     0.32 s and 0.21 s, timed by the reception times of a starved recorder (the analysis now times
     the controller's input by the plant's stamps of the J it forwards); one diverged in the
     transient, the controller having started 2.1 s after the plant (the controller's start gate
-    now holds the plant until the whole chain and the recorder read their inputs)."""
+    now holds the plant until the whole chain and the recorder read their inputs). One fresh-clone
+    run then found a scheduling command gap near the run's end longer than the stall's: the
+    injected episodes are now the ones that overlap the stall's own window (as escvs-run reports
+    it) and the dropout's schedule, not the longest of their kinds."""
     import json
 
     import yaml
@@ -177,14 +175,23 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     assert stall["node"] == "escvs_controller" and 0.45 < stall["stopped_for_s"] < 0.7
     (bag,) = expand_bags([str(rec)])
     eps = analyze_bag(bag, averaged=False).metrics["fault_episodes"]
-    # the injected episodes are the longest of their kinds (scheduling gaps are shorter)
-    cmd = max((e for e in eps if e["kind"] == COMMAND_GAP), key=lambda e: e["length_s"])
-    drop = max((e for e in eps if e["kind"] == J_DROPOUT), key=lambda e: e["length_s"])
+
+    def overlapping(kind: str, lo: float, hi: float) -> dict:
+        """The longest episode of ``kind`` overlapping [lo, hi] s (a loaded machine adds
+        scheduling gaps anywhere in the run, some longer than the injected ones)."""
+        near = [e for e in eps if e["kind"] == kind and e["start_s"] < hi and e["start_s"] + e["length_s"] > lo]
+        assert near, (kind, lo, hi, [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps])
+        return max(near, key=lambda e: e["length_s"])
+
+    t_stop, t_for = stall["stopped_at_s"], stall["stopped_for_s"]
+    cmd = overlapping(COMMAND_GAP, t_stop, t_stop + t_for)
+    # the schedule, dropout@9+0.5, is on the injector's clock, which starts with its first J
+    drop = overlapping(J_DROPOUT, 8.5, 10.5)
     # the command gap holds the stall and the controller's restart after SIGCONT: a resumed
     # process needs CPU to get its executor and timer going again (0.32 s extra with a busy loop
     # on the other core), so the gap is never shorter than the stall and at most 1 s longer
     assert stall["stopped_for_s"] - 0.1 < cmd["length_s"] < stall["stopped_for_s"] + 1.0, eps
-    assert 5.5 < cmd["start_s"] < 7.5, eps
+    assert 5.5 < cmd["start_s"] < 7.5 and abs(cmd["start_s"] - t_stop) < 0.5, (t_stop, eps)
     assert abs(drop["length_s"] - 0.5) < 0.1, eps
     assert 8.5 < drop["start_s"] < 10.5, eps
     for e in (cmd, drop):

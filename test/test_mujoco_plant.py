@@ -9,7 +9,8 @@
   model (the paper's satellite inertia against the MJCF's) is rejected by the same check.
 * Objectives, xfrc_applied frames, bad input (one line naming it, exit 2 for the node).
 * Over DDS: the node's topics at t = 0, and the closed loop (escvs-run, lockstep, recorded,
-  escvs-analyze) on the MuJoCo quadcopter against the same run on ``quadcopter_sim``.
+  escvs-analyze) on the MuJoCo quadcopter against the same experiment on ``quadcopter_sim``
+  (offline, which a lockstep run equals exactly).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from support.escvs import escvs_run
+from support.escvs import escvs_run, offline_metrics
 from support.feed import feed_until_answered
 from support.harness import REPO, make_ros_env
 from support.params import mj_values
@@ -32,6 +33,7 @@ pytest.importorskip("mujoco")
 
 from escvs_ros.errors import ConfigError  # noqa: E402
 from escvs_ros.offline import crosscheck as cc  # noqa: E402
+from escvs_ros.offline.sim import Experiment  # noqa: E402
 from escvs_ros.schemas.files import load_params_files, node_params  # noqa: E402
 from plant_sims import MujocoPlant, Quadcopter, Satellite  # noqa: E402
 from plant_sims.mujoco_objectives import euler321, euler321_to_quat_wxyz  # noqa: E402
@@ -241,12 +243,12 @@ def test_closed_loop_over_dds_same_metrics_as_quadcopter_sim_and_bag_analysis(sp
     pm = escvs_run(spawn, [MJ_QUAD, "--duration", "6", "--record", rec, "--out", tmp_path / "mj"],
                    namespace=ros_ns + "_mj", timeout_s=150.0)
     assert pm.returncode == 0, pm.stderr
-    pq = escvs_run(spawn, [QUAD, "--duration", "6", "--out", tmp_path / "quad"], namespace=ros_ns + "_q",
-                   timeout_s=150.0)
-    assert pq.returncode == 0, pq.stderr
-    m, q = json.loads(pm.stdout), json.loads(pq.stdout)
+    # the quadcopter_sim side offline: a lockstep escvs-run prints escvs-sim's metrics exactly
+    # (test_run_cli.py), so a second run over DDS would check nothing more
+    q = json.loads(json.dumps(offline_metrics(Experiment.from_files([QUAD], duration_s=6.0)), default=float))
+    m = json.loads(pm.stdout)
     assert m["system"] == "mujoco" and m["run"]["chain"][-1] == "mujoco_sim"
-    assert m["completed"] and q["completed"] and m["samples"] == q["samples"] == 6000
+    assert m["completed"] and q["completed"] and m["samples"] == 6000
     assert m["run"]["missing_samples"] == {"plant": 0, "controller": 0}
     assert m["J0"] == pytest.approx(q["J0"], rel=1e-14)
     for key in ("J_final", "J_tail_mean", "J_tail_max", "uhat_peak"):

@@ -16,22 +16,14 @@ from pathlib import Path
 
 import pytest
 import yaml
-from support.escvs import escvs_run
+from support.escvs import escvs_run, offline_metrics
 from support.harness import REPO
 
-from escvs_ros.analysis.results import flag_divergence
 from escvs_ros.cli import run as run_cli
 from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
 LAUNCH = REPO / "launch" / "escvs.launch.py"
-
-
-def offline_metrics(exp: Experiment) -> dict:
-    res = simulate(exp)
-    m = res.metrics()
-    flag_divergence(m, J=res.J)
-    return m
 
 
 COMPARED = ("J0", "J_final", "J_tail_mean", "J_tail_max", "t_10pct_s", "t_1pct_s", "uhat_peak",

@@ -1,7 +1,8 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """The one escvs-run wrapper of the tests: ``python -m escvs_ros.cli.run`` on the session's
-domain, in a namespace of the test's own, with escvs-run's own ``--timeout``."""
+domain, in a namespace of the test's own, with escvs-run's own ``--timeout``; and the offline
+metrics a lockstep escvs-run of the same experiment must print (:func:`offline_metrics`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from .harness import SESSION_DOMAIN_ID, ProcessHarness
 
@@ -37,3 +39,16 @@ def escvs_run(spawn: ProcessHarness, args: Sequence[str | Path], *, namespace: s
         raise AssertionError(f"escvs-run did not exit within {timeout_s + EXIT_MARGIN_S:g} s:\n"
                              + spawn.stderr(p)[-3000:]) from None
     return subprocess.CompletedProcess(cmd, rc, spawn.stdout(p), spawn.stderr(p))
+
+
+def offline_metrics(exp: Any) -> dict[str, Any]:
+    """escvs-sim's metrics of ``exp`` (an :class:`escvs_ros.offline.sim.Experiment`), with the
+    divergence flags: what escvs-run prints for the same experiment in lockstep, key for key
+    (test_run_cli.py checks that equality exactly)."""
+    from escvs_ros.analysis.results import flag_divergence
+    from escvs_ros.offline.sim import simulate
+
+    res = simulate(exp)
+    m = res.metrics()
+    flag_divergence(m, J=res.J)
+    return m

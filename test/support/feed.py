@@ -9,6 +9,10 @@ back -- seen as late answers to repeated warm-up samples. So a test publishes on
 waits for the node's answer (an event: a received sample, a log line); it publishes again only
 if none came within ``wait`` (a sample that can be lost: a best-effort /clock before it, a
 writer not yet matched), and then drains what the extra samples may still bring.
+
+The wait grows with each repeat (x1.5, at most :data:`MAX_WAIT_S`): where the answer identifies
+the last sample sent, a node and probe that answer later than ``wait`` (a loaded machine, two
+test processes) would otherwise never see the answer to the sample they wait for.
 """
 
 from __future__ import annotations
@@ -22,12 +26,17 @@ from .harness import RosProbe
 
 #: Most samples sent before :func:`feed_until_answered` gives up.
 MAX_ATTEMPTS = 60
+#: Longest wait for the answer to one sample [s] (the waits grow to it from ``wait``).
+MAX_WAIT_S = 4.0
+#: Growth of the wait from one sample to the next.
+WAIT_GROWTH = 1.5
 
 
 def feed_until_answered(probe: RosProbe, send: Callable[[], None], answered: Callable[[], bool], *,
                         wait: float = 0.5, attempts: int = MAX_ATTEMPTS, pub=None,
                         what: str = "the node never answered") -> int:
-    """Call ``send()`` (publish one sample), spin until ``answered()``; repeat until it is.
+    """Call ``send()`` (publish one sample), spin until ``answered()``; repeat, waiting longer
+    each time, until it is.
 
     Returns the number of samples sent. When one sample was enough, nothing else can be answered
     later. When more were sent, some earlier one may have been delivered late and its answer may
@@ -35,13 +44,15 @@ def feed_until_answered(probe: RosProbe, send: Callable[[], None], answered: Cal
     its readers (delivered, or dropped by a reader that had not matched yet), then take what
     has arrived.
     """
+    w = wait
     for i in range(1, attempts + 1):
         send()
-        if probe.spin_until(answered, wait):
+        if probe.spin_until(answered, w):
             if i > 1 and pub is not None:
-                pub.wait_for_all_acked(Duration(seconds=wait))
+                pub.wait_for_all_acked(Duration(seconds=w))
                 probe.spin_until(lambda: False, 0.1)
             return i
+        w = min(w * WAIT_GROWTH, max(wait, MAX_WAIT_S))
     raise AssertionError(f"{what} ({attempts} samples sent)")
 
 

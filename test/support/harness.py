@@ -5,8 +5,9 @@
 Importing this module sets, in ``os.environ`` (before any rclpy.init in this process):
 
 * ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` -- no DDS traffic off loopback.
-* ``ROS_DOMAIN_ID`` -- one domain per test session: the value already in the environment,
-  else 57. Every node a test starts and every probe use it.
+* ``ROS_DOMAIN_ID`` -- one domain per test process: the value already in the environment,
+  else 57; under pytest-xdist, worker ``gwN`` takes that value + N x :data:`DOMAINS_PER_WORKER`.
+  Every node a test starts and every probe use it.
 * ``ROS_LOG_DIR`` -- a temporary directory (removed at exit), ``AMENT_PREFIX_PATH`` =
   ``sys.prefix`` (the venv is an ament prefix), ``FASTRTPS_DEFAULT_PROFILES_FILE`` =
   ``config/fastdds_profile.xml`` when it exists, ``PYTHONPATH`` starting with the repo root.
@@ -37,7 +38,12 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 DEFAULT_DOMAIN_ID = 57
-SESSION_DOMAIN_ID = int(os.environ.get("ROS_DOMAIN_ID", DEFAULT_DOMAIN_ID))
+#: Domains of one test process: its session domain and the worker slots above it (escvs-sweep
+#: --jobs). Under pytest-xdist each worker (gw0, gw1, ...) takes its own block of this size.
+DOMAINS_PER_WORKER = 5
+_XDIST_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+SESSION_DOMAIN_ID = (int(os.environ.get("ROS_DOMAIN_ID", DEFAULT_DOMAIN_ID))
+                     + (DOMAINS_PER_WORKER * int(_XDIST_WORKER[2:]) if _XDIST_WORKER.startswith("gw") else 0))
 FASTDDS_PROFILE = REPO / "config" / "fastdds_profile.xml"
 _LOG_DIR = tempfile.mkdtemp(prefix="escvs_test_roslog_")
 atexit.register(shutil.rmtree, _LOG_DIR, True)
