@@ -42,6 +42,9 @@ from plant_sims.nodes.telemetry import TelemetryMixin
 
 #: Exit code of a plant node stopped by a PlantError (singularity, non-finite state).
 EXIT_PLANT_ERROR = 3
+#: Longest wait at the end of a run for the reliable readers to acknowledge what was published
+#: [s] (per publisher; a reader in a starved process can take longer than half a second).
+ACK_WAIT_S = 2.0
 
 #: Node-only parameters (not part of the plant model; the offline simulator ignores them).
 NODE_SPECS: tuple[ParamSpec, ...] = (
@@ -197,7 +200,7 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
             if pub is None:
                 continue
             try:
-                pub.wait_for_all_acked(_duration(0.5))
+                pub.wait_for_all_acked(_duration(ACK_WAIT_S))
             except Exception:  # noqa: BLE001 - best effort
                 pass
         if self.shutdown_on_finish:
@@ -208,7 +211,7 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
         if self._batch is not None:
             self._batch.flush()
             try:
-                self._batch.publisher.wait_for_all_acked(_duration(0.5))
+                self._batch.publisher.wait_for_all_acked(_duration(ACK_WAIT_S))
             except Exception:  # noqa: BLE001
                 pass
 

@@ -132,8 +132,13 @@ def run_lockstep(spawn, probe, tmp_path: Path, exp: Experiment, *, delay: bool, 
     wall = time.monotonic() - t0
     n = exp.n_steps
     last = (n - 1) * exp.dt_ns
-    done = lambda: (any(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == last  # noqa: E731
-                        for m in ctrl_state.msgs[-5:]) and len(plant_state) >= n)
+
+    def has_last(c) -> bool:
+        """The last step's sample has arrived on ``c`` (each stream is in order; re-sent earlier
+        steps can follow it, and a count of messages would count the re-sends)."""
+        return any(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == last for m in c.msgs[-20:])
+
+    done = lambda: has_last(ctrl_state) and has_last(plant_state)  # noqa: E731
     assert probe.spin_until(done, 10.0), "last samples did not arrive"
     for p in procs:
         assert p.poll() is None, f"node exited early ({p.returncode}):\n" + spawn.stderr(p)
