@@ -137,6 +137,23 @@ def test_find_episodes_lengths_kinds_and_recovery():
     assert eps[2]["recover_s"] == 0.0
 
 
+def test_a_dropout_with_a_short_j_gap_inside_is_still_a_dropout():
+    """Under load the plant can miss a few periods inside a dropout (seen on a fresh clone: a
+    0.08 s J gap inside the injected 0.5 s dropout hid the dropout). The controller's input gap
+    is J's own only when J's gaps cover at least half of it."""
+    from escvs_ros.analysis.fault_episodes import J_DROPOUT, J_GAP, find_episodes
+
+    t = np.arange(0, 10.0, 0.001)
+    J = np.exp(-t)
+    j_times = t[~((t > 2.2) & (t < 2.3)) & ~((t > 6.0) & (t < 6.4))]
+    meas_t = j_times[~((j_times > 2.0) & (j_times < 2.5)) & ~((j_times > 5.95) & (j_times < 6.4))]
+    eps = find_episodes(t, J, j_times_s=j_times, measured=(meas_t, np.ones_like(meas_t)))
+    got = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]
+    # 2.0-2.5: 0.1 s of J's own gap inside 0.5 s without input, a dropout; 5.95-6.4: J's 0.4 s
+    # gap covers 0.4 of the input's 0.45 s, J's own gap (a plant stall), not a dropout
+    assert got == [(J_DROPOUT, 2.0, 0.5), (J_GAP, 2.2, 0.1), (J_GAP, 6.0, 0.4)], got
+
+
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
     """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
     0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
@@ -190,12 +207,13 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     # the command gap holds the stall and the controller's restart after SIGCONT: a resumed
     # process needs CPU to get its executor and timer going again (0.32 s extra with a busy loop
     # on the other core), so the gap is never shorter than the stall and at most 1 s longer
-    assert stall["stopped_for_s"] - 0.1 < cmd["length_s"] < stall["stopped_for_s"] + 1.0, eps
-    assert 5.5 < cmd["start_s"] < 7.5 and abs(cmd["start_s"] - t_stop) < 0.5, (t_stop, eps)
-    assert abs(drop["length_s"] - 0.5) < 0.1, eps
-    assert 8.5 < drop["start_s"] < 10.5, eps
+    brief = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]
+    assert stall["stopped_for_s"] - 0.1 < cmd["length_s"] < stall["stopped_for_s"] + 1.0, brief
+    assert 5.5 < cmd["start_s"] < 7.5 and abs(cmd["start_s"] - t_stop) < 0.5, (t_stop, brief)
+    assert abs(drop["length_s"] - 0.5) < 0.1, brief
+    assert 8.5 < drop["start_s"] < 10.5, brief
     for e in (cmd, drop):
-        assert e["recover_s"] is not None and e["recover_s"] < 10.0, eps       # issue 23's target
+        assert e["recover_s"] is not None and e["recover_s"] < 10.0, brief     # issue 23's target
 
 
 def test_realtime_plant_command_timeout_treats_old_commands_as_absent(spawn, ros_probe, tmp_path):

@@ -74,7 +74,7 @@ def find_episodes(t_s: np.ndarray, J: np.ndarray, *, j_times_s: np.ndarray | Non
         j_times_s: arrival times of the J samples (default ``t_s``).
         command_times_s: arrival times of the commands (None: no command stream).
         measured: (times, values) of the controller's J input: its non-finite runs, and its
-            gaps that are not gaps of J, are dropouts.
+            gaps that J's own gaps cover less than half of, are dropouts.
     """
     eps: list[dict[str, Any]] = []
     for kind, times in ((J_GAP, t_s if j_times_s is None else j_times_s), (COMMAND_GAP, command_times_s)):
@@ -84,10 +84,12 @@ def find_episodes(t_s: np.ndarray, J: np.ndarray, *, j_times_s: np.ndarray | Non
     if measured is not None:
         drops = nonfinite_runs(*measured)
         # a gap of the controller's input that is not a gap of J itself: a dropout that
-        # publishes nothing (real time)
+        # publishes nothing (real time). A loaded machine can add a short J gap inside a
+        # dropout; the input's gap is J's own only when J's gaps cover at least half of it.
         jg = [(e["start_s"], e["start_s"] + e["length_s"]) for e in eps if e["kind"] == J_GAP]
         for a, d in stream_gaps(measured[0], min_gap_s=min_gap_s, gap_factor=gap_factor):
-            if not any(a < b1 and a + d > a1 for a1, b1 in jg):
+            covered = sum(max(0.0, min(a + d, b1) - max(a, a1)) for a1, b1 in jg)
+            if covered < 0.5 * d:
                 drops.append((a, d))
         eps += [{"kind": J_DROPOUT, "start_s": a, "length_s": d} for a, d in drops]
     eps.sort(key=lambda e: e["start_s"])
