@@ -193,27 +193,31 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
             if t is not None:
                 t.cancel()
         self._flush_batch()
-        # let reliable samples already written reach their readers before the context goes
+        self._wait_acked()
+        if self.shutdown_on_finish:
+            self.context.try_shutdown()
+
+    def _wait_acked(self) -> None:
+        """Let the reliable samples already written reach their readers before the context goes
+        (at most :data:`ACK_WAIT_S` per publisher; best effort)."""
         batch = getattr(self, "_batch", None)
-        for pub in (getattr(self, "_clock_pub", None), self._j_pub, self._state_pub,
-                    batch.publisher if batch is not None else None):
+        for pub in (getattr(self, "_clock_pub", None), getattr(self, "_j_pub", None),
+                    getattr(self, "_state_pub", None), batch.publisher if batch is not None else None):
             if pub is None:
                 continue
             try:
                 pub.wait_for_all_acked(_duration(ACK_WAIT_S))
             except Exception:  # noqa: BLE001 - best effort
                 pass
-        if self.shutdown_on_finish:
-            self.context.try_shutdown()
 
     def on_shutdown(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM while the context is valid: flush the batch."""
+        """Called by run_node on SIGINT/SIGTERM while the context is valid: flush the batch and
+        wait for the readers to acknowledge what was published (a real-time run is stopped by
+        SIGINT: a starved recorder had not yet received the plant's last states, and the
+        controller's outputs that used their J matched nothing in the bag)."""
         if self._batch is not None:
             self._batch.flush()
-            try:
-                self._batch.publisher.wait_for_all_acked(_duration(ACK_WAIT_S))
-            except Exception:  # noqa: BLE001
-                pass
+        self._wait_acked()
 
 
 def _duration(seconds: float) -> Duration:
