@@ -44,6 +44,7 @@ from escvs_ros.errors import ConfigError
 from escvs_ros.ros.clock import set_stamp, stamp_to_ns
 from escvs_ros.ros.qos import CLOCK_QOS
 from escvs_ros.schemas.controller import ControllerConfig
+from plant_sims.nodes import EXIT_PLANT_ERROR
 
 PLANT_NODE = "quadcopter_sim"
 RATE = 250.0                 # controller timer [Hz]
@@ -132,7 +133,15 @@ def test_plant_killed_then_restarted_realtime(spawn, ros_probe, params_file):
     assert finite_within(cmd.msgs, 1e3)
     report("plant_killed", kill_to_zero_stamp_s=reaction_stamp, kill_to_zero_at_probe_s=reaction_probe,
            j_age_at_first_zero_s=st["j_age_s"], restart_to_control_s=resume_s)
-    assert spawn.stop(plant2) == 0 and spawn.stop(ctrl) == 0
+    # The restarted plant runs the paper's quadcopter loop (delay-sensitive, no command limit)
+    # from its initial state under whatever load the machine has: once, on a fresh clone with
+    # two test processes and a busy loop, it reached the Euler singularity 0.3 s after the
+    # restart (q = 144 rad/s). The loop's stability under load is bench/fault_matrix.py's
+    # measure, not this test's subject (the controller's reaction to the kill and the restart),
+    # so a plant-error exit is accepted only as that singularity, named in the plant's log.
+    rc2, err2 = spawn.stop(plant2), spawn.stderr(plant2)
+    assert rc2 == 0 or (rc2 == EXIT_PLANT_ERROR and "Euler-angle singularity" in err2), (rc2, err2)
+    assert spawn.stop(ctrl) == 0, spawn.stderr(ctrl)
 
 
 def test_controller_killed_and_restarted(spawn, ros_probe, params_file):
