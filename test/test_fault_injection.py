@@ -198,12 +198,13 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     assert stall["node"] == "escvs_controller" and 0.45 < stall["stopped_for_s"] < 0.7
     (bag,) = expand_bags([str(rec)])
     eps = analyze_bag(bag, averaged=False).metrics["fault_episodes"]
+    brief = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]   # for messages
 
     def overlapping(kind: str, lo: float, hi: float) -> dict:
         """The longest episode of ``kind`` overlapping [lo, hi] s (a loaded machine adds
         scheduling gaps anywhere in the run, some longer than the injected ones)."""
         near = [e for e in eps if e["kind"] == kind and e["start_s"] < hi and e["start_s"] + e["length_s"] > lo]
-        assert near, (kind, lo, hi, [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps])
+        assert near, (kind, lo, hi, brief)
         return max(near, key=lambda e: e["length_s"])
 
     t_stop, t_for = stall["stopped_at_s"], stall["stopped_for_s"]
@@ -213,7 +214,6 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     # the command gap holds the stall and the controller's restart after SIGCONT: a resumed
     # process needs CPU to get its executor and timer going again (0.32 s extra with a busy loop
     # on the other core), so the gap is never shorter than the stall and at most 1 s longer
-    brief = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]
     assert stall["stopped_for_s"] - 0.1 < cmd["length_s"] < stall["stopped_for_s"] + 1.0, brief
     assert 5.5 < cmd["start_s"] < 7.5 and abs(cmd["start_s"] - t_stop) < 0.5, (t_stop, brief)
     assert abs(drop["length_s"] - 0.5) < 0.1, brief
