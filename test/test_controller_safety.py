@@ -130,9 +130,20 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
     assert errs and errs[-1]["message"].startswith("J stale"), [x["message"] for x in diag.all()]
     stale_lines = [ln for ln in log_lines(spawn.stderr(p), "J stale") if log_time_s(ln) > t_stop]
     assert len(stale_lines) == 1, spawn.stderr(p)                   # once, not every tick
-    # n_stale counts the stale steps: one per stale output the probe received since the first
-    stale = [sd(m) for m in state.msgs if stamp_to_ns(m.header.stamp) > t_stop * 1e9 and sd(m)["stale"] == 1.0]
-    assert len(stale) > 1 and st["n_stale"] - stale[0]["n_stale"] == len(stale) - 1, (st["n_stale"], len(stale))
+    # n_stale counts the stale steps. ~/state is best effort with the timer trigger, so the probe
+    # may miss some: each received stale output counts at least one step more than the one before,
+    # and never more than the timer's ticks between their stamps (the timer never runs faster than
+    # rate_hz; +2 for the lateness of either tick), which a double count would exceed
+    def stale_states() -> list[tuple[int, dict]]:
+        return [(stamp_to_ns(m.header.stamp), sd(m)) for m in state.msgs
+                if stamp_to_ns(m.header.stamp) > t_stop * 1e9 and sd(m)["stale"] == 1.0]
+    assert ros_probe.spin_until(lambda: len(stale_states()) >= 6, 10.0), len(stale_states())
+    stale = stale_states()
+    period_ns = 1e9 / 200.0
+    for (ta, a), (tb, b) in zip(stale, stale[1:]):
+        assert 1 <= b["n_stale"] - a["n_stale"] <= (tb - ta) / period_ns + 2, (ta, a["n_stale"], tb, b["n_stale"])
+    (t0, s0), (t1, s1) = stale[0], stale[-1]
+    assert len(stale) - 1 <= s1["n_stale"] - s0["n_stale"] <= (t1 - t0) / period_ns + 2
     assert spawn.stop(p) == 0
 
 
