@@ -30,7 +30,12 @@ Usage::
     python bench/fault_matrix.py --busy --runs 2 \\
         --configs docs/tuning/quad_channels_paper/best.yaml config/quad_robust.yaml
 
-Prints a markdown table (and ``--json FILE`` writes the rows). The caller sets
+``--start FILE`` lays a params file over every config, e.g. another initial state of its region
+(``bench/quad_start_far.yaml``: J0 = 2, where 1 % of J0 is well above the dither's ripple floor
+of J; from the paper's start, J0 = 0.14, it is not).
+
+Prints a markdown table, one summary line per config and case (runs recovered, the slowest
+recovery, the largest peak, diverged runs, the largest command), and ``--json FILE`` writes the rows. The caller sets
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; ``--domain-id`` (default: the environment's) isolates it.
 """
 
@@ -66,8 +71,20 @@ def parse_case(text: str) -> tuple[str, float, float]:
     return kind, float(at), float(dur)
 
 
-def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | None) -> dict[str, Any]:
-    """One recorded real-time run of ``case``; its row (see the module docstring)."""
+def overlay(doc: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` with each node section's ``ros__parameters`` of ``extra`` laid over it (later wins)."""
+    out = {k: ({"ros__parameters": dict((v or {}).get("ros__parameters") or {})} if isinstance(v, dict) else v)
+           for k, v in doc.items()}
+    for node, sec in extra.items():
+        params = (sec or {}).get("ros__parameters") or {}
+        out.setdefault(node, {"ros__parameters": {}})["ros__parameters"].update(params)
+    return out
+
+
+def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | None,
+             start: Path | None = None) -> dict[str, Any]:
+    """One recorded real-time run of ``case`` (``start``: a params file laid over the config,
+    e.g. another initial state); its row (see the module docstring)."""
     from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT, J_GAP
     from escvs_ros.cli.analyze import expand_bags
@@ -76,26 +93,30 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
     work.mkdir(parents=True, exist_ok=True)
     cfg = config
     args: list[str] = []
+    doc = yaml.safe_load(config.read_text())
+    if start is not None:
+        doc = overlay(doc, yaml.safe_load(start.read_text()) or {})
     if kind == "dropout":
-        doc = yaml.safe_load(config.read_text())
         doc["fault_injector"] = {"ros__parameters": {"episodes": [f"dropout@{at:g}+{dur:g}"]}}
-        cfg = work / "faults.yaml"
-        cfg.write_text(yaml.safe_dump(doc))
-    elif kind != "none":
+    if start is not None or kind == "dropout":
+        cfg = work / "config.yaml"
+        cfg.write_text(yaml.safe_dump(doc, sort_keys=False))
+    if kind not in ("dropout", "none"):
         args = ["--stall", f"{kind}@{at:g}+{dur:g}"]
     cmd = [sys.executable, "-m", "escvs_ros.cli.run", str(cfg), "--realtime", "--duration", f"{at + dur + after_s:g}",
            "--record", str(work / "rec"), "--out", str(work / "out"), "--quiet", *args]
     if domain:
         cmd += ["--domain-id", domain]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120 + 3 * (at + dur + after_s), check=False)
-    row: dict[str, Any] = {"config": config.name if config.parent.name != "quad_channels_paper"
-                           else "quad_channels_paper/best.yaml", "case": case}
+    name = config.name if config.parent.name != "quad_channels_paper" else "quad_channels_paper/best.yaml"
+    row: dict[str, Any] = {"config": name if start is None else f"{name} + {start.name}", "case": case}
     try:
         m = json.loads(p.stdout)
     except ValueError:
         row.update(error=f"escvs-run exit {p.returncode}: {p.stderr.strip().splitlines()[-1:]}")
         return row
     row["diverged"] = bool(m.get("diverged"))
+    row["command_peak"] = max((m.get("command_peak") or {}).values(), default=None)
     (bag,) = expand_bags([str(work / "rec")])
     run = analyze_bag(bag, averaged=False)
     cols = run.columns()
@@ -157,6 +178,26 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out) + "\n"
 
 
+def summary(rows: list[dict[str, Any]]) -> str:
+    """One line per (config, case): runs recovered, the slowest recovery, the largest peak,
+    diverged runs and the largest command [the command's unit]."""
+    def worst(vals: list[Any]) -> str:
+        vals = [v for v in vals if v is not None]
+        return "-" if not vals else f"{max(vals):.3g}"
+
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["config"], r["case"]), []).append(r)
+    out = ["| config | case | recovered | slowest recovery [s] | largest peak J/J0 | diverged | largest command |",
+           "|---|---|---|---|---|---|---|"]
+    for (cfg, case), rs in groups.items():
+        ok = sum(bool(r.get("recovered")) for r in rs)
+        out.append(f"| {cfg} | {case} | {ok}/{len(rs)} | {worst([r.get('recover_s') for r in rs])} | "
+                   f"{worst([r.get('peak_J/J0') for r in rs])} | {sum(bool(r.get('diverged')) for r in rs)} | "
+                   f"{worst([r.get('command_peak') for r in rs])} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -168,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--domain-id", default=None)
     ap.add_argument("--work", default=None, help="keep the bags here (default: a temporary directory)")
     ap.add_argument("--json", default=None, help="also write the rows to this file")
+    ap.add_argument("--start", default=None,
+                    help="params file laid over every config (e.g. another initial state of its region)")
     a = ap.parse_args(argv)
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if a.busy else None
     rows: list[dict[str, Any]] = []
@@ -180,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
                 for case in a.cases:
                     for r in range(a.runs):
                         row = run_case(Path(config), case, a.after, root / f"c{ci}_{case.replace('@', '_')}_{r}",
-                                       a.domain_id)
+                                       a.domain_id, Path(a.start) if a.start else None)
                         row["run"] = r
                         rows.append(row)
                         print(json.dumps(row), file=sys.stderr, flush=True)
@@ -192,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average before {load0[0]:.2f} / after {load1[0]:.2f} (1 min), {os.cpu_count()} cores, "
           f"busy loop: {'yes' if a.busy else 'no'}, {time.monotonic() - t_start:.0f} s\n")
     print(markdown(rows))
+    print(summary(rows))
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0

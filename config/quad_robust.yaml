@@ -34,6 +34,13 @@
 #   differential thrust on this 0.0075 kg m^2 airframe (133 rad/s^2 in roll and pitch). A real yaw
 #   actuator (rotor drag torque) is usually weaker; tune again with its own rating. The tuned dither
 #   uses the torque bound (peak command 1 N m), so the set is tuned and verified WITH the limits on.
+# J timeout (issue 23): j_timeout_s 2.5 s, not the default 0.5 s. A J dropout shorter than that is
+#   ridden through on the last good J (the dither goes on, uhat is not driven) instead of cutting the
+#   dither to the safe output and resuming it. Offline over the region (escvs-verify with a
+#   fault_injector episode; the 200 draws above): dropouts of 0.5, 1 and 2 s at 10 s: 179, 179, 179 of
+#   200 passed (the fault-free 179); with 0.5 s: 179, 135, 134 (the cut and the resume push small-J0
+#   runs above 1 % of J0 for 1-3 s). Other resume settings at 1 s: decay 127, hold_estimate 122, reseed
+#   5, resume_rephase false 0. A longer dropout still ends in the zero output (docs/faults.md).
 # Earlier sets: docs/tuning/quad_robust_k011.yaml (172/200), docs/tuning/quad_robust_k019.yaml
 #   (159/200), docs/tuning/quad_robust_kp10.yaml (the figures of docs/studies/robust.md and tuning.md).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad_robust.yaml`,
@@ -61,6 +68,7 @@ escvs_controller:
     delay_comp_s: 0.005276326779384167
     uhat_limit: 1.0
     command_limit: [1.0, 1.0, 1.0]
+    j_timeout_s: 2.5
 quadcopter_sim:
   ros__parameters:
     inertia: [0.0075, 0.0075, 0.013]
