@@ -16,8 +16,9 @@
 #   diverged and 1 plant error, all of them at the longer delays). Every run settles: t_settle p95
 #   6.5 s, max 15.9 s. Report docs/verify/quad_robust.md, basin map docs/figures/quad_robust_basin.png.
 # Real time over DDS (escvs-verify --ros, the first 20 draws, one busy loop on the 2-core machine):
-#   0/20 passed (offline 19/20 on the same draws), none diverged: the starved five-process chain left
-#   J gaps of 0.5-2 s and 4.2 s of command timeouts per run (docs/verify/quad_robust.md).
+#   10/20 passed (offline 19/20 on the same draws), none diverged; 8 of the 10 others settle by 5.1-7.1 s,
+#   2 by 43-49 s after a late excursion. Before j_timeout_s 2.5 (below): 0/20, the starved chain's J
+#   gaps of 0.5-2 s each cutting the dither (docs/verify/quad_robust.md).
 # The 5 s deadline is what is missed: the failed draws are slow, not lost (see the report for the
 #   averaged system's reading). From a small start (this file's: J0 = 0.14) the dither ripple, an
 #   absolute floor of J of about 1e-3, is close to 1 % of J0: below it from 11 s on.
