@@ -284,6 +284,10 @@ class RosProbe:
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._clock_pub = None
+        # one client per service, kept: a new client per call races the server's discovery of its
+        # response reader, and under load a response sent before that match is lost (a storm of
+        # 120 parameter calls, each with a new client, lost one on a fresh clone with a busy loop)
+        self._clients: dict[tuple[Any, str], Any] = {}
 
     # ------------------------------------------------------------------ endpoints
     def publisher(self, msg_type, topic: str, qos=None):
@@ -354,16 +358,16 @@ class RosProbe:
              poll: Callable[[], None] | None = None):
         """Call a service of a remote node (relative name in this namespace); ``poll()`` (e.g. a
         J feeder's) keeps running while waiting for the service and its answer."""
-        cli = self.node.create_client(srv_type, name)
-        try:
-            if not self.spin_until(cli.service_is_ready, timeout, poll=poll):
-                raise TimeoutError(f"service {name} not available")
-            fut = cli.call_async(request)
-            if not self.spin_until(fut.done, timeout, poll=poll):
-                raise TimeoutError(f"service {name} did not answer")
-            return fut.result()
-        finally:
-            self.node.destroy_client(cli)
+        cli = self._clients.get((srv_type, name))
+        if cli is None:
+            cli = self._clients[(srv_type, name)] = self.node.create_client(srv_type, name)
+        if not self.spin_until(cli.service_is_ready, timeout, poll=poll):
+            raise TimeoutError(f"service {name} not available")
+        fut = cli.call_async(request)
+        if not self.spin_until(fut.done, timeout, poll=poll):
+            cli.remove_pending_request(fut)
+            raise TimeoutError(f"service {name} did not answer")
+        return fut.result()
 
     def set_parameters(self, node: str, params: Mapping[str, Any], *, atomic: bool = False,
                        timeout: float = 10.0):
