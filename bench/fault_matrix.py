@@ -71,16 +71,6 @@ def parse_case(text: str) -> tuple[str, float, float]:
     return kind, float(at), float(dur)
 
 
-def overlay(doc: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    """``doc`` with each node section's ``ros__parameters`` of ``extra`` laid over it (later wins)."""
-    out = {k: ({"ros__parameters": dict((v or {}).get("ros__parameters") or {})} if isinstance(v, dict) else v)
-           for k, v in doc.items()}
-    for node, sec in extra.items():
-        params = (sec or {}).get("ros__parameters") or {}
-        out.setdefault(node, {"ros__parameters": {}})["ros__parameters"].update(params)
-    return out
-
-
 def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | None,
              start: Path | None = None) -> dict[str, Any]:
     """One recorded real-time run of ``case`` (``start``: a params file laid over the config,
@@ -88,14 +78,16 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
     from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT, J_GAP
     from escvs_ros.cli.analyze import expand_bags
+    from escvs_ros.schemas.files import load_params_files
 
     kind, at, dur = parse_case(case)
     work.mkdir(parents=True, exist_ok=True)
     cfg = config
     args: list[str] = []
-    doc = yaml.safe_load(config.read_text())
-    if start is not None:
-        doc = overlay(doc, yaml.safe_load(start.read_text()) or {})
+    # the config with ``start`` laid over it, by the package's own params-file rules (later wins)
+    sections = load_params_files([config] if start is None else [config, start])
+    doc: dict[str, Any] = {("/**" if node == "*" else node): {"ros__parameters": params}
+                           for node, params in sections.items()}
     if kind == "dropout":
         doc["fault_injector"] = {"ros__parameters": {"episodes": [f"dropout@{at:g}+{dur:g}"]}}
     if start is not None or kind == "dropout":

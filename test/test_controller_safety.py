@@ -47,7 +47,8 @@ def start(spawn, ros_probe, params_file, **params):
 
 
 def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file):
-    p, cmd, state, diag = start(spawn, ros_probe, params_file, rate_hz=200.0, start_enabled=False,
+    rate_hz = 200.0
+    p, cmd, state, diag = start(spawn, ros_probe, params_file, rate_hz=rate_hz, start_enabled=False,
                                 uhat0=0.01, diagnostics_period_s=0.25)
     feed = Feeder(ros_probe, rate_hz=200.0, value=lambda i: 2.0 + 0.5 * math.sin(0.05 * i))
     assert ros_probe.wait_matched(feed.pub)
@@ -139,7 +140,7 @@ def test_enable_reset_state_fields_and_diagnostics(spawn, ros_probe, params_file
                 if stamp_to_ns(m.header.stamp) > t_stop * 1e9 and sd(m)["stale"] == 1.0]
     assert ros_probe.spin_until(lambda: len(stale_states()) >= 6, 10.0), len(stale_states())
     stale = stale_states()
-    period_ns = 1e9 / 200.0
+    period_ns = 1e9 / rate_hz
     for (ta, a), (tb, b) in zip(stale, stale[1:]):
         assert 1 <= b["n_stale"] - a["n_stale"] <= (tb - ta) / period_ns + 2, (ta, a["n_stale"], tb, b["n_stale"])
     (t0, s0), (t1, s1) = stale[0], stale[-1]
