@@ -175,7 +175,8 @@ def test_controller_killed_and_restarted(spawn, ros_probe, params_file):
     ctrl2 = start_controller(spawn, params_file, name="ctrl2.yaml", uhat0=0.002, h0=0.1, start_enabled=False)
     assert ros_probe.spin_until(lambda: len(state) > 0, 30.0), spawn.stderr(ctrl2)
     assert all(sd(m)["enabled"] == 0.0 for m in state.msgs)
-    assert ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True)).success
+    # idempotent: a lost answer is asked again, and "already enabled" is a success too
+    assert ros_probe.call(SetBool, f"{NODE}/enable", SetBool.Request(data=True), idempotent=True).success
     assert ros_probe.spin_until(lambda: running(state, 50), 30.0), spawn.stderr(ctrl2)
     assert all(stamp_to_ns(m.header.stamp) > t_restart for m in cmd.msgs), "a stale command was replayed"
     first = [sd(m) for m in state.msgs]
@@ -539,11 +540,12 @@ def test_parameter_change_storm(spawn, ros_probe, params_file):
         msgs = [Parameter(k, value=v).to_parameter_msg() for k, v in params.items()]
         if len(params) > 1:
             res = ros_probe.call(SetParametersAtomically, f"{NODE}/set_parameters_atomically",
-                       SetParametersAtomically.Request(parameters=msgs), poll=feed.poll).result
+                       SetParametersAtomically.Request(parameters=msgs), poll=feed.poll, idempotent=True).result
             results = [res]
         else:
             results = list(ros_probe.call(SetParameters, f"{NODE}/set_parameters",
-                                SetParameters.Request(parameters=msgs), poll=feed.poll).results)
+                                SetParameters.Request(parameters=msgs), poll=feed.poll,
+                                idempotent=True).results)
         ok = all(r.successful for r in results)
         assert ok == expect, (params, [r.reason for r in results])
         if expect:

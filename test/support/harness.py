@@ -355,19 +355,27 @@ class RosProbe:
 
     # ------------------------------------------------------------------ parameters
     def call(self, srv_type, name: str, request, timeout: float = 10.0,
-             poll: Callable[[], None] | None = None):
+             poll: Callable[[], None] | None = None, *, idempotent: bool = False):
         """Call a service of a remote node (relative name in this namespace); ``poll()`` (e.g. a
-        J feeder's) keeps running while waiting for the service and its answer."""
+        J feeder's) keeps running while waiting for the service and its answer.
+
+        ``idempotent``: the request changes nothing when repeated (enable, get/set the same
+        parameters), so one that got no answer within ``timeout`` is sent once more. A client's
+        first requests race the server's discovery of the client's response reader, and under load
+        the server can answer before that match: the answer is lost although the request was
+        served (seen on fresh clones with a busy loop: ~/enable right after a controller start,
+        one set_parameters of 120)."""
         cli = self._clients.get((srv_type, name))
         if cli is None:
             cli = self._clients[(srv_type, name)] = self.node.create_client(srv_type, name)
         if not self.spin_until(cli.service_is_ready, timeout, poll=poll):
             raise TimeoutError(f"service {name} not available")
-        fut = cli.call_async(request)
-        if not self.spin_until(fut.done, timeout, poll=poll):
+        for _ in range(2 if idempotent else 1):
+            fut = cli.call_async(request)
+            if self.spin_until(fut.done, timeout, poll=poll):
+                return fut.result()
             cli.remove_pending_request(fut)
-            raise TimeoutError(f"service {name} did not answer")
-        return fut.result()
+        raise TimeoutError(f"service {name} did not answer")
 
     def set_parameters(self, node: str, params: Mapping[str, Any], *, atomic: bool = False,
                        timeout: float = 10.0):
@@ -379,16 +387,16 @@ class RosProbe:
         if atomic:
             req = SetParametersAtomically.Request(parameters=msgs)
             return [self.call(SetParametersAtomically, f"{node}/set_parameters_atomically", req,
-                               timeout).result]
+                              timeout, idempotent=True).result]
         req = SetParameters.Request(parameters=msgs)
-        return list(self.call(SetParameters, f"{node}/set_parameters", req, timeout).results)
+        return list(self.call(SetParameters, f"{node}/set_parameters", req, timeout, idempotent=True).results)
 
     def get_parameters(self, node: str, names: Sequence[str], timeout: float = 10.0) -> dict:
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
 
         res = self.call(GetParameters, f"{node}/get_parameters",
-                         GetParameters.Request(names=list(names)), timeout)
+                        GetParameters.Request(names=list(names)), timeout, idempotent=True)
         return {n: parameter_value_to_python(v) for n, v in zip(names, res.values)}
 
     def close(self) -> None:
