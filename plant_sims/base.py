@@ -129,6 +129,15 @@ class Plant:
         self.x = self.x0.copy()
         self.t_s = 0.0
 
+    def warm_up(self) -> None:
+        """Load the compiled step and objective (from the numba cache, or compile them) on a
+        scratch copy of the state, so that a node's first step does not stall for it (up to
+        about 0.5 s in a real-time loop, during which no J is published). The plant's state,
+        time and counters are not touched."""
+        x = self.x.copy()
+        kernels.objective(self.PLANT_ID, x, self.p)
+        kernels.rk4_step(self.PLANT_ID, x, np.zeros(self.n_inputs), self.p, self.dt_s, np.zeros_like(self._work))
+
     def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
         """Advance by one RK4 step with input tau held constant.
 

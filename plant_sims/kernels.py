@@ -192,8 +192,9 @@ def rk4_step(pid: int, x: np.ndarray, tau: np.ndarray, p: np.ndarray, dt: float,
     """Advance x in place by one classic RK4 step of length dt with tau held constant.
 
     ``work`` is a (5, nx) scratch array (no allocation per step). The satellite's quaternion is
-    renormalised after the step (projection onto the unit sphere). Returns a status code; on
-    a status other than OK the state is left at the failing value for the error report.
+    renormalised after the step (projection onto the unit sphere); a quaternion that cannot be
+    (norm zero, or overflowing to inf) is NONFINITE. Returns a status code; on a status other
+    than OK the state is left at the failing value for the error report.
     """
     n = x.shape[0]
     k1 = work[0, :]
@@ -221,7 +222,10 @@ def rk4_step(pid: int, x: np.ndarray, tau: np.ndarray, p: np.ndarray, dt: float,
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     if pid == SATELLITE:
         nrm = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
-        if nrm > 0.0:
-            for i in range(4):
-                x[i] /= nrm
+        if not (nrm > 0.0 and math.isfinite(nrm)):
+            # no attitude left to normalise: a zero quaternion (or one whose norm overflows,
+            # which x / inf would turn into zero) has J = 0 and would read as converged
+            return NONFINITE
+        for i in range(4):
+            x[i] /= nrm
     return check_state(pid, x)

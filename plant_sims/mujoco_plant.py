@@ -448,6 +448,9 @@ class MujocoPlant(Plant):
             rotate_to_world(d.xmat[self._body], f6)
         d.xfrc_applied[self._body] = f6
 
+    def warm_up(self) -> None:
+        """Nothing to load: MuJoCo's step is compiled C, ready once the model is built."""
+
     def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
         """One MuJoCo RK4 step of ``dt_s`` with ``tau`` held.
 

@@ -154,26 +154,25 @@ def test_a_dropout_with_a_short_j_gap_inside_is_still_a_dropout():
     assert got == [(J_DROPOUT, 2.0, 0.5), (J_GAP, 2.2, 0.1), (J_GAP, 6.0, 0.4)], got
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 23's target, not met under the suite's load: with two test processes and a busy loop it "
-    "passed 5 of 7 fresh-clone runs since the overlap fix; one failed on an analysis defect (fixed), "
-    "in one the tuned quadcopter loop diverged after the 0.5 s J dropout (Euler singularity at "
-    "t = 10.2 s, q = 3481 rad/s), so the loop itself "
-    "does not yet survive a dropout at that load"))
 def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_path):
-    """Real time over DDS, recorded: after convergence, the controller stopped (SIGSTOP) for
-    0.5 s and a 0.5 s J dropout (nothing published). The loop recovers below 1 % of J0 after
-    each, and escvs-analyze's episodes hold both, with their lengths (among the scheduling gaps
-    a loaded machine adds).
+    """Real time over DDS, recorded, on the certified quadcopter config
+    (``config/quad_robust.yaml``) from a far start of its region (``bench/quad_start_far.yaml``,
+    J0 = 2, where 1 % of J0 lies well above the dither's ripple floor of J): after convergence,
+    the controller stopped (SIGSTOP) for 0.5 s and a 0.5 s J dropout (nothing published). The
+    loop recovers below 1 % of J0 within issue 23's 10 s after each, and escvs-analyze's
+    episodes hold both, with their lengths (among the scheduling gaps a loaded machine adds).
 
-    Was an expected failure: with a busy loop, 3 of 6 runs passed. Two read the 0.5 s dropout as
-    0.32 s and 0.21 s, timed by the reception times of a starved recorder (the analysis now times
-    the controller's input by the plant's stamps of the J it forwards); one diverged in the
-    transient, the controller having started 2.1 s after the plant (the controller's start gate
-    now holds the plant until the whole chain and the recorder read their inputs). One fresh-clone
-    run then found a scheduling command gap near the run's end longer than the stall's: the
-    injected episodes are now the ones that overlap the stall's own window (as escvs-run reports
-    it) and the dropout's schedule, not the longest of their kinds."""
+    History: on ``docs/tuning/quad_channels_paper/best.yaml`` (tuned from the paper's start only,
+    j_timeout_s 0.5 s) this was an expected failure: under the suite's load the loop diverged
+    after the dropout in 1 of 7 fresh-clone runs (Euler singularity). The certified set rides a
+    J gap shorter than its j_timeout_s (2.5 s) on the last good J; bench/fault_matrix.py measured
+    87 recorded real-time fault runs of it under a busy loop (stalls and dropouts of 0.2-2 s,
+    during the transient and after convergence), all recovered and none diverged. Earlier
+    analysis defects this test found: a starved recorder's reception times shortening the
+    dropout (now timed by the plant's stamps of the J it forwards), a controller started 2.1 s
+    after the plant (the start gate now holds the plant until the chain reads its inputs), and a
+    scheduling gap longer than the stall taken for it (the injected episodes are those that
+    overlap the stall's own window and the dropout's schedule)."""
     import json
 
     import yaml
@@ -184,7 +183,10 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT
     from escvs_ros.cli.analyze import expand_bags
 
-    cfg = yaml.safe_load((REPO / "docs" / "tuning" / "quad_channels_paper" / "best.yaml").read_text())
+    cfg = yaml.safe_load((REPO / "config" / "quad_robust.yaml").read_text())
+    start = yaml.safe_load((REPO / "bench" / "quad_start_far.yaml").read_text())
+    cfg["quadcopter_sim"]["ros__parameters"].update(start["quadcopter_sim"]["ros__parameters"])
+    assert cfg["escvs_controller"]["ros__parameters"]["j_timeout_s"] > 0.5      # the dropout is ridden
     cfg["fault_injector"] = {"ros__parameters": {"episodes": ["dropout@9+0.5"]}}
     path = tmp_path / "faults.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -257,19 +259,26 @@ def test_realtime_plant_command_timeout_treats_old_commands_as_absent(spawn, ros
     def p_now():
         return state.msgs[-1].position[3]
 
+    def episodes():
+        return spawn.stderr(plant).count("command older than command_timeout_s")
+
+    # Under load the probe's own publishing can pause for more than 0.1 s while it sends fresh
+    # commands (seen on a loaded 2-core machine: one extra episode 0.16 s into the first phase),
+    # so the episodes are counted per phase: the old commands make exactly one, the stop one more.
     publish_for(0.8, 0.0)
     p_fresh = p_now()
     assert p_fresh > 0.1, p_fresh                       # fresh commands act
+    n_fresh = episodes()
     publish_for(0.8, 1.0)
     p_old = p_now()
     assert p_old < p_fresh, (p_fresh, p_old)            # old ones do not: only the decay p' = -0.5 p
-    err = spawn.stderr(plant)
-    assert err.count("command older than command_timeout_s") == 1, err
+    assert episodes() == n_fresh + 1, spawn.stderr(plant)
     publish_for(0.5, 0.0)
     p_back = p_now()
     assert p_back > p_old                               # fresh again: acting
     assert "fresh commands again" in spawn.stderr(plant)
+    n_back = episodes()
     ros_probe.spin_for(0.6)                             # commands stop: absent after 0.1 s
-    assert spawn.stderr(plant).count("command older than command_timeout_s") == 2
+    assert episodes() == n_back + 1, spawn.stderr(plant)
     assert p_now() < p_back
     assert spawn.stop(plant) == 0

@@ -26,6 +26,29 @@ def test_satellite_quaternion_norm_preserved_under_torque():
         assert abs(np.linalg.norm(sat.x[0:4]) - 1.0) < 1e-12
 
 
+def test_satellite_quaternion_without_a_norm_is_a_failure_not_a_converged_attitude():
+    """A quaternion whose norm overflows (x / inf would make it zero, J = 0: "converged") or is
+    zero stops the step with an error; the plant keeps its last state and time."""
+    from escvs_ros.errors import NonFiniteStateError
+
+    for q in ([1e200, -1e200, 1e200, 0.0], [0.0, 0.0, 0.0, 0.0]):
+        sat = Satellite(section("config/satellite.yaml", "satellite_sim"))
+        sat.x[0:4] = q
+        with pytest.raises(NonFiniteStateError):
+            sat.step(np.zeros(3))
+        assert sat.x[0:4].tolist() == q and sat.t_s == 0.0
+
+
+def test_warm_up_leaves_the_plant_where_it_was():
+    for cls, path, node in ((Satellite, "config/satellite.yaml", "satellite_sim"),
+                            (Quadcopter, "config/quad.yaml", "quadcopter_sim"),
+                            (Unicycle, "config/unicycle.yaml", "unicycle_sim")):
+        plant = cls(section(path, node))
+        x0 = plant.x.copy()
+        plant.warm_up()
+        assert np.array_equal(plant.x, x0) and plant.t_s == 0.0, cls.NAME
+
+
 def test_satellite_torque_free_undamped_conserves_momentum_and_energy():
     vals = section("config/satellite.yaml", "satellite_sim")
     vals.update(damping=[0.0, 0.0, 0.0], omega0=[0.3, -0.2, 0.5], wheel_speed0=[10.0, -20.0, 5.0])

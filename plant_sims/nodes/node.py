@@ -144,6 +144,7 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
         values = declare_schema(self, node_schema(self.plant_cls))
         self.values = values
         self.plant: Plant = self.plant_cls(values)
+        self.plant.warm_up()            # the first real-time tick would otherwise load the kernel
         self.mode = values["mode"]
         self.dt_ns = dt_ns_of(self.plant.dt_s)
         self.dt_s = ns_to_s(self.dt_ns)          # the offline simulator's dt_ns / 1e9
