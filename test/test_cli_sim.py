@@ -147,9 +147,11 @@ def test_help_documents_the_exit_codes(capsys):
 
 
 def test_non_finite_stop_is_reported_as_failed_and_diverged(tmp_path, capsys):
-    """The issue's case: the tuned satellite with a 10 ms delay goes non-finite at 43.566 s. Its
-    summary said J_tail_mean/J0 = 0 and 'diverged: no' (the tail of [160, 200] s had no sample,
-    so the last one, J = 0 of the blown-up state, stood for it). The config's limits (issue 17,
+    """The issue's case: the tuned satellite with a 10 ms delay goes non-finite at 43.565 s (the
+    step whose quaternion norm overflows; until the kernel refused it, x / inf zeroed the
+    quaternion and the failure came one step later, with J = 0 recorded). Its summary said
+    J_tail_mean/J0 = 0 and 'diverged: no' (the tail of [160, 200] s had no sample, so the last
+    one, J = 0 of the blown-up state, stood for it); J_final is now the last valid sample. The config's limits (issue 17,
     item 4) are switched off by a later file: with them the same run fails later, at 108.6 s."""
     out = tmp_path / 'sat'
     unlimited = tmp_path / 'no_limits.yaml'
@@ -159,15 +161,16 @@ def test_non_finite_stop_is_reported_as_failed_and_diverged(tmp_path, capsys):
     assert code == EXIT_PLANT
     m = json.loads((out / 'metrics.json').read_text())
     assert m['completed'] is False and m['diverged'] is True
-    assert m['failed_at_s'] == pytest.approx(43.566, abs=1e-9)
+    assert m['failed_at_s'] == pytest.approx(43.565, abs=1e-9)
+    assert m['J_final'] / m['J0'] > 0.01                            # not the zeroed quaternion's J = 0
     assert m['metrics_span_s'] == [0.0, m['failed_at_s']] and m['duration_s'] == 60.0
     # the tail is the last fifth of the part before the failure, computed here from the record
     cols = read_timeseries_csv(out / 'timeseries.csv')
     tail = cols['J'][cols['t'] >= 0.8 * m['failed_at_s'] - 1e-12]
     assert m['J_tail_mean'] == pytest.approx(float(np.mean(tail)), rel=1e-9)
     assert m['J_tail_mean'] / m['J0'] > 0.1                        # not a zero that reads as success
-    assert 'diverged: YES' in stdout and 'completed: NO (FAILED at 43.566 s)' in stdout
-    assert 'over 0-43.57 s (failed at 43.57 s)' in stdout
+    assert 'diverged: YES' in stdout and 'completed: NO (FAILED at 43.565 s)' in stdout
+    assert 'over 0-43.56 s (failed at 43.56 s)' in stdout
     assert 'last sample before the failure' in stdout
     assert 'plant error' in err and 'non-finite' in err
 
