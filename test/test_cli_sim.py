@@ -151,8 +151,9 @@ def test_non_finite_stop_is_reported_as_failed_and_diverged(tmp_path, capsys):
     step whose quaternion norm overflows; until the kernel refused it, x / inf zeroed the
     quaternion and the failure came one step later, with J = 0 recorded). Its summary said
     J_tail_mean/J0 = 0 and 'diverged: no' (the tail of [160, 200] s had no sample, so the last
-    one, J = 0 of the blown-up state, stood for it); J_final is now the last valid sample. The config's limits (issue 17,
-    item 4) are switched off by a later file: with them the same run fails later, at 108.6 s."""
+    one, J = 0 of the blown-up state, stood for it); J_final is now the last valid sample. The
+    config's limits (issue 17, item 4) are switched off by a later file: with them the same run
+    fails later, at 108.6 s."""
     out = tmp_path / 'sat'
     unlimited = tmp_path / 'no_limits.yaml'
     unlimited.write_text('escvs_controller:\n  ros__parameters:\n    uhat_limit: .inf\n    command_limit: []\n')
