@@ -449,7 +449,23 @@ class MujocoPlant(Plant):
         d.xfrc_applied[self._body] = f6
 
     def warm_up(self) -> None:
-        """Nothing to load: MuJoCo's step is compiled C, ready once the model is built."""
+        """Load the compiled (numba) kernels the node's step and objective call, on scratch data
+        (MuJoCo's own step is compiled C): J's terms and, by input mode, the mixer or the
+        body-to-world rotation of the applied force. The plant's state, time and data are not
+        touched."""
+        self.objective(self.x.copy())                   # J's terms, on the scratch MjData
+        s = self._scratch
+        f6 = np.zeros(6)                                # a scratch wrench (force, torque)
+        if self.input_mode == "actuators":
+            if self._mixer is not None:
+                from plant_sims.mujoco_kernels import apply_input
+
+                apply_input(self._mix_ints, self._act_ids, self._tau.copy(), s.ctrl, s.xfrc_applied, s.xmat, f6,
+                            self._mixer, self._mix_off)
+        elif not self._xfrc_world:
+            from plant_sims.mujoco_kernels import rotate_to_world
+
+            rotate_to_world(s.xmat[self._body], f6)
 
     def step(self, tau: np.ndarray, dt_s: float | None = None) -> None:
         """One MuJoCo RK4 step of ``dt_s`` with ``tau`` held.
