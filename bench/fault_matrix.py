@@ -78,19 +78,17 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
     from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT, J_GAP
     from escvs_ros.cli.analyze import expand_bags
-    from escvs_ros.schemas.files import load_params_files
+    from escvs_ros.tuning.report import best_params_doc
 
     kind, at, dur = parse_case(case)
     work.mkdir(parents=True, exist_ok=True)
     cfg = config
     args: list[str] = []
-    # the config with ``start`` laid over it, by the package's own params-file rules (later wins)
-    sections = load_params_files([config] if start is None else [config, start])
-    doc: dict[str, Any] = {("/**" if node == "*" else node): {"ros__parameters": params}
-                           for node, params in sections.items()}
-    if kind == "dropout":
-        doc["fault_injector"] = {"ros__parameters": {"episodes": [f"dropout@{at:g}+{dur:g}"]}}
     if start is not None or kind == "dropout":
+        # the config with ``start`` laid over it by the package's own params-file rules (later
+        # wins), and the dropout's schedule for the fault injector
+        faults = {"fault_injector": {"episodes": [f"dropout@{at:g}+{dur:g}"]}} if kind == "dropout" else None
+        doc = best_params_doc([str(config)] if start is None else [str(config), str(start)], {}, faults)
         cfg = work / "config.yaml"
         cfg.write_text(yaml.safe_dump(doc, sort_keys=False))
     if kind not in ("dropout", "none"):

@@ -182,12 +182,13 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT
     from escvs_ros.cli.analyze import expand_bags
+    from escvs_ros.tuning.report import best_params_doc
 
-    cfg = yaml.safe_load((REPO / "config" / "quad_robust.yaml").read_text())
-    start = yaml.safe_load((REPO / "bench" / "quad_start_far.yaml").read_text())
-    cfg["quadcopter_sim"]["ros__parameters"].update(start["quadcopter_sim"]["ros__parameters"])
+    # the config with the far start laid over it (the package's params-file rules) and the dropout
+    cfg = best_params_doc([str(REPO / "config" / "quad_robust.yaml"), str(REPO / "bench" / "quad_start_far.yaml")],
+                          {}, {"fault_injector": {"episodes": ["dropout@9+0.5"]}})
+    assert cfg["quadcopter_sim"]["ros__parameters"]["euler0"] == [1.0, 0.6, -0.8]
     assert cfg["escvs_controller"]["ros__parameters"]["j_timeout_s"] > 0.5      # the dropout is ridden
-    cfg["fault_injector"] = {"ros__parameters": {"episodes": ["dropout@9+0.5"]}}
     path = tmp_path / "faults.yaml"
     path.write_text(yaml.safe_dump(cfg))
     rec = tmp_path / "rec"
