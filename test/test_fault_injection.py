@@ -278,8 +278,10 @@ def test_realtime_plant_command_timeout_treats_old_commands_as_absent(spawn, ros
     p_back = p_now()
     assert p_back > p_old                               # fresh again: acting
     assert "fresh commands again" in spawn.stderr(plant)
-    n_back = episodes()
     ros_probe.spin_for(0.6)                             # commands stop: absent after 0.1 s
-    assert episodes() == n_back + 1, spawn.stderr(plant)
+    # the stop's episode is the last line of its kind, after the last fresh commands (counting
+    # before the stop raced it: a loaded probe read the count 0.1 s after its last command)
+    err = spawn.stderr(plant)
+    assert err.rfind("command older than command_timeout_s") > err.rfind("fresh commands again"), err
     assert p_now() < p_back
     assert spawn.stop(plant) == 0
