@@ -67,6 +67,49 @@ def test_law_package_kernel_modules_are_all_in_the_cache_keys():
         mujoco_loop.faultmod)
 
 
+def _project_modules() -> list[types.ModuleType]:
+    import escvs_ros
+    import plant_sims
+
+    mods = []
+    for pkg in (escvs_ros, plant_sims):
+        for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
+            if m.name.startswith("escvs_ros.nodes") or m.name.startswith("escvs_ros.ros"):
+                continue            # rclpy nodes: no kernels
+            try:
+                mods.append(importlib.import_module(m.name))
+            except ImportError:     # an optional dependency (e.g. MuJoCo) missing
+                continue
+    return mods
+
+
+def test_every_cached_kernel_that_calls_another_module_keys_on_it():
+    """A cached kernel that calls a kernel (or reads constants) of another module is compiled with
+    that module's code as it was: without a key on that module's source its cache entry survives
+    an edit there. (Missed once: loop_step.resume_law, cached on its own with the law's old
+    STATE_SIZE, wrote past the law's state after the layout grew, and corrupted the heap.)"""
+    missing = []
+    for mod in _project_modules():
+        for name, d in vars(mod).items():
+            if not (isinstance(d, Dispatcher) and d.py_func.__module__ == mod.__name__ and d._cache is not None
+                    and hasattr(d._cache, "_index_key")):
+                continue
+            g = d.py_func.__globals__
+            foreign = [n for n in d.py_func.__code__.co_names if n in g and (
+                (isinstance(g[n], types.ModuleType) and g[n].__name__.startswith(("escvs_ros.", "plant_sims.")))
+                or (isinstance(g[n], Dispatcher) and g[n].py_func.__module__ != mod.__name__))]
+            if not foreign:
+                continue
+            key = d._cache._index_key((), d.targetctx.codegen())
+            if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[1], str) and len(key[1]) == 64):
+                missing.append(f"{mod.__name__}.{name} (calls {', '.join(foreign)})")
+    assert not missing, "cached kernels without a key on the modules they call: " + "; ".join(missing)
+    step = importlib.import_module("escvs_ros.offline.loop_step")
+    assert _salt(step.resume_law) == source_hash(*law.KERNEL_MODULES)
+    faults = importlib.import_module("escvs_ros.core.faults")
+    assert _salt(faults.fault_apply) == source_hash(faults.measmod)
+
+
 def test_depend_on_changes_key_with_the_dependency(tmp_path):
     mod_a = tmp_path / "dep_a.py"
     mod_a.write_text("X = 1\n")

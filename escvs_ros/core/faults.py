@@ -29,8 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from escvs_ros.core import measurement as measmod
 from escvs_ros.core.measurement import TIME_TOL_S, delay_push, delay_query, noise_index
 from escvs_ros.errors import ConfigError
+from escvs_ros.util.jitcache import depend_on
 
 _STALL_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_/]*)\s*@\s*([0-9.eE+-]+?)\s*\+\s*([0-9.eE+-]+)\s*$")
 
@@ -150,6 +152,10 @@ def fault_apply(code: np.ndarray, val: np.ndarray, period: float, late_s: float,
         st[0] = out
         st[1] = 1.0
     return out
+
+
+# it calls the delay line's and the noise's kernels: its cache entry keys on their source
+depend_on(fault_apply, measmod)
 
 
 @dataclass(frozen=True)

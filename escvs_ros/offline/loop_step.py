@@ -149,4 +149,8 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     return r
 
 
+# resume_law is compiled (and cached) on its own and linked into controller_step as it is: it
+# needs its own key on the law's sources, or an edit of the layout (e.g. STATE_SIZE) leaves its
+# stale machine code looping over the old block size (seen: out-of-bounds writes, a corrupted heap)
+depend_on(resume_law, *lawmod.KERNEL_MODULES)
 depend_on(controller_step, *lawmod.KERNEL_MODULES, measmod, faultmod)
