@@ -1,8 +1,9 @@
 # Copyright 2026 escvs_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """Run-time rules of the law's J-scaling options on the escvs_controller node, over real DDS:
-the gain schedule's parameters change at run time, the bounded update (it re-phases the
-dither) only at start-up, and bad values are refused with the reason."""
+the gain schedule's parameters and the bounded update's phase-rate limit change at run time, the
+bounded update itself (it re-phases the dither) only at start-up, and bad values are refused with
+the reason."""
 
 from __future__ import annotations
 
@@ -27,12 +28,14 @@ def test_scaling_options_at_run_time(spawn, ros_probe, params_file):
     assert ros_probe.wait_matched(jpub, state), spawn.stderr(p)
     assert ros_probe.get_parameters(NODE, ["gain_ref", "gain_power", "gain_tau_s", "bounded_ref"]) == {
         "gain_ref": 0.0, "gain_power": 1.0, "gain_tau_s": 0.0, "bounded_ref": 0.05}
-    for change in ({"gain_ref": 0.2}, {"gain_power": 0.5}, {"gain_tau_s": 2.0}, {"gain_ref": 0.0}):
+    for change in ({"gain_ref": 0.2}, {"gain_power": 0.5}, {"gain_tau_s": 2.0}, {"gain_ref": 0.0},
+                   {"bounded_rate": 0.5}, {"bounded_rate": 0.0}):
         res = ros_probe.set_parameters(NODE, change)
         assert res[0].successful, (change, res[0].reason)
     res = ros_probe.set_parameters(NODE, {"bounded_ref": 0.1})
     assert not res[0].successful and "bounded_ref" in res[0].reason and "run time" in res[0].reason
-    for bad in ({"gain_power": 0.0}, {"gain_power": 3.0}, {"gain_ref": -1.0}, {"gain_tau_s": -1.0}):
+    for bad in ({"gain_power": 0.0}, {"gain_power": 3.0}, {"gain_ref": -1.0}, {"gain_tau_s": -1.0},
+                {"bounded_rate": 0.99}):
         res = ros_probe.set_parameters(NODE, bad)
         assert not res[0].successful and next(iter(bad)) in res[0].reason, (bad, res[0].reason)
     # the bounded update is running: J jumping to 1e6 moves uhat by at most k J_s omega per second

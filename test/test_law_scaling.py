@@ -15,7 +15,16 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from escvs_ros.core.law import S_JBAR, EscVsLaw, EscVsParams, advance_bounded, advance_mean, gain_factor
+from escvs_ros.core.law import (
+    S_JBAR,
+    S_PSI,
+    EscVsLaw,
+    EscVsParams,
+    advance_bounded,
+    advance_mean,
+    bounded_phase,
+    gain_factor,
+)
 from escvs_ros.errors import ConfigError
 from escvs_ros.offline.averaging import (
     averaged_gains,
@@ -46,7 +55,7 @@ RECORDED_SETS = {"paper": {}, "robust": dict(kp=5.0, lpf_stages=3, lpf_cutoff=2.
                                              delay_comp_hessian=-0.3, channels=[0, 1, 2],
                                              channel_ratios=[1.0, 1.18, 1.73])}
 #: Inert values of the new options (off: gain_ref = bounded_ref = 0).
-INERT = dict(gain_ref=0.0, gain_power=0.5, gain_tau_s=3.0, bounded_ref=0.0)
+INERT = dict(gain_ref=0.0, gain_power=0.5, gain_tau_s=3.0, bounded_ref=0.0, bounded_rate=0.0)
 
 
 @pytest.mark.parametrize("name", sorted(RECORDED_SETS))
@@ -192,6 +201,60 @@ def test_bounded_update_is_bounded_whatever_j():
     assert abs(x1) <= K * js * OMEGA * dt
 
 
+def test_bounded_rate_is_inert_where_psi_is_slow():
+    """Where |psi'| = |J'| / J_s stays below rho omega the phase-rate limit never acts: the law
+    with it gives the bounded update's outputs (to rounding: psi enters as psi J_s)."""
+    js, rho = 0.7, 0.5
+    base = dict(C=[1.5, -0.4], A=[0.1, 0.2], k=K, omega=OMEGA, bounded_ref=js, kp=2.0, lpf_stages=2, leak=0.1)
+    free, limited = EscVsLaw(EscVsParams(**base)), EscVsLaw(EscVsParams(**base, bounded_rate=rho))
+    rng = np.random.default_rng(6)
+    t = 0.0
+    for _ in range(3000):
+        J = 1.0 + 0.5 * math.sin(0.7 * t)           # |psi'| <= 0.35 / 0.7 = 0.5 rad/s << rho omega = 15
+        uf, ul = free.step(t, J), limited.step(t, J)
+        assert np.allclose(ul, uf, rtol=0.0, atol=1e-9)
+        assert limited.raw_state[S_PSI] == pytest.approx(J / js, abs=1e-12)
+        t += float(rng.uniform(0.5e-3, 1.5e-3))
+    assert free.uhat == pytest.approx(limited.uhat, abs=1e-9) and free.uhat != 0.0
+
+
+@pytest.mark.parametrize("resume", [False, True])
+def test_bounded_rate_keeps_the_dither_advancing_across_a_j_step(resume):
+    """J steps from 0.1 to 5 (a J back after a dropout, or a fast far-field transient): without
+    the limit psi = J / J_s jumps by 9.8 rad in one step (the dither's phase omega t - psi runs
+    backwards, a held push); with rho = 0.5 psi moves at most rho omega dt per step, so the
+    phase always advances at (1 - rho) omega .. (1 + rho) omega, and reaches J / J_s after
+    9.8 / (rho omega) s. A resume at the step (the guard's, after a timeout) keeps psi."""
+    js, rho, dt = 0.5, 0.5, 1e-3
+    base = dict(C=[1.0], A=[0.1], k=K, omega=OMEGA, bounded_ref=js)
+    free, limited = EscVsLaw(EscVsParams(**base)), EscVsLaw(EscVsParams(**base, bounded_rate=rho))
+    prev = None
+    catch_up = (5.0 - 0.1) / js / (rho * OMEGA)
+    for i in range(2000):
+        t = i * dt
+        J = 0.1 if t < 0.5 else 5.0
+        if resume and i == 500:
+            free.resume(t, J)
+            limited.resume(t, J)
+        free.step(t, J)
+        limited.step(t, J)
+        psi = limited.raw_state[S_PSI]
+        if prev is not None:
+            assert abs(psi - prev) <= rho * OMEGA * dt * (1.0 + 1e-9), (t, psi, prev)
+        prev = psi
+        if t < 0.5:
+            assert psi == pytest.approx(0.1 / js)
+        elif t > 0.5 + catch_up + 2 * dt:
+            assert psi == pytest.approx(5.0 / js)
+        elif 0.5 + dt < t < 0.5 + 0.9 * catch_up:
+            assert psi < 5.0 / js - 0.5          # still on its way
+    # the same J step without the limit: psi (J / J_s in the output's phase) jumped in one step
+    assert free.raw_state[S_PSI] == pytest.approx(5.0 / js)
+    assert bounded_phase(0.2, 5.0, js, 0.0, OMEGA, dt) == 5.0 / js
+    assert bounded_phase(0.2, 5.0, js, rho, OMEGA, dt) == pytest.approx(0.2 + rho * OMEGA * dt)
+    assert bounded_phase(9.0, 0.0, js, rho, OMEGA, dt) == pytest.approx(9.0 - rho * OMEGA * dt)
+
+
 def test_switching_the_mean_on_seeds_it_with_the_latest_j():
     base = dict(C=[1.0], A=[0.1], k=K, omega=OMEGA)
     law = EscVsLaw(EscVsParams(**base))
@@ -208,6 +271,10 @@ def test_switching_the_mean_on_seeds_it_with_the_latest_j():
     (dict(gain_power=0.0), "gain_power"), (dict(gain_power=2.5), "gain_power"),
     (dict(gain_tau_s=math.nan), "gain_tau_s"), (dict(gain_tau_s=-1.0), "gain_tau_s"),
     (dict(bounded_ref=-0.1), "bounded_ref"), (dict(bounded_ref=math.nan), "bounded_ref"),
+    (dict(bounded_ref=0.1, bounded_rate=-0.1), "bounded_rate"),
+    (dict(bounded_ref=0.1, bounded_rate=0.96), "bounded_rate"),
+    (dict(bounded_ref=0.1, bounded_rate=math.nan), "bounded_rate"),
+    (dict(bounded_rate=0.5), "bounded_rate"),            # limits a phase that is off (bounded_ref = 0)
 ])
 def test_invalid_scaling_options_fail_with_the_parameter_named(kwargs, name):
     with pytest.raises(ConfigError) as ei:
@@ -220,6 +287,7 @@ def test_schema_carries_the_options_with_ranges_and_run_time_rules():
     for name in ("gain_ref", "gain_power", "gain_tau_s"):
         assert specs[name].dynamic and specs[name].min is not None and specs[name].max is not None
     assert not specs["bounded_ref"].dynamic      # it re-phases the dither: fixed after start-up
+    assert specs["bounded_rate"].dynamic and (specs["bounded_rate"].min, specs["bounded_rate"].max) == (0.0, 0.95)
     vals = {"C": [1.0], "A": [0.1], "k": 1.0, "omega": 30.0, "axes": ["torque.x"]}
     assert not ControllerConfig.from_values(vals).law.robust
     law = ControllerConfig.from_values({**vals, "gain_ref": 0.2, "gain_power": 0.5, "gain_tau_s": 3.0,
@@ -241,6 +309,7 @@ def test_tuner_space_searches_the_options():
     assert d.kind == "float" and d.off == 0.0
     on = {**base, "gain_ref": 0.2, "gain_tau_s": 3.0, "bounded_ref": 0.5}
     sp = {dim.name: dim for dim in default_space(on).dims}
+    assert sp["bounded_rate"].off == 0.0 and 0.0 < sp["bounded_rate"].low < sp["bounded_rate"].high < 0.95
     assert sp["gain_ref"].low < 0.2 < sp["gain_ref"].high and sp["gain_ref"].off == 0.0
     assert sp["gain_tau_s"].low < 3.0 < sp["gain_tau_s"].high
     assert sp["bounded_ref"].low < 0.5 < sp["bounded_ref"].high and sp["bounded_ref"].off == 0.0

@@ -33,8 +33,6 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from escvs_ros.errors import ConfigError
 
 #: One config per plant with a compiled kernel; :func:`default_configs` adds every other
@@ -88,11 +86,11 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
     for cfg in configs:
         exp = Experiment.from_files(cfg, duration_s=0.01)
         name = Path(cfg).name
-        # the node paths: the controller's law, the plant node's step and objective
+        # the node paths: the controller's law, the plant node's step and objective (the plant's own
+        # warm-up, which the plant node calls at start-up)
         warm_up(exp.controller.law)
         plant = exp.plant()
-        plant.step(np.zeros(plant.n_inputs))
-        plant.objective()
+        plant.warm_up()
         t = stage(f"{name}: law and plant", t)
         # the offline paths (escvs-sim, escvs-run's comparison, escvs-tune's batches)
         if plant.PLANT_ID not in pk.DIMS:  # MuJoCo: the offline loop, unless the config is node-only

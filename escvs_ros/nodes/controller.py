@@ -94,7 +94,7 @@ Input timeout (``j_timeout_s``, ``timeout_action``; details in :mod:`escvs_ros.c
 Run-time parameters
     ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
     kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, gain_ref, gain_power,
-    gain_tau_s, j_timeout_s, max_step_s, resume_policy, resume_decay_s, resume_rephase,
+    gain_tau_s, bounded_rate, j_timeout_s, max_step_s, resume_policy, resume_decay_s, resume_rephase,
     timeout_action, diagnostics_period_s, diag_*``
     may be changed while running:
     a request is validated as a whole with the full controller config and applied between

@@ -30,7 +30,9 @@ Gain schedule (``gain_ref > 0``): the gradient term G is multiplied by
 or of J itself. At the optimum with J* = 0 the factor is 1: the linearisation is the law's
 without the schedule, and only the far field changes. The bounded update (``bounded_ref``)
 averages, at second order, to the paper's law at every J; at the next order its own ripple
-adds the effective dither ``k J_s C / omega`` (:func:`averaged_gains`).
+adds the effective dither ``k J_s C / omega`` (:func:`averaged_gains`). Its phase-rate limit
+(``bounded_rate``) is not in the averaged system: it acts only where ``|d(J - e h)/dt| / J_s``
+exceeds ``rho omega``, i.e. where the averaging's time-scale separation is already lost.
 
 (phi: demodulation phase; the quadrature part of the demodulated J is taken to average to zero
 at this order, an assumption the simulations check only at phi = 0 and pi). For one

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from escvs_ros.core.health import HealthThresholds
-from escvs_ros.core.law import MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
+from escvs_ros.core.law import MAX_BOUNDED_RATE, MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
 from escvs_ros.core.safety import RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length, topic_check
@@ -139,6 +139,12 @@ CONTROLLER_SCHEMA = Schema(
                   "uhat' = -k*J_s*omega*sin(omega t - psi), psi = (J - e*h)/J_s: |uhat'| <= k*J_s*omega at any J, "
                   "averaged the paper's gradient law; 0 = off. Structural (it re-phases the dither): not "
                   "changeable at run time", min=0.0, max=1.0e12),
+        ParamSpec("bounded_rate", "double", 0.0,
+                  "bounded update: largest rate of its phase psi as a fraction rho of each channel's dither "
+                  "frequency, |psi'| <= rho*omega_g, so the dither's phase omega t - psi always advances (a far-field "
+                  "transient or a J step after a gap otherwise stands it still: a held push of A*omega); psi lags J "
+                  "where the limit acts; 0 = no limit; needs bounded_ref > 0", min=0.0, max=MAX_BOUNDED_RATE,
+                  dynamic=True),
         ParamSpec("channels", "integer_array", [],
                   "channel of each entry of C/A (0..m-1, each used): each channel has its own "
                   "estimate uhat_g and dither frequency omega*channel_ratios[g]; entries driven by one "
@@ -317,7 +323,7 @@ class ControllerConfig:
                           delay_comp_s=v["delay_comp_s"], delay_comp_hessian=v["delay_comp_hessian"],
                           channels=v["channels"], channel_ratios=v["channel_ratios"],
                           gain_ref=v["gain_ref"], gain_power=v["gain_power"], gain_tau_s=v["gain_tau_s"],
-                          bounded_ref=v["bounded_ref"])
+                          bounded_ref=v["bounded_ref"], bounded_rate=v["bounded_rate"])
         omega_max = law.omega_max
         samples = v["rate_hz"] * 2.0 * math.pi / omega_max
         if samples < MIN_SAMPLES_PER_DITHER_PERIOD:

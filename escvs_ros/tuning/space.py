@@ -304,6 +304,7 @@ DEFAULT_RULES: dict[str, Any] = {
     "gain_tau_s": lambda v, base: {"low": max(v / 10.0, 0.1) if v > 0 else 0.1, "high": max(v * 10.0, 100.0),
                                    "log": True, "off": 0.0},
     "bounded_ref": lambda v, base: _j_scale_rule(v),
+    "bounded_rate": lambda v, base: {"low": 0.1, "high": 0.9, "off": 0.0},
 }
 
 

@@ -26,7 +26,8 @@ S_Z = 11            # low-pass filter stages z_1..z_n of the proportional path (
 S_ZTMP = S_Z + MAX_LPF_STAGES   # scratch for the hold-compensated output (MAX_LPF_STAGES slots)
 S_W = S_ZTMP + MAX_LPF_STAGES   # delay predictor: w ~ integral of (uhat + kp z_n) over the last delay_comp_s
 S_JBAR = S_W + 1    # gain schedule: slow first-order mean of J (seeded with the first J sample)
-STATE_SIZE = S_JBAR + 1
+S_PSI = S_JBAR + 1  # bounded update: its phase psi [rad] ((J - e h) / J_s, rate-limited with O_BRATE > 0)
+STATE_SIZE = S_PSI + 1
 
 # Layout of the options vector (EscVsParams.options); all zero = the paper's law.
 O_KP = 0            # proportional gain kp [s] (0: no proportional path)
@@ -41,7 +42,12 @@ O_GREF = 8          # gain schedule: reference J_ref [unit of J] (0: off); k_eff
 O_GPOW = 9          # gain schedule: exponent p (> 0)
 O_GTAU = 10         # gain schedule: time constant of the mean X = Jbar [s] (0: X = the J sample itself)
 O_BREF = 11         # bounded (Scheinker-type) update: J_s [unit of J] (0: off)
-N_OPTIONS = 12
+O_BRATE = 12        # bounded update: largest |psi'| as a fraction rho of the dither frequency (0: no limit)
+N_OPTIONS = 13
+
+#: Largest phase-rate limit of the bounded update (``bounded_rate``, a fraction of the dither frequency):
+#: below 1, so the dither's phase omega t - psi always advances (at a rate of at least (1 - rho) omega).
+MAX_BOUNDED_RATE = 0.95
 
 #: Largest delay estimate of the delay predictor [s].
 MAX_DELAY_COMP_S = 10.0

@@ -13,11 +13,13 @@ import numpy as np
 from escvs_ros.core.law.layout import (
     CHANNEL_RESONANCE_MARGIN,
     E_MIN,
+    MAX_BOUNDED_RATE,
     MAX_DELAY_COMP_S,
     MAX_GAIN_POWER,
     MAX_LPF_STAGES,
     N_OPTIONS,
     O_ACTIVE,
+    O_BRATE,
     O_BREF,
     O_DCOMP,
     O_DHESS,
@@ -192,11 +194,25 @@ class EscVsParams:
     must keep ``k J_s |C| << omega |A|`` unless the loop is damped for the larger gain (kp,
     leak), and with phi = pi the extra term opposes the descent.
 
+    The averaging also needs psi slow against the dither, ``|psi'| = |d(J - e h)/dt| / J_s <<
+    omega``. Far from the optimum J changes fast and J_s is small: where ``|psi'|`` reaches omega
+    the dither's phase ``omega t - psi`` stands still and ``A omega cos(.)`` is a push held for as
+    long (measured on the quadcopter's region: ``|psi'|`` of 190 rad/s at the start against omega
+    = 47 rad/s, body rates of 2.5 rad/s within 50 ms, then a tumble); a J that steps after a gap
+    jumps psi alike. ``bounded_rate`` rho > 0 limits the phase's rate,
+    ``psi' = clip((J - e h) / J_s - psi, +-rho omega dt) / dt`` per step
+    (:func:`escvs_ros.core.law.robust.bounded_phase`), so the dither always advances at
+    ``(1 - rho) omega .. (1 + rho) omega``; where the limit acts psi lags J and the step carries
+    no gradient, where it does not the update is the one above (the averaged system is
+    unchanged).
+
     Attributes:
         gain_ref: Gain schedule's reference J_ref [unit of J] (>= 0; 0 disables the schedule).
         gain_power: Exponent p of the schedule (0 < p <= MAX_GAIN_POWER).
         gain_tau_s: Time constant of the mean Jbar [s] (>= 0; 0 schedules on the J sample).
         bounded_ref: J_s of the bounded update [unit of J] (>= 0; 0 disables it).
+        bounded_rate: Phase-rate limit rho of the bounded update, a fraction of each channel's dither
+            frequency (0 <= rho <= MAX_BOUNDED_RATE; 0: no limit; > 0 needs ``bounded_ref > 0``).
 
     Channels (one estimate and one dither frequency per group of entries,
     :func:`law_step_channels`)::
@@ -249,6 +265,7 @@ class EscVsParams:
     gain_power: float = 1.0
     gain_tau_s: float = 0.0
     bounded_ref: float = 0.0
+    bounded_rate: float = 0.0
     n: int = field(init=False)
     options: np.ndarray = field(init=False, repr=False)
     n_channels: int = field(init=False)
@@ -343,6 +360,13 @@ class EscVsParams:
         if not (math.isfinite(bref) and bref >= 0.0):
             raise ConfigError(f"bounded_ref = {bref!r}: must be finite and >= 0 (unit of J; 0: the paper's "
                               "unbounded update)", parameter="bounded_ref")
+        brate = float(self.bounded_rate)
+        if not (math.isfinite(brate) and 0.0 <= brate <= MAX_BOUNDED_RATE):
+            raise ConfigError(f"bounded_rate = {brate!r}: must be in [0, {MAX_BOUNDED_RATE:g}] (a fraction of "
+                              "the dither frequency; 0: no phase-rate limit)", parameter="bounded_rate")
+        if brate > 0.0 and bref == 0.0:
+            raise ConfigError(f"bounded_rate = {brate!r}: limits the bounded update's phase, which is off "
+                              "(bounded_ref = 0); set bounded_ref > 0 or bounded_rate = 0", parameter="bounded_rate")
         active = (kp != 0.0 or leak != 0.0 or ph != 0.0 or bool(np.any(bias != 0.0)) or dc > 0.0
                   or gref > 0.0 or bref > 0.0)
         opts = np.zeros(N_OPTIONS)
@@ -361,11 +385,13 @@ class EscVsParams:
                 opts[O_GPOW] = gpow
                 opts[O_GTAU] = gtau
             opts[O_BREF] = bref
+            opts[O_BRATE] = brate
         opts.setflags(write=False)
         for name, val in (("kp", kp), ("lpf_stages", int(ns)), ("lpf_cutoff", wl), ("leak", leak),
                           ("demod_phase", ph), ("bias", bias), ("delay_comp_s", dc),
                           ("delay_comp_hessian", dh), ("gain_ref", gref), ("gain_power", gpow),
-                          ("gain_tau_s", gtau), ("bounded_ref", bref), ("options", opts)):
+                          ("gain_tau_s", gtau), ("bounded_ref", bref), ("bounded_rate", brate),
+                          ("options", opts)):
             object.__setattr__(self, name, val)
         chan, ratios = _channels(self.channels, self.channel_ratios, n)
         m = ratios.size

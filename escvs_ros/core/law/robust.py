@@ -13,6 +13,7 @@ from numba import njit
 
 from escvs_ros.core.law.kernel import advance_law
 from escvs_ros.core.law.layout import (
+    O_BRATE,
     O_BREF,
     O_DCOMP,
     O_DHESS,
@@ -25,6 +26,7 @@ from escvs_ros.core.law.layout import (
     O_PHASE,
     O_WL,
     S_JBAR,
+    S_PSI,
     S_W,
 )
 
@@ -148,10 +150,36 @@ def advance_bounded(x: float, g0: float, g1: float, t0_rel: float, dt: float, ga
 
 
 @njit(cache=True, nogil=True)
+def bounded_phase(psi0: float, g1: float, js: float, rho: float, omega: float, dt: float) -> float:
+    """The bounded update's phase at the end of a step: ``g1 / js``, or with a rate limit
+    (``rho > 0``) the phase ``psi0`` moved towards it by at most ``rho omega dt`` [rad].
+
+    Without the limit the dither's phase ``omega t - psi`` slows, stops or runs backwards wherever
+    ``|d(J - e h)/dt| / js`` reaches ``omega`` (a fast far-field transient, or J stepping after a
+    gap): the dither's acceleration ``A omega cos(.)`` then acts as a push of up to ``A omega``
+    held for as long as the phase stands still. With the limit the phase always advances at
+    ``(1 - rho) omega`` to ``(1 + rho) omega``: the dither stays a dither (its velocity amplitude at
+    most ``A / (1 - rho)``); where the limit acts, psi lags J and the phase modulation carries no
+    gradient until J slows down. Where it does not act the law is the bounded update exactly.
+    """
+    target = g1 / js
+    if rho <= 0.0:
+        return target
+    step = rho * omega * dt
+    d = target - psi0
+    if d > step:
+        return psi0 + step
+    if d < -step:
+        return psi0 - step
+    return target
+
+
+@njit(cache=True, nogil=True)
 def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: float, t0_rel: float,
                        dt: float, k: float, omega: float, e: float, opts: np.ndarray,
-                       zbase: int) -> tuple[float, float]:
-    """Advance uhat, h and (kp > 0) the low-pass chain stored at ``state[zbase:]`` over one step.
+                       zbase: int) -> tuple[float, float, float]:
+    """Advance uhat, h and (kp > 0) the low-pass chain stored at ``state[zbase:]`` over one step;
+    returns uhat, h and the bounded update's phase psi at the step's end (0 if that is off).
 
     With the delay predictor on (``opts[O_DCOMP] > 0``) the carrier is delayed by D_hat
     (phase ``demod_phase - omega D_hat``) and the predictor's term ``p = H_hat w`` (w at the
@@ -159,7 +187,9 @@ def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: fl
     that drives uhat and z_1, integrated exactly for p constant over the step. The gain
     schedule (``opts[O_GREF] > 0``) scales k by :func:`gain_factor` of the mean ``state[S_JBAR]``
     or of J, both taken at the middle of the step and held over it; the bounded form (``opts[O_BREF] > 0``) replaces the
-    demodulation by :func:`advance_bounded`.
+    demodulation by :func:`advance_bounded`, its phase from ``state[S_PSI]`` to :func:`bounded_phase`
+    (``g / J_s`` at both ends when the phase-rate limit ``opts[O_BRATE]`` is off: the same numbers as
+    before the limit existed).
     """
     dcomp = opts[O_DCOMP]
     phase = opts[O_PHASE] - omega * dcomp
@@ -174,10 +204,17 @@ def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: fl
     bref = opts[O_BREF]
     g0 = 0.0
     g1 = 0.0
+    psi1 = 0.0
     if bref > 0.0:
         _u, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
         g0 = j0 - e * h
         g1 = j1 - e * h1
+        rho = opts[O_BRATE]
+        psi1 = bounded_phase(state[S_PSI], g1, bref, rho, omega, dt)
+        if rho > 0.0:
+            # the phase moves linearly from psi0 to psi1 over the step: advance_bounded's linear g
+            g0 = state[S_PSI] * bref
+            g1 = psi1 * bref
         uh1 = advance_bounded(uh, g0, g1, t0_rel, dt, k, omega, phase, leak, bref)
     elif leak == 0.0 and phase == 0.0:
         uh1, h1 = advance_law(uh, h, j0, j1, t0_rel, dt, k, omega, e)
@@ -202,4 +239,4 @@ def _advance_estimates(state: np.ndarray, uh: float, h: float, j0: float, j1: fl
         if p != 0.0:
             z1 += p * -math.expm1(-wl * dt)
         advance_lpf_chain(state, zbase, int(opts[O_NSTAGES]), z1, wl, dt)
-    return uh1, h1
+    return uh1, h1, psi1

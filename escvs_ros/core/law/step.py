@@ -20,6 +20,7 @@ from escvs_ros.core.law.layout import (
     MAX_LPF_STAGES,
     N_OPTIONS,
     O_ACTIVE,
+    O_BRATE,
     O_BREF,
     O_DCOMP,
     O_GTAU,
@@ -34,6 +35,7 @@ from escvs_ros.core.law.layout import (
     S_N_NONFINITE,
     S_N_SAT,
     S_PHASE,
+    S_PSI,
     S_T0,
     S_TPREV,
     S_UHAT,
@@ -44,6 +46,15 @@ from escvs_ros.core.law.layout import (
 )
 from escvs_ros.core.law.predictor import advance_predictor
 from escvs_ros.core.law.robust import _advance_estimates, advance_mean
+
+
+@njit(cache=True, nogil=True)
+def _bounded_psi(state: np.ndarray, e: float, opts: np.ndarray) -> float:
+    """The bounded update's phase psi of the output: ``(J - e h) / J_s`` of the latest sample, or
+    the rate-limited phase ``state[S_PSI]`` with ``opts[O_BRATE] > 0``."""
+    if opts[O_BRATE] > 0.0:
+        return state[S_PSI]
+    return (state[S_JPREV] - e * state[S_H]) / opts[O_BREF]
 
 
 @njit(cache=True, nogil=True)
@@ -95,6 +106,8 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
         state[S_TPREV] = t
         state[S_JPREV] = j
         state[S_JBAR] = j
+        if active and opts[O_BREF] > 0.0:
+            state[S_PSI] = (j - e * state[S_H]) / opts[O_BREF]
     else:
         dt = t - state[S_TPREV]
         if dt > 0.0:
@@ -104,8 +117,9 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
                     ue0 += opts[O_KP] * state[S_Z + int(opts[O_NSTAGES]) - 1]
                 dt_pred = dt
             if active:
-                uhat1, h1 = _advance_estimates(state, state[S_UHAT], state[S_H], state[S_JPREV], j,
-                                               state[S_TPREV] - state[S_T0], dt, k, omega, e, opts, S_Z)
+                uhat1, h1, psi1 = _advance_estimates(state, state[S_UHAT], state[S_H], state[S_JPREV], j,
+                                                     state[S_TPREV] - state[S_T0], dt, k, omega, e, opts, S_Z)
+                state[S_PSI] = psi1
             else:
                 uhat1, h1 = advance_law(state[S_UHAT], state[S_H], state[S_JPREV], j,
                                         state[S_TPREV] - state[S_T0], dt, k, omega, e)
@@ -146,8 +160,8 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
             if kp != 0.0:
                 for i in range(nst):
                     state[S_ZTMP + i] = state[S_Z + i]
-            uh, _h = _advance_estimates(state, uh, state[S_H], state[S_JPREV], state[S_JPREV], t_rel,
-                                        0.5 * hold, k, omega, e, opts, S_ZTMP)
+            uh, _h, _psi = _advance_estimates(state, uh, state[S_H], state[S_JPREV], state[S_JPREV], t_rel,
+                                              0.5 * hold, k, omega, e, opts, S_ZTMP)
             if kp != 0.0:
                 zn = state[S_ZTMP + nst - 1]
         else:
@@ -159,12 +173,12 @@ def law_step_opts(state: np.ndarray, t: float, j: float, k: float, omega: float,
             uh = -uhat_limit
         dphase = phase
         if active and opts[O_BREF] > 0.0:
-            dphase -= (state[S_JPREV] - e * state[S_H]) / opts[O_BREF]
+            dphase -= _bounded_psi(state, e, opts)
         dither = (math.sin(dphase + omega * hold) - math.sin(dphase)) / hold
     else:
         dphase = phase
         if active and opts[O_BREF] > 0.0:
-            dphase -= (state[S_JPREV] - e * state[S_H]) / opts[O_BREF]
+            dphase -= _bounded_psi(state, e, opts)
         dither = omega * math.cos(dphase)
     sat = False
     for i in range(n):
@@ -200,7 +214,9 @@ def law_step(state: np.ndarray, t: float, j: float, k: float, omega: float, e: f
 @njit(cache=True, nogil=True)
 def law_resume(state: np.ndarray, t: float, j: float, e: float) -> None:
     """Restart the J hold at ``t`` [s] after an input gap (see :meth:`EscVsLaw.resume`), in
-    every channel's block of ``state``."""
+    every channel's block of ``state``. The bounded update's rate-limited phase (``bounded_rate``)
+    is kept: it moves from where it was towards the new J at its limited rate, so the dither's
+    phase does not jump with J across the gap (without the limit it jumps by the step of J / J_s)."""
     if state[S_INIT] == 0.0:
         return
     for b in range(0, state.shape[0], STATE_SIZE):
