@@ -22,15 +22,18 @@ REGION = REPO / "config" / "regions" / "quad.yaml"
 
 
 def test_certification_draws_rerun_to_their_verdicts():
-    """Draws 1 and 36 of the region's seed, as in docs/verify/quad_robust.md's 200-run certification
-    (results.jsonl there: draw 1 passed, t_settle 1.54 s; draw 36 not settled by 5 s, settling at
-    15.86 s with finite states and the torques within their limit: the set's failures are slow,
-    none diverges). A change of the set or of the sampler shows here."""
-    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=37))
-    won, slow = (run_one(plan, plan.scenarios[i]) for i in (1, 36))
+    """Draws 1, 36 and 186 of the region's seed, as in docs/verify/quad_robust.md's 200-run
+    certification: draw 1 passed (t_settle 1.54 s); draw 36 passed at 3.61 s (15.86 s before the
+    bounded update's phase-rate limit); draw 186, the slowest (pitch 74.5 deg, at the chart's edge),
+    tumbles to 21 J0 and settles at 19.81 s with finite states and the torques within their limit:
+    the set's failures are slow, none diverges. A change of the set or of the sampler shows here."""
+    plan = Plan.build([str(QUAD_ROBUST)], load_region(REGION).with_overrides(count=187))
+    won, was_slow, slow = (run_one(plan, plan.scenarios[i]) for i in (1, 36, 186))
     assert won["kind"] == "pass" and won["t_settle_s"] == pytest.approx(1.541, abs=1e-9), won
-    assert slow["kind"] == "not_settled" and slow["t_settle_s"] == pytest.approx(15.858, abs=1e-9), slow
-    assert math.isfinite(slow["J_final"]) and slow["command_peak_max"] <= 1.0 + 1e-12, slow
+    assert was_slow["kind"] == "pass" and was_slow["t_settle_s"] == pytest.approx(3.613, abs=1e-9), was_slow
+    assert slow["kind"] == "not_settled" and slow["t_settle_s"] == pytest.approx(19.805, abs=1e-9), slow
+    assert slow["J_peak_over_J0"] > 10.0 and math.isfinite(slow["J_final"]), slow
+    assert slow["command_peak_max"] <= 1.0 + 1e-12, slow
 
 
 @pytest.mark.parametrize("name", ["config/quad_robust", "docs/tuning/quad_channels"])
