@@ -79,3 +79,24 @@ def test_noise_invalid(kw):
 def test_delay_invalid():
     with pytest.raises(ConfigError):
         DelayLine(-0.1)
+
+
+def test_warm_up_leaves_the_models_where_they_were():
+    """The injector nodes load their kernels at start-up (warm_up, on scratch state), so their first
+    J is not held for the load; the models' outputs are those of models never warmed up."""
+    from escvs_ros.core.faults import FaultLine, FaultModel
+
+    def run(warm: bool) -> list[float]:
+        d, n = DelayLine(0.003), NoiseModel(0.01, seed=4)
+        f = FaultLine(FaultModel(seed=2, dropout_prob=0.05, spike_prob=0.05, spike_size=1.0))
+        out = []
+        for i in range(50):
+            t = 10.0 + 1e-3 * i
+            if warm and i in (0, 20):           # at start, and again with samples in the line
+                d.warm_up()
+                n.warm_up()
+                f.warm_up()
+            out += [d(t, float(i)), n(t), f(t, float(i))]
+        return out
+
+    assert np.array_equal(np.array(run(True)), np.array(run(False)), equal_nan=True)

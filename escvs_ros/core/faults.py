@@ -297,6 +297,16 @@ class FaultLine:
         return float(fault_apply(m._code, m._val, m.sample_period_s, m.late_s, self._st, self._bt, self._bv,
                                  self._bm, max(t, 0.0), float(j)))
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels of :meth:`__call__` on scratch state (see
+        :meth:`escvs_ros.core.measurement.DelayLine.warm_up`); the line and its model are not touched."""
+        m = self.model
+        noise_index(0.5, m.sample_period_s, TIME_TOL_S)
+        code, val = np.zeros(1, dtype=np.int8), np.zeros(1)
+        fault_fill(np.ones((1, _DRAWS)), m._probs, m._lens, m.spike_size, code, val, np.zeros(2))
+        fault_apply(code, val, m.sample_period_s, m.late_s, np.zeros(2), np.zeros(4), np.zeros(4), np.zeros(2),
+                    0.0, 0.0)
+
     def code_at(self, t_s: float) -> int:
         """The fault code of the period containing ``t_s`` (after the first call)."""
         m = self.model

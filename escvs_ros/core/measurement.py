@@ -129,6 +129,15 @@ class DelayLine:
         """Drop all samples."""
         self._meta[:] = 0.0
 
+    def warm_up(self) -> None:
+        """Load the compiled push and query (from the numba cache, or compile them) on scratch
+        buffers, so that a node's first sample is not held for it (about 0.4 s idle, more under
+        load, per process: measured as J reaching the controller 1.2 s after the plant's first J
+        through a delay and a noise injector). The line's samples are not touched."""
+        t, v, meta = np.zeros(2), np.zeros(2), np.zeros(2)
+        delay_push(t, v, meta, 0.0, 0.0)
+        delay_query(t, v, meta, 0.0, self.delay_s, TIME_TOL_S)
+
 
 @njit(cache=True, nogil=True)
 def noise_index(t: float, period: float, tol: float) -> int:
@@ -198,6 +207,11 @@ class NoiseModel:
         if self.t0_s is None:
             self.t0_s = float(t_s)
         return int(noise_index(float(t_s) - self.t0_s, self.sample_period_s, TIME_TOL_S))
+
+    def warm_up(self) -> None:
+        """Load the compiled sample-index kernel (see :meth:`DelayLine.warm_up`); the model's
+        state is not touched."""
+        noise_index(0.5, self.sample_period_s, TIME_TOL_S)
 
     def __call__(self, t_s: float) -> float:
         """Noise value held at time t_s [s]; times before t0 are an error."""

@@ -36,6 +36,7 @@ class DelayInjectorNode(JInjectorNode):
 
     def _setup(self, values) -> str:
         self.line = delay_line_from_values(values)
+        self.line.warm_up()             # the first J is not held for the kernel's load
         self._capacity = values["capacity"]
         self._full_warned = False
         return f"delay {values['delay_s']:g} s"

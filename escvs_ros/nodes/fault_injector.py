@@ -37,6 +37,7 @@ class FaultInjectorNode(JInjectorNode):
 
     def _setup(self, values) -> str:
         self.line = FaultLine(fault_model_from_values(values), capacity=values["capacity"])
+        self.line.warm_up()             # the first J is not held for the kernel's load
         #: samples received, dropped (NaN or not published), and altered.
         self.counts = {"received": 0, "dropped": 0, "altered": 0}
         self._in_drop = False

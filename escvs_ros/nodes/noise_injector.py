@@ -32,6 +32,7 @@ class NoiseInjectorNode(JInjectorNode):
 
     def _setup(self, values) -> str:
         self.noise = noise_model_from_values(values)
+        self.noise.warm_up()            # the first J is not held for the kernel's load
         self._back_warned = False
         return f"{values['distribution']} noise std {values['std']:g} seed {values['seed']}"
 
