@@ -27,12 +27,11 @@
 #   period and the descent waits: seed 21's draw 20 (pitch 72 deg) stays near J0 for 50 s (4.5 s
 #   without the limit). Slow, not lost.
 # Real time over DDS (escvs-verify --ros, the first 20 draws, one busy loop on the 2-core machine):
-#   10/20 passed (Wilson [29.9 %, 70.1 %]; the previous set 10/20 on the same draws), none diverged.
-#   15 of 20 were below 1 % of J0 by 5 s (previous: 12) and the peaks of J stay low (max 2.4 J0, one
-#   run above 1.5 J0; previous: 6 runs, up to 10.8 J0): the tumbles are gone in real time too. What
-#   fails there is late excursions, J back above 1 % of J0 after settling (up to 0.25 J0 in one run
-#   at 52-60 s), which the offline runs do not show: a property of the loaded real-time chain, not
-#   isolated (docs/verify/quad_robust.md). Before j_timeout_s 2.5 (below): 0/20.
+#   17/20 passed (85 %, Wilson [64.0 %, 94.8 %]): target NOT met in real time. None diverged; the 3
+#   others settle for good by 5.9-7.6 s; no late excursion; 2 runs above 1.5 J0 (peak 2.9 J0). Before
+#   the injectors loaded their kernels at start-up (J reached the controller 1.2 s after the plant's
+#   first J): 10/20, with late excursions; the previous set (no rate limit) 10/20 with 6 tumbles up to
+#   10.8 J0 (docs/verify/quad_robust.md). Before j_timeout_s 2.5 (below): 0/20.
 # From a small start (this file's: J0 = 0.14) the dither ripple, an absolute floor of J of about
 #   1e-3, is close to 1 % of J0: below it from 11 s on.
 # Tuned (without the rate limit; the region's distributions, 40 draws on seed 1, other than the
