@@ -68,6 +68,7 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
     Raises:
         ConfigError: a config does not load.
     """
+    from escvs_ros.core.faults import FaultLine, FaultModel
     from escvs_ros.core.law import warm_up
     from escvs_ros.core.measurement import DelayLine, NoiseModel
     from escvs_ros.offline.averaging import simulate_averaged
@@ -106,11 +107,11 @@ def precompile(configs: Sequence[str | Path]) -> list[tuple[str, float]]:
         simulate_batch(exp, [0, 1])
         simulate_averaged(exp)            # escvs-tune's report, escvs-sim's averaged prediction
         t = stage(f"{name}: offline loop, batch and averaged system", t)
-    # the injectors' models
-    DelayLine(0.01)(0.0, 1.0)
-    noise = NoiseModel(0.1, seed=0)
-    noise.value_at_index(noise.index(0.0))
-    stage("delay and noise models", t)
+    # the injectors' models: their own warm-ups, which the injector nodes call at start-up
+    DelayLine(0.01).warm_up()
+    NoiseModel(0.1, seed=0).warm_up()
+    FaultLine(FaultModel()).warm_up()
+    stage("delay, noise and fault models", t)
     return timings
 
 
