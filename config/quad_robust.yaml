@@ -26,12 +26,14 @@
 #   (near the chart's pitch limit, where Euler rates grow as 1/cos(theta)) the limit acts on every
 #   period and the descent waits: seed 21's draw 20 (pitch 72 deg) stays near J0 for 50 s (4.5 s
 #   without the limit). Slow, not lost.
-# Real time over DDS (escvs-verify --ros, the first 20 draws, one busy loop on the 2-core machine):
-#   17/20 passed (85 %, Wilson [64.0 %, 94.8 %]): target NOT met in real time. None diverged; the 3
-#   others settle for good by 5.9-7.6 s; no late excursion; 2 runs above 1.5 J0 (peak 2.9 J0). Before
-#   the injectors loaded their kernels at start-up (J reached the controller 1.2 s after the plant's
-#   first J): 10/20, with late excursions; the previous set (no rate limit) 10/20 with 6 tumbles up to
-#   10.8 J0 (docs/verify/quad_robust.md). Before j_timeout_s 2.5 (below): 0/20.
+# Real time over DDS (escvs-verify --ros --count 40, the first 40 draws of seed 0, one busy loop on the
+#   2-core machine, 2561 s): 40/40 passed (Wilson [91.2 %, 100.0 %]): target met in real time. None
+#   diverged; t_settle median 2.97 s, max 4.83 s, within -0.51..+0.68 s of the same draws offline
+#   (median +0.04 s); 2 runs above 1.5 J0 (peak 2.35 J0); commands <= 1 N m. Before escvs-run's probe
+#   read the states in batches (it cost the loaded run 17 % of a core, the run 117 % of the one core
+#   left): 17/20 on the first 20; before the injectors loaded their kernels at start-up: 10/20; the
+#   previous set (no rate limit) 10/20 with 6 tumbles up to 10.8 J0 (docs/verify/quad_robust.md).
+#   Before j_timeout_s 2.5 (below): 0/20.
 # From a small start (this file's: J0 = 0.14) the dither ripple, an absolute floor of J of about
 #   1e-3, is close to 1 % of J0: below it from 11 s on.
 # Tuned (without the rate limit; the region's distributions, 40 draws on seed 1, other than the

@@ -368,6 +368,29 @@ def test_state_batch_rows_match_commands_and_state(spawn, ros_probe, params_file
     assert p.wait(timeout=10) == 0, spawn.stderr(p)
 
 
+def test_start_gate_counts_state_batch_readers(spawn, ros_probe, params_file):
+    """The ~/state part of the start gate counts ``~/state_batch`` readers too (escvs-run's probe
+    reads the batches in real time): with only the command and the batches read, the gate opens
+    and the batches hold the outputs from the first (flag 16 before the first J)."""
+    pf = params_file(NODE, {**QUAD, "start_command_subscribers": 1, "start_state_subscribers": 1,
+                            "state_batch": 20})
+    p = spawn.node(MODULE, "--params-file", str(pf))
+    assert spawn.wait_stderr(p, "start gate: waiting for 1 command and 1 ~/state", timeout=30.0), spawn.stderr(p)
+    cmd = ros_probe.subscribe(WrenchStamped, "command", COMMAND_MONITOR_QOS)
+    batch = ros_probe.subscribe(Float64MultiArray, f"{NODE}/state_batch", STATE_QOS)
+    j_topic = f"{ros_probe.namespace}/J"
+    assert ros_probe.spin_until(
+        lambda: len(ros_probe.node.get_subscriptions_info_by_topic(j_topic)) == 1 and len(batch) >= 2), \
+        (len(cmd), len(batch), spawn.stderr(p)[-1500:])
+    assert "start gate open" in spawn.stderr(p)
+    first = batch.msgs[0]
+    width = first.layout.dim[1].size
+    names = first.layout.dim[1].label.split(",")
+    assert first.layout.dim[0].size == 20 and len(first.data) == 20 * width
+    assert first.data[names.index("flags")] == FLAG_NOT_STARTED
+    assert spawn.stop(p) == 0, spawn.stderr(p)[-2000:]
+
+
 def test_start_gate_subscribes_j_only_once_the_outputs_are_read(spawn, ros_probe, params_file):
     """``start_command_subscribers`` / ``start_state_subscribers``: the controller subscribes J
     (and the plant, waiting for its J readers, starts) only once its command and ~/state have that

@@ -20,6 +20,7 @@ from support.escvs import escvs_run, offline_metrics
 from support.harness import REPO
 
 from escvs_ros.cli import run as run_cli
+from escvs_ros.cli.run_plan import REALTIME_STATE_BATCH
 from escvs_ros.offline.sim import Experiment, simulate
 
 QUAD = REPO / "config" / "quad.yaml"
@@ -95,8 +96,14 @@ def test_escvs_run_realtime(spawn):
     assert p.returncode == 0, p.stderr
     m = json.loads(p.stdout)
     assert m["run"]["mode"] == "realtime"
-    assert m["samples"] > 300                    # J and state published every timer tick
+    assert m["samples"] > 300                    # a state row for every timer tick (in batches)
     assert m["completed"] is True and m["uhat_peak"] is not None
+    # the run's span: 1.5 s from the plant's first state (at most one row per 1 ms step), the
+    # probe's read-on for the last batches (run_supervise.REALTIME_DRAIN_S) not included
+    assert m["samples"] <= 1501, m["samples"]
+    # ... and its wall time the same span: from the plant's first state (the probe's start is
+    # backdated to it from the first batch's stamps) to the end of the duration
+    assert 1.45 <= m["run"]["wall_time_s"] <= 1.75, m["run"]
 
 
 def _escvs_run_with_recorder_module(spawn, module: str, args) -> subprocess.CompletedProcess:
@@ -198,6 +205,12 @@ def test_plan_realtime():
     pv = yaml.safe_load(rec.params_yaml)["quadcopter_sim"]["ros__parameters"]
     assert pv["start_j_subscribers"] == 2 and pv["start_state_subscribers"] == 2   # + the recorder
     assert "use_sim_time" not in doc["escvs_controller"]["ros__parameters"]
+    # the probe reads both nodes' states in batches (one DDS sample per 50 steps, not per step);
+    # without the probe's state readers (--single-process: in-process hooks) there are none
+    assert pv["state_batch"] == REALTIME_STATE_BATCH == 50
+    assert doc["escvs_controller"]["ros__parameters"]["state_batch"] == 50
+    single = run_cli.make_plan(exp, lockstep=False, probe_state_topic=False).params
+    assert single["quadcopter_sim"]["state_batch"] == 0 and "state_batch" not in single["escvs_controller"]
     assert not any(n.sim_time for n in plan.nodes)
 
 

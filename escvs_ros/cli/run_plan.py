@@ -52,6 +52,11 @@ PLANT_MODULE = "plant_sims.nodes"
 #: Lockstep: the probe reads the plant's states from ~/state_batch in batches of this many steps
 #: (one DDS sample per batch instead of one per step: each sample costs ~0.1 ms of CPU here).
 PLANT_STATE_BATCH = 200
+#: Real time: the probe reads both nodes' states from ~/state_batch in batches of this many steps
+#: (50 ms at 1 kHz), not one ~/state sample per step: the measuring tool would otherwise cost the
+#: loop it measures two DDS samples per step in each of the plant and the controller, and four in
+#: itself (docs/benchmarks.md, "The probe in real time"). Every step still has its row.
+REALTIME_STATE_BATCH = 50
 #: Lockstep recording: the plant never runs more than this many steps ahead of what the recorder
 #: holds (plant ``record_window``; below the 1000-sample writer histories, docs/LOCKSTEP.md).
 RECORD_WINDOW = 500
@@ -290,12 +295,14 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                                      1 + int(record_dir is not None and not recorder_topics_set))
         nodes.append(NodeSpec(FAULT, MODULES[FAULT], sim_time=lockstep, role="fault"))
         ctrl["j_topic"] = FAULT_TOPIC
-    batches = lockstep and (bool(probe_state) or record_dir is not None)
+    # the probe (and in lockstep the recorder) read both nodes' states in batches, one DDS sample
+    # per batch; in real time the recorder keeps its per-step ~/state topics
+    batches = bool(probe_state) or (lockstep and record_dir is not None)
+    batch_n = PLANT_STATE_BATCH if lockstep else REALTIME_STATE_BATCH
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
-        if batches:
-            # the probe and the recorder read the controller's states in batches (one sample per batch)
-            ctrl["state_batch"] = PLANT_STATE_BATCH
+    if batches:
+        ctrl["state_batch"] = batch_n
     params[CONTROLLER] = ctrl
     nodes.append(NodeSpec(CONTROLLER, MODULES[CONTROLLER], sim_time=lockstep, role="controller"))
     n_clock += sum(1 for n in nodes if n.sim_time and n.role != "recorder")
@@ -315,7 +322,8 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
         # (J0 is the initial objective; no command uses a J the bag lacks). The recorder counts
         # only with its default topics (J and the plant's ~/state among them).
         rec = int(record_dir is not None and not recorder_topics_set)
-        pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec)
+        pv.update(start_j_subscribers=1 + rec, start_state_subscribers=probe_state + rec,
+                  state_batch=batch_n if batches else 0)
         if "command_timeout_s" not in exp.plant_values:
             # actuator side: a command older than a quarter of the fastest dither period is not
             # applied: holding one dithered command across a stalled or starved controller is an

@@ -29,15 +29,18 @@ class Probe:
     """
 
     def __init__(self, node, plant_name: str, namespace: str, *, plant_topic: str | None = "batch",
-                 ctrl_topic: str | None = "state") -> None:
-        """``plant_topic``: ``"batch"`` (``~/state_batch``, lockstep), ``"state"`` (``~/state``) or
+                 ctrl_topic: str | None = "state", realtime: bool = False) -> None:
+        """``plant_topic``: ``"batch"`` (``~/state_batch``), ``"state"`` (``~/state``) or
         None (the plant's states are fed in-process with :meth:`add_plant`); ``ctrl_topic`` the
-        same for the controller (:meth:`add_ctrl`)."""
+        same for the controller (:meth:`add_ctrl`). ``realtime``: the stamps are wall-clock times,
+        so a batch's first row arrived when its last row did less their stamps' difference
+        (:attr:`first_wall` is when the plant's first state was published, not its batch)."""
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
         self.node = node
         self.namespace = namespace
+        self.realtime = bool(realtime)
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                          depth=PROBE_DEPTH, durability=DurabilityPolicy.VOLATILE)
         self._raw: dict[str, dict[int, bytes]] = {"plant": {}, "controller": {}}
@@ -47,6 +50,8 @@ class Probe:
         self.step_wall: float | None = None       # ... of the first sample with stamp > 0
         self.step_stamp: int | None = None
         self.last_wall: float | None = None
+        #: real time: when the run's duration was over (the probe may read on for the last batches)
+        self.span_end_wall: float | None = None
         self.last_stamp: int | None = None
         if plant_topic == "state":
             self._plant_sub = node.create_subscription(
@@ -123,6 +128,11 @@ class Probe:
         width = msg.layout.dim[1].size
         data = msg.data
         n = msg.layout.dim[0].size
+        if self.realtime and self.first_wall is None and n:
+            # real time: the first row was published (its stamp) before the batch's last one
+            first = int(data[0]) * 1_000_000_000 + int(data[1])
+            last = int(data[(n - 1) * width]) * 1_000_000_000 + int(data[(n - 1) * width + 1])
+            self.first_wall = time.monotonic() - max(0, last - first) / 1e9
         for i in range(n):
             row = data[i * width:(i + 1) * width]
             self.add_plant(int(row[0]) * 1_000_000_000 + int(row[1]), row[3:], arrival=i == n - 1)

@@ -64,6 +64,11 @@ def _result_from_probe(exp, probe: Probe, *, lockstep: bool, error: str | None):
         cx = _rows([ctrl[s] for s in stamps], len(names))
     else:
         t0 = p_stamps[0] if p_stamps else 0
+        # the run's span from the plant's first state: what came in after it (the probe reads on
+        # briefly for the last state batches) is not part of the run
+        end_ns = t0 + exp.n_steps * exp.dt_ns
+        p_stamps = [s for s in p_stamps if s <= end_ns]
+        c_stamps = [s for s in c_stamps if s <= end_ns]
         t = np.array([(s - t0) / 1e9 for s in p_stamps], dtype=np.float64)
         X = _rows([pstate[s] for s in p_stamps], len(plant.STATE_NAMES))
         cx = _rows([ctrl[s] for s in c_stamps], len(names))
@@ -104,7 +109,8 @@ def _build_outcome(plan: RunPlan, probe: Probe, failures, plant_error, stats) ->
     stats["duplicate_samples"] = dict(probe.duplicates)
     stats["mismatched_duplicates"] = dict(probe.mismatches)
     if probe.first_wall is not None and probe.last_wall is not None:
-        stats["wall_time_s"] = probe.last_wall - probe.first_wall
+        last = probe.last_wall if probe.span_end_wall is None else min(probe.last_wall, probe.span_end_wall)
+        stats["wall_time_s"] = last - probe.first_wall
         stats["realtime_factor"] = None
         if plan.lockstep and probe.step_wall is not None and probe.last_wall > probe.step_wall:
             # simulated time per wall time while stepping (the start gate at t = 0 excluded)

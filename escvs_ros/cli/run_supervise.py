@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from escvs_ros.cli.run_plan import PLANT_ERROR_CODE, PROG, RECORDER, RECORDER_MODULE, NodeSpec, RunPlan
+from escvs_ros.cli.run_plan import CONTROLLER, PLANT_ERROR_CODE, PROG, RECORDER, RECORDER_MODULE, NodeSpec, RunPlan
 from escvs_ros.cli.run_probe import Probe
 from escvs_ros.cli.run_report import RunOutcome, _build_outcome
 from escvs_ros.core.faults import Stall
@@ -25,6 +25,9 @@ from escvs_ros.errors import ConfigError
 STOP_GRACE_S = 10.0   # measured: a controller took 6.5-7.4 s from SIGINT to exit at load ~12 on 2 cores
 #: How long to wait for the last samples after the plant finished [s].
 DRAIN_S = 5.0
+#: Real time, after the run's duration: the probe goes on reading this long [s, steady] before the
+#: nodes are stopped, so the last state batches (run_plan.REALTIME_STATE_BATCH steps each) arrive.
+REALTIME_DRAIN_S = 0.25
 
 
 # ---------------------------------------------------------------------------------- helpers
@@ -211,8 +214,10 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                              namespace=plan.namespace or None, use_global_arguments=False)
     ex = EventsExecutor(context=ctx)
     ex.add_node(node)
-    topic = "batch" if plan.lockstep else "state"
-    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic=topic, ctrl_topic=topic)
+    # the states in batches where the plan has them (lockstep, and real time with the probe's states)
+    topic = "batch" if plan.lockstep or plan.params[CONTROLLER].get("state_batch") else "state"
+    probe = Probe(node, plan.plant.name, plan.namespace, plant_topic=topic, ctrl_topic=topic,
+                  realtime=not plan.lockstep)
     interrupted = False
     targets = stall_targets(plan, stalls)
     stall_ctl: _Stalls | None = None
@@ -280,6 +285,11 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                 failures.append((PROG, f"timeout: the run did not finish within {timeout_s:g} s "
                                        "of wall time"))
                 break
+        if not plan.lockstep and not failures and plant_error is None and topic == "batch":
+            probe.span_end_wall = time.monotonic()
+            end = probe.span_end_wall + REALTIME_DRAIN_S
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.02)
         if plan.lockstep and not failures:
             end = time.monotonic() + DRAIN_S
             n = exp.n_steps if plant_error is None else 0

@@ -255,8 +255,10 @@ class ControllerNode(Node):
 
     def _outputs_read(self) -> bool:
         """The start gate (``start_command_subscribers``, ``start_state_subscribers``) is open."""
-        return (self._cmd_pub.get_subscription_count() >= self._need_cmd
-                and self._state_pub.get_subscription_count() >= self._need_state)
+        state = self._state_pub.get_subscription_count()
+        if self._batch is not None:
+            state += self._batch.publisher.get_subscription_count()
+        return self._cmd_pub.get_subscription_count() >= self._need_cmd and state >= self._need_state
 
     def _check_start_gate(self) -> None:
         if self._start_gate is None or self._finished or not self._outputs_read():

@@ -196,7 +196,7 @@ CONTROLLER_SCHEMA = Schema(
                   "escvs-run sets both in real time. Checked every 20 ms on the steady clock; the plain "
                   "node only (the lifecycle node starts at activate)", min=0, max=1000),
         ParamSpec("start_state_subscribers", "integer", 0,
-                  "start gate: as start_command_subscribers, for ~/state", min=0, max=1000),
+                  "start gate: as start_command_subscribers, for ~/state and ~/state_batch together", min=0, max=1000),
         ParamSpec("state_batch", "integer", 0,
                   "also publish ~/state in batches of N outputs on ~/state_batch "
                   "(std_msgs/Float64MultiArray, one row [sec, nanosec, ~/state fields...] per "
