@@ -60,8 +60,8 @@
 #   false 0. A longer dropout still ends in the zero output (docs/faults.md).
 # Faults in real time (issue 23; bench/fault_matrix.py, 5 runs per cell, busy loop, far start):
 #   stalls of the controller or the plant and J dropouts of 0.2-2 s: after convergence 60/60
-#   recovered, in the transient 59/60 (one 2 s plant stall still above 1 % of J0 10 s later), none
-#   diverged (docs/faults.md).
+#   recovered, in the transient 60/60 (re-measured 2026-12-25 after the injector warm-up and the
+#   probe's batches: slowest 3.9 s, peak 1.05 J0; 59/60 before), none diverged (docs/faults.md).
 # Earlier sets: docs/tuning/quad_robust_k011.yaml (172/200), docs/tuning/quad_robust_k019.yaml
 #   (159/200), docs/tuning/quad_robust_kp10.yaml (the figures of docs/studies/robust.md and tuning.md).
 # One params file for every tool: `ros2 run escvs_ros controller --ros-args --params-file config/quad_robust.yaml`,
