@@ -128,14 +128,12 @@ class Probe:
         width = msg.layout.dim[1].size
         data = msg.data
         n = msg.layout.dim[0].size
+        stamps = [int(data[i * width]) * 1_000_000_000 + int(data[i * width + 1]) for i in range(n)]
         if self.realtime and self.first_wall is None and n:
             # real time: the first row was published (its stamp) before the batch's last one
-            first = int(data[0]) * 1_000_000_000 + int(data[1])
-            last = int(data[(n - 1) * width]) * 1_000_000_000 + int(data[(n - 1) * width + 1])
-            self.first_wall = time.monotonic() - max(0, last - first) / 1e9
-        for i in range(n):
-            row = data[i * width:(i + 1) * width]
-            self.add_plant(int(row[0]) * 1_000_000_000 + int(row[1]), row[3:], arrival=i == n - 1)
+            self.first_wall = time.monotonic() - max(0, stamps[-1] - stamps[0]) / 1e9
+        for i, ns in enumerate(stamps):
+            self.add_plant(ns, data[i * width + 3:(i + 1) * width], arrival=i == n - 1)
 
     def _on_plant(self, raw: bytes) -> None:
         ns = self._store("plant", raw)

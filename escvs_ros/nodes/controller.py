@@ -148,7 +148,7 @@ from escvs_ros.ros.node_params import ParamUpdate, add_validated_param_callback,
 from escvs_ros.ros.pre_shutdown import add_pre_shutdown_callback, remove_pre_shutdown_callback
 from escvs_ros.ros.qos import COMMAND_PUB_QOS, J_QOS, STATE_QOS, TELEMETRY_QOS, sensor_volatile
 from escvs_ros.ros.spin import run_node
-from escvs_ros.ros.state_batch import StateBatch
+from escvs_ros.ros.state_batch import StateBatch, state_readers
 from escvs_ros.ros.wrench import ArrayWriter, AxisWriter
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME, ControllerConfig
 
@@ -255,10 +255,8 @@ class ControllerNode(Node):
 
     def _outputs_read(self) -> bool:
         """The start gate (``start_command_subscribers``, ``start_state_subscribers``) is open."""
-        state = self._state_pub.get_subscription_count()
-        if self._batch is not None:
-            state += self._batch.publisher.get_subscription_count()
-        return self._cmd_pub.get_subscription_count() >= self._need_cmd and state >= self._need_state
+        return (self._cmd_pub.get_subscription_count() >= self._need_cmd
+                and state_readers(self._state_pub, self._batch) >= self._need_state)
 
     def _check_start_gate(self) -> None:
         if self._start_gate is None or self._finished or not self._outputs_read():

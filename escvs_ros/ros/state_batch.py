@@ -116,3 +116,10 @@ class StateBatch:
         """Stop the age timer (end of the run)."""
         if self.timer is not None:
             self.timer.cancel()
+
+
+def state_readers(state_pub, batch: StateBatch | None) -> int:
+    """Matched subscriptions of a node's ``~/state`` publisher and of its ``~/state_batch`` (if it
+    has one) together: what the plant's and the controller's start gates count."""
+    n = state_pub.get_subscription_count()
+    return n + (batch.publisher.get_subscription_count() if batch is not None else 0)

@@ -53,7 +53,7 @@ from escvs_ros.ros.cdr import CDR_LE
 from escvs_ros.ros.cdr import F64 as _F64
 from escvs_ros.ros.cdr import TIME as _TIME
 from escvs_ros.ros.qos import TELEMETRY_QOS
-from escvs_ros.ros.state_batch import StateBatch
+from escvs_ros.ros.state_batch import StateBatch, state_readers
 from plant_sims import Quadcopter, Satellite
 from plant_sims.nodes.cdr import JointStateCdr
 
@@ -133,8 +133,7 @@ class TelemetryMixin:
 
     def _state_subscribers(self) -> int:
         """Matched subscriptions of ``~/state`` and ``~/state_batch`` together."""
-        n = self._state_pub.get_subscription_count()
-        return n + (self._batch.publisher.get_subscription_count() if self._batch is not None else 0)
+        return state_readers(self._state_pub, self._batch)
 
     def _readers_status(self, need_j: int, need_state: int) -> str:
         """The start gate's output part for a log line: matched / needed readers."""
