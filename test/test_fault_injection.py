@@ -180,6 +180,7 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     from support.harness import REPO
 
     from escvs_ros.analysis.bag_metrics import analyze_bag
+    from escvs_ros.analysis.bags import BagReader, read_state_batches
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT
     from escvs_ros.cli.analyze import expand_bags
     from escvs_ros.tuning.report import best_params_doc
@@ -200,6 +201,20 @@ def test_realtime_stall_and_dropout_recover_and_are_found_in_the_bag(spawn, tmp_
     (stall,) = m["run"]["stalls"]
     assert stall["node"] == "escvs_controller" and 0.45 < stall["stopped_for_s"] < 0.7
     (bag,) = expand_bags([str(rec)])
+    # the bag holds the states as ~/state_batch rows (no per-step ~/state, no telemetry): one row
+    # per step with unique stamps, over the whole run (the last partial batches flushed at the end)
+    names = {"/".join(t.split("/")[-2:]) for t in BagReader(bag).topics}
+    assert {"escvs_controller/state_batch", "quadcopter_sim/state_batch"} <= names, names
+    assert not {t.rsplit("/", 1)[-1] for t in names} & {"state", "odom", "euler", "clock"}, names
+    reader = BagReader(bag)
+    rows = read_state_batches(reader, [t for t in reader.topics if t.endswith("/state_batch")])
+    count = {"/".join(t.split("/")[-1:]): ti.count for t, ti in reader.topics.items()}
+    for name, td in rows.items():
+        st = td.stamp_ns
+        assert np.all(np.diff(st) > 0) and (st[-1] - st[0]) / 1e9 > 12.5, (name, st.size)
+        # a row per published J (plant) and per command (controller; its final zero has none)
+        n_pub = count["J"] if "quadcopter_sim" in name else count["command"] - 1
+        assert st.size == n_pub, (name, st.size, count)
     eps = analyze_bag(bag, averaged=False).metrics["fault_episodes"]
     brief = [(e["kind"], round(e["start_s"], 3), round(e["length_s"], 3)) for e in eps]   # for messages
 

@@ -143,9 +143,11 @@ def test_lockstep_recording_under_cpu_hog_has_every_step(spawn, ros_ns, tmp_path
 
 def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, tmp_path):
     """Real time, 1 kHz, a busy loop holding a core: the bag has every sample the plant and the
-    controller published on J, command and both ~/state topics. Expectation from the publishers
-    themselves: their publication sequence numbers have no gap in the bag (recorder_lost), so the
-    per-topic missing count (realtime: from those numbers) is 0.
+    controller published on J, command and both ~/state_batch topics. Expectation from the
+    publishers themselves: their publication sequence numbers have no gap in the bag
+    (recorder_lost), so the per-topic missing count (realtime: from those numbers) is 0; and each
+    published J and command has its state row (the plant and the controller add the row in the
+    same call that publishes it; the controller's final zero has none).
 
     The satellite, not the quadcopter: this test is about the recording, and a real-time run of
     the paper's quadcopter law on an overloaded machine can end early at the Euler singularity
@@ -161,9 +163,13 @@ def test_realtime_recording_at_1khz_loses_nothing_under_cpu_hog(spawn, ros_ns, t
         hog.kill()
         hog.wait()
     m = ba.analyze_bag(bag).metrics
-    key = [f"{ros_ns}/{t}" for t in ("J", "command", "escvs_controller/state", "satellite_sim/state")]
+    key = [f"{ros_ns}/{t}" for t in ("J", "command", "escvs_controller/state_batch", "satellite_sim/state_batch")]
     counts = {t: m["bag"]["topics"][t]["count"] for t in key}
-    assert all(n > 100 for n in counts.values()), counts           # it did record the run
+    assert all(n > 30 for n in counts.values()), counts            # it did record the run
+    assert not any(t.endswith("/state") for t in m["bag"]["topics"]), m["bag"]["topics"]
+    rows = ba.read_state_batches(bag, key[2:])
+    assert rows[key[3]].n == counts[key[0]], (rows[key[3]].n, counts)        # a row per plant J
+    assert 0 <= counts[key[1]] - rows[key[2]].n <= 1, (rows[key[2]].n, counts)  # ... per command
     lost = m["recorder_lost"]
     assert isinstance(lost, dict) and not any(lost.get(t) for t in key), lost
     # the recorder's first publication sequence numbers: every topic from its first message. The

@@ -212,6 +212,23 @@ def test_plan_realtime():
     single = run_cli.make_plan(exp, lockstep=False, probe_state_topic=False).params
     assert single["quadcopter_sim"]["state_batch"] == 0 and "state_batch" not in single["escvs_controller"]
     assert not any(n.sim_time for n in plan.nodes)
+    # a recorded real-time run records the batches too: the J chain and the command each step,
+    # the states as rows, no /clock, no per-step ~/state, no telemetry; the controller's start gate
+    # counts the recorder among its state readers (the probe and the recorder: 2)
+    rp = rec.params
+    assert rp["recorder"]["topics"] == ["J", "command", "escvs_controller/state_batch", "quadcopter_sim/state_batch"]
+    assert rp["escvs_controller"]["state_batch"] == 50
+    assert rp["escvs_controller"]["start_state_subscribers"] == 2
+    assert rp["escvs_controller"]["start_command_subscribers"] == 2           # the plant, the recorder
+    # with the recorder alone (--single-process: the probe reads in process) the batches are there
+    solo = run_cli.make_plan(exp, lockstep=False, record_dir="bags", probe_state_topic=False).params
+    assert solo["quadcopter_sim"]["state_batch"] == 50 and solo["escvs_controller"]["state_batch"] == 50
+    assert solo["escvs_controller"]["start_state_subscribers"] == 1
+    # a topic list set on the command line is the recorder's, and not gated for
+    own = run_cli.make_plan(exp, lockstep=False, record_dir="bags", sets=["recorder.topics=[J]"])
+    assert "topics" not in own.params["recorder"]
+    assert [n.params for n in own.nodes if n.name == "recorder"] == [["topics:=[J]"]]
+    assert own.params["quadcopter_sim"]["start_state_subscribers"] == 1      # the probe only
 
 
 # ------------------------------------------------------------------------------ launch files

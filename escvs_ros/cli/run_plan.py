@@ -88,15 +88,16 @@ def realtime_command_timeout_s(controller) -> float:
     return max(quarter, COMMAND_TIMEOUT_MIN_PERIODS / controller.rate_hz)
 
 
-def recorded_topics(plant_cls, delay: bool, noise: bool) -> list[str]:
-    """What a recorded lockstep run records by default: the loop's own messages, each step
-    (/clock, the J chain, the command), and the two nodes' states as ``~/state_batch`` rows
+def recorded_topics(plant_cls, delay: bool, noise: bool, *, lockstep: bool = True) -> list[str]:
+    """What a recorded run records by default: the loop's own messages, each step (the J chain,
+    the command and, in lockstep, /clock), and the two nodes' states as ``~/state_batch`` rows
     (every step exactly once, one message per batch; :mod:`escvs_ros.ros.state_batch`).
 
     Not the per-step ``~/state`` topics nor the telemetry (odom, euler, wheel_speeds): they hold
     the same values as the batches and would cost the plant, the controller and the recorder
     one more DDS sample per step each (``--set recorder.topics=[...]`` records them too)."""
-    topics = ["/clock", "J", "command", f"{CONTROLLER}/state_batch", f"{plant_cls.NODE_NAME}/state_batch"]
+    topics = [*(["/clock"] if lockstep else []), "J", "command", f"{CONTROLLER}/state_batch",
+              f"{plant_cls.NODE_NAME}/state_batch"]
     if delay or noise:
         topics.append("J_true")
     if delay and noise:
@@ -295,9 +296,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                                      1 + int(record_dir is not None and not recorder_topics_set))
         nodes.append(NodeSpec(FAULT, MODULES[FAULT], sim_time=lockstep, role="fault"))
         ctrl["j_topic"] = FAULT_TOPIC
-    # the probe (and in lockstep the recorder) read both nodes' states in batches, one DDS sample
-    # per batch; in real time the recorder keeps its per-step ~/state topics
-    batches = bool(probe_state) or (lockstep and record_dir is not None)
+    # the probe and the recorder read both nodes' states in batches, one DDS sample per batch (a
+    # composed run's recorder, J from the robot's topics, keeps the per-step ~/state topics)
+    batches = bool(probe_state) or (record_dir is not None and (lockstep or objective is None))
     batch_n = PLANT_STATE_BATCH if lockstep else REALTIME_STATE_BATCH
     if lockstep:
         ctrl.update(trigger="measurement", use_sim_time=True)
@@ -340,6 +341,10 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                                 ack_topics=recorded_step_topics(pcls, use_delay, use_noise, tel))
         if not recorder_topics_set:
             params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise)
+    elif record_dir is not None and not recorder_topics_set and objective is None:
+        # real time: the same topics without /clock (the batches at 1 kHz: 20 samples a second
+        # per node instead of 1000, and no telemetry)
+        params[RECORDER]["topics"] = recorded_topics(pcls, use_delay, use_noise, lockstep=False)
     if FAULT in params and record_dir is not None and not recorder_topics_set:
         # the controller's input with its faults is recorded too (escvs-analyze's dropouts)
         from escvs_ros.schemas.recorder import DEFAULT_TOPICS
@@ -367,7 +372,8 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
             RECORDER in params and not recorder_topics_set) else set()
         ctrl.setdefault("start_command_subscribers",
                         1 + int(str(ctrl.get("command_topic", "command")) in rec_topics))
-        ctrl.setdefault("start_state_subscribers", probe_state + int(f"{CONTROLLER}/state" in rec_topics))
+        ctrl.setdefault("start_state_subscribers", probe_state + int(
+            bool({f"{CONTROLLER}/state", f"{CONTROLLER}/state_batch"} & rec_topics)))
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME],
                      remaps=[] if objective is not None else remaps["plant"], role="plant")
     nodes.append(plant)

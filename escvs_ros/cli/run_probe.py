@@ -50,8 +50,6 @@ class Probe:
         self.step_wall: float | None = None       # ... of the first sample with stamp > 0
         self.step_stamp: int | None = None
         self.last_wall: float | None = None
-        #: real time: when the run's duration was over (the probe may read on for the last batches)
-        self.span_end_wall: float | None = None
         self.last_stamp: int | None = None
         if plant_topic == "state":
             self._plant_sub = node.create_subscription(

@@ -103,13 +103,17 @@ class RunOutcome:
     stats: dict[str, Any]
 
 
-def _build_outcome(plan: RunPlan, probe: Probe, failures, plant_error, stats) -> RunOutcome:
+def _build_outcome(plan: RunPlan, probe: Probe, failures, plant_error, stats, *,
+                   span_end_wall: float | None = None) -> RunOutcome:
+    """The run's outcome from what the probe collected. ``span_end_wall`` (time.monotonic) is
+    where a real-time run's span ended (the probe reads on after it for the last batches): the
+    wall time is counted up to it."""
     res, missing = _result_from_probe(plan.experiment, probe, lockstep=plan.lockstep, error=plant_error)
     stats["missing_samples"] = missing
     stats["duplicate_samples"] = dict(probe.duplicates)
     stats["mismatched_duplicates"] = dict(probe.mismatches)
     if probe.first_wall is not None and probe.last_wall is not None:
-        last = probe.last_wall if probe.span_end_wall is None else min(probe.last_wall, probe.span_end_wall)
+        last = probe.last_wall if span_end_wall is None else min(probe.last_wall, span_end_wall)
         stats["wall_time_s"] = last - probe.first_wall
         stats["realtime_factor"] = None
         if plan.lockstep and probe.step_wall is not None and probe.last_wall > probe.step_wall:

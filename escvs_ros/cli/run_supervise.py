@@ -202,6 +202,7 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
     children: list[_Child] = []
     failures: list[tuple[str, str]] = []
     plant_error: str | None = None
+    span_end_wall: float | None = None     # real time: when the run's duration was over
     stats: dict[str, Any] = {"processes": "multi"}
     ctx = Context()
     domain = int(env.get("ROS_DOMAIN_ID", "0") or 0)
@@ -286,8 +287,8 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
                                        "of wall time"))
                 break
         if not plan.lockstep and not failures and plant_error is None and topic == "batch":
-            probe.span_end_wall = time.monotonic()
-            end = probe.span_end_wall + REALTIME_DRAIN_S
+            span_end_wall = time.monotonic()
+            end = span_end_wall + REALTIME_DRAIN_S
             while time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.02)
         if plan.lockstep and not failures:
@@ -329,7 +330,7 @@ def run_multiprocess(plan: RunPlan, *, params_file: Path, logs: Path, env: dict[
         rclpy.try_shutdown(context=ctx)
     stats["nodes"] = {c.spec.name: {"pid": c.proc.pid, "exit_code": c.proc.returncode,
                                     "stderr": str(c.stderr)} for c in children}
-    return _build_outcome(plan, probe, failures, plant_error, stats)
+    return _build_outcome(plan, probe, failures, plant_error, stats, span_end_wall=span_end_wall)
 
 
 def _no_signals():

@@ -372,8 +372,12 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ state batch
     def _setup_batch(self, n: int) -> None:
+        # the age/idle timer only where rows can pause mid-batch: a measurement-triggered
+        # controller steps on J (a lockstep plant waits for the recorder); the timer trigger adds a
+        # row every tick, so its batches fill on their own (and are flushed at the end)
+        clock = self._wall if self.config.trigger == "measurement" else None
         self._batch = StateBatch(self, n, self._state_msg.name, max_age_s=BATCH_MAX_AGE_S,
-                                 idle_s=BATCH_IDLE_S, timer_clock=self._wall) if n else None
+                                 idle_s=BATCH_IDLE_S, timer_clock=clock) if n else None
 
     # ------------------------------------------------------------------ timers
     def _make_step_timer(self) -> None:
