@@ -17,17 +17,16 @@ The controller is :class:`escvs_ros.core.safety.GuardedLaw` at the plant's dt, t
 (``Experiment.plant()``), each draw's perturbed plant and its delay (whole steps); no noise.
 Resume rules (``--rules``):
 
-* ``keep``: the product's (``resume_policy`` keep, ``resume_rephase``: the dither continues from
-  the law's last step before the gap);
-* ``last_j``: the dither continues from the phase of the law's last step with a new J, i.e. of
-  the last command the plant is known to have applied (a candidate, not in the product);
-* ``last_j_wind``: ``last_j``, and when J goes stale each axis keeps its dither (the law on the
-  held J) until a whole number of its channel's periods has passed since that step, then outputs
-  zero: a plant that received the hold's outputs (a dropout) is then left with the same dither
-  velocity as one that did not (a stall) (a candidate);
-* ``rewind``: ``last_j`` with the law's whole state put back to that step's (a check of the
-  replay: with ``--coast-max 0``, a plant that does not move across the stall, the stall must
-  cost nothing).
+* ``keep``: the product's default (``resume_policy`` keep, ``resume_rephase`` with
+  ``resume_phase`` last_step: the dither continues from the law's last step before the gap);
+* ``last_j_wind``: the product's ``resume_phase`` last_j: the dither continues from the phase of
+  the law's last step with a new J (the last command a stalled plant applied), and a stale J
+  first winds each axis's dither down to a whole number of its channel's periods since that
+  step, then zero: a plant that applied the hold's outputs (a dropout) is then left with the
+  dither velocity of one that did not (a stall);
+* ``last_j``: the same resume without the wind-down (diagnostic);
+* ``rewind``: ``last_j`` with the law's whole state put back to that step's (diagnostic: with
+  ``--coast-max 0``, a plant that does not move across the stall, a stall must cost nothing).
 
 Each row: runs recovered below 1 % of J0 within ``--after`` s of the fault's end, and the
 recovery time minus the fault-free run's (same draw, same T) in quantiles. Usage::
@@ -40,6 +39,7 @@ recovery time minus the fault-free run's (same draw, same T) in quantiles. Usage
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from collections import defaultdict
@@ -60,49 +60,38 @@ MODES = ("plant", "dropout")
 
 
 class ReplayLaw(GuardedLaw):
-    """GuardedLaw with the candidate resume rules (the caller says which steps had a new J)."""
+    """GuardedLaw with ``resume_phase`` last_j and the diagnostic rules: ``last_j`` without the
+    stale wind-down, ``rewind`` (also the law's state put back to the last new J's step)."""
 
-    def __init__(self, *args, rule: str, dt_ns: int, **kw) -> None:
+    def __init__(self, *args, rule: str, **kw) -> None:
         super().__init__(*args, **kw)
         self.rule = rule
-        self.dt_ns = dt_ns
         self.new_j = False           # set by the caller before each step
-        self.last_j_ns: int | None = None
-        self._snap: np.ndarray | None = None     # rewind: the law's state at that step
-        self._wind_until: np.ndarray | None = None
-        p = self.law.params
-        self._periods = 2.0 * math.pi / np.asarray(p.omegas, dtype=np.float64)
-        self._chan = np.asarray(p.channel_index, dtype=np.int64)
+        self._snap: np.ndarray | None = None
+
+    def _wind_down(self, t_ns: int, J: float, last_j_ns: int) -> None:
+        return                       # the outputs stay the safe output (zero)
 
     def _resume(self, t_s: float, J: float, gap_ns: int) -> None:
         if self.rule == "rewind" and self._snap is not None:
             self.law._state[:] = self._snap
-        if self.rule != "keep" and self.last_j_ns is not None:
-            gap_ns = int(round(t_s * 1e9)) - self.last_j_ns - self.dt_ns
         super()._resume(t_s, J, gap_ns)
 
     def step(self, t_ns: int) -> int:
         flags = super().step(t_ns)
-        g = self.guard
-        if g.usable:
-            self._wind_until = None
-            if self.new_j:
-                self.last_j_ns = t_ns
-                if self.rule == "rewind":
-                    self._snap = self.law._state.copy()
-            return flags
-        if self.rule != "last_j_wind" or not self.law.started or not self.enabled or self.last_j_ns is None:
-            return flags
-        t_s, tl = t_ns / 1e9, self.last_j_ns / 1e9
-        if self._wind_until is None:
-            self._wind_until = tl + np.ceil((t_s - tl) / self._periods) * self._periods
-        active = t_s <= self._wind_until
-        if active.any():
-            self.law.step(t_s, g.latest)
-            on = active[self._chan]
-            self.u[:] = np.where(on, self.law.u, 0.0)
-            self.cmd[:] = np.where(on, self.law.command, 0.0)
+        if self.rule == "rewind" and self.guard.usable and self.new_j:
+            self._snap = self.law._state.copy()
         return flags
+
+
+def make_law(cfg, rule: str) -> GuardedLaw:
+    """The controller of one replay: the product's GuardedLaw for ``keep`` (its default) and
+    ``last_j_wind`` (``resume_phase`` last_j), :class:`ReplayLaw` for the diagnostic rules."""
+    gap = cfg.gap if rule == "keep" else dataclasses.replace(cfg.gap, resume_phase="last_j")
+    kw = dict(j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action, now_ns=0, gap=gap)
+    if rule in ("keep", "last_j_wind"):
+        return GuardedLaw(cfg.law, **kw)
+    return ReplayLaw(cfg.law, rule=rule, **kw)
 
 
 def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: str, *,
@@ -112,8 +101,7 @@ def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: 
     plant = exp.plant()
     dt = exp.dt_s
     dt_ns = int(round(dt * 1e9))
-    core = ReplayLaw(cfg.law, j_timeout_s=cfg.j_timeout_s, timeout_action=cfg.timeout_action, now_ns=0,
-                     gap=cfg.gap, rule=rule, dt_ns=dt_ns)
+    core = make_law(cfg, rule)
     imap = exp.input_map
     n_delay = int(round(exp.delay_s / dt))
     hist: list[float] = []

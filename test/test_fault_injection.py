@@ -99,15 +99,20 @@ def _held(jm: np.ndarray) -> np.ndarray:
     return held
 
 
-@pytest.mark.parametrize("stall", [False, True])
-def test_lockstep_with_faults_equals_offline(spawn, ros_probe, tmp_path, stall):
+@pytest.mark.parametrize("stall, phase", [(False, "last_step"), (True, "last_step"), (False, "last_j")])
+def test_lockstep_with_faults_equals_offline(spawn, ros_probe, tmp_path, stall, phase):
     """The fault injector node in the lockstep chain: J(t), the state, uhat and the command equal
     the offline loop's bit for bit, through two dropouts (one shorter, one longer than
     j_timeout_s: stale, then resumed), a frozen J, late samples and random spikes; with
-    ``stall`` the fault injector and the controller are also stopped (SIGSTOP) mid-run."""
+    ``stall`` the fault injector and the controller are also stopped (SIGSTOP) mid-run; with
+    ``resume_phase`` last_j the stale dither's wind-down and the resume at the last J's phase
+    too."""
     from support.lockstep import assert_same_as_offline, run_lockstep
 
     exp = faulty_experiment()
+    if phase != "last_step":
+        exp = dataclasses.replace(exp, controller_values={**exp.controller_values, "resume_phase": phase})
+        assert not np.array_equal(simulate(exp).command, simulate(faulty_experiment()).command)
     off = simulate(exp)
     stalls = [("fault", 0.4, 0.2), ("controller", 1.0, 0.3)] if stall else []
     online = run_lockstep(spawn, ros_probe, tmp_path, exp, delay=False, noise=False, faults=True,

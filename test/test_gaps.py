@@ -155,7 +155,7 @@ def test_stall_spec_parse_and_overlap():
 
 
 @pytest.mark.parametrize("policy", [{}, {"resume_rephase": False}, {"resume_policy": "decay", "resume_decay_s": 0.3},
-                                    {"resume_policy": "reseed"}])
+                                    {"resume_policy": "reseed"}, {"resume_phase": "last_j"}])
 def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy):
     """The offline loop's J-gap resume (escvs_ros.offline.loop_step.resume_law) is the node's
     (GuardedLaw._resume): a 0.7 s dropout (stale after j_timeout_s = 0.5 s, then resumed) replayed
@@ -243,3 +243,57 @@ def test_realtime_plan_command_timeout_is_a_quarter_dither_period_and_the_inject
     assert not set(gate) & set(make_plan(best, lockstep=True, record_dir="/nonexistent/rec").params[ctrl])
     set_ = dataclasses.replace(best, plant_values={**best.plant_values, "command_timeout_s": 0.05})
     assert make_plan(set_, lockstep=False).params["quadcopter_sim"]["command_timeout_s"] == 0.05
+
+
+def test_resume_phase_last_j_winds_the_stale_dither_down_to_whole_periods_and_resumes_at_the_last_j():
+    """resume_phase last_j (GuardedLaw, the satellite's three channels): after the last J at t_j
+    the hold steps on for j_timeout_s; once stale, each axis keeps the law's output until its
+    channel has run a whole number of dither periods since t_j, then it is zero; the next J
+    resumes with the dither's phase reference moved by (t - t_j), so the dither continues from
+    t_j's phase. last_step: zero from the first stale step, the phase moved by the time since
+    the last step before the gap."""
+    import numpy as np
+    from support.harness import REPO
+
+    from escvs_ros.core.law import S_T0, STATE_SIZE
+    from escvs_ros.offline.sim import Experiment
+
+    exp = Experiment.from_files([REPO / "config" / "satellite_robust.yaml"], duration_s=3.0)
+    cfg = exp.controller
+    p = cfg.law
+    periods = 2.0 * math.pi / np.asarray(p.omegas)
+    dt_ns = 1_000_000
+    out = {}
+    for phase in ("last_step", "last_j"):
+        gap = dataclasses.replace(cfg.gap, resume_phase=phase)
+        core = GuardedLaw(p, j_timeout_s=0.5, timeout_action="zero", now_ns=0, gap=gap)
+        cmds, t0_before = [], None
+        for kk in range(2001):                     # J every ms until 1 s, none to 1.8 s, then J again
+            t_ns = kk * dt_ns
+            if kk <= 1000 or kk >= 1800:
+                core.on_j(0.3 + 0.1 * math.sin(kk * 1e-3), t_ns)
+            if kk == 1800:
+                t0_before = core.law._state[S_T0::STATE_SIZE].copy()
+            core.step(t_ns)
+            if kk == 1800:
+                shift = core.law._state[S_T0::STATE_SIZE] - t0_before
+            cmds.append(core.cmd.copy())
+        out[phase] = (np.array(cmds), shift)
+    t = np.arange(2001) * 1e-3
+    stale = t > 1.0 + 0.5                        # the first stale step is at 1.501 s
+    cmds, shift = out["last_step"]
+    assert np.all(cmds[stale & (t < 1.8)] == 0.0)
+    # the law's last step before the gap is the hold's last one (1.5 s): phase moved by 0.3 s
+    np.testing.assert_allclose(shift, 0.3, atol=1e-12)
+    cmds, shift = out["last_j"]
+    np.testing.assert_allclose(shift, 0.8, atol=1e-12)             # 1.8 - 1.0: from t_j's phase
+    for a, c in enumerate(p.channel_index):
+        end = 1.0 + math.ceil((1.501 - 1.0) / periods[c]) * periods[c]
+        assert 1.501 < end <= 1.501 + periods[c]
+        wind = stale & (t <= end)
+        after = (t > end) & (t < 1.8)
+        assert np.all(cmds[after, a] == 0.0), a
+        if np.any(out["last_step"][0][t <= 1.0, a] != 0.0):        # an axis with a dither
+            assert np.count_nonzero(cmds[wind, a]) > 0.8 * np.count_nonzero(wind), a
+    # before the gap both are the same law
+    np.testing.assert_array_equal(out["last_j"][0][t <= 1.5], out["last_step"][0][t <= 1.5])

@@ -117,6 +117,7 @@ from escvs_ros.core.law import (
     EscVsLaw,
     EscVsParams,
     hold_estimate_output,
+    wind_active,
 )
 from escvs_ros.errors import ConfigError
 from escvs_ros.util.timeconv import ns_to_s, s_to_ns
@@ -130,6 +131,8 @@ FLAG_DISABLED = 64
 TIMEOUT_ACTIONS = ("zero", "hold_estimate")
 #: Allowed values of the ``resume_policy`` parameter.
 RESUME_POLICIES = ("keep", "decay", "reseed")
+#: ``resume_phase``: where a re-phased dither continues from after a gap.
+RESUME_PHASES = ("last_step", "last_j")
 
 # guard states
 WAITING = "waiting"     # no good J yet (since start or a clock reset)
@@ -159,12 +162,18 @@ class GapPolicy:
         resume_policy: ``keep``, ``decay`` or ``reseed``.
         resume_decay_s: ``decay``: time constant of the forgetting [s, > 0].
         resume_rephase: continue the dither's phase across the gap.
+        resume_phase: ``last_step``: from the law's last step before the gap; ``last_j``: from
+            its last step with a new J, and a stale J first winds the dither down to a whole
+            number of its periods since that step (each axis then outputs zero), so that the
+            plant keeps the same dither velocity whether it applied the outputs of the hold (a
+            J dropout) or not (a stalled plant). ``last_j`` acts with ``timeout_action`` zero.
     """
 
     max_step_s: float = 0.1
     resume_policy: str = "keep"
     resume_decay_s: float = 1.0
     resume_rephase: bool = True
+    resume_phase: str = "last_step"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_step_s) and self.max_step_s > 0.0):
@@ -175,6 +184,9 @@ class GapPolicy:
         if not (math.isfinite(self.resume_decay_s) and self.resume_decay_s > 0.0):
             raise ConfigError(f"resume_decay_s = {self.resume_decay_s!r}: must be finite and > 0",
                               parameter="resume_decay_s")
+        if self.resume_phase not in RESUME_PHASES:
+            raise ConfigError(f"resume_phase = {self.resume_phase!r}: allowed {', '.join(RESUME_PHASES)}",
+                              parameter="resume_phase")
 
     @property
     def max_step_ns(self) -> int:
@@ -406,6 +418,10 @@ class GuardedLaw:
         self.law = EscVsLaw(params)
         self.gap = gap if gap is not None else GapPolicy()
         self._last_step_ns: int | None = None   # node-clock time of the law's last step
+        self._last_j_ns: int | None = None      # ... of its last step with a new J
+        self._good_seen = 0                     # the guard's good-J count at that step
+        self._wind_ns: int | None = None        # resume_phase last_j: the first stale step
+        self._wind_on = np.zeros(params.n_channels)
         #: Gaps in the controller's clock (outputs more than max_step_s apart), and resumes done.
         self.gaps = 0
         self.resumes = 0
@@ -489,9 +505,15 @@ class GuardedLaw:
                 self.gaps += 1
                 self.events.append(GuardEvent(EV_GAP, int(t_ns), ns_to_s(gap_ns)))
             if resume:
+                if self.gap.resume_phase == "last_j" and self._last_j_ns is not None and law.started:
+                    gap_ns = t_ns - self._last_j_ns
                 self._resume(t_s, g.value, gap_ns)
             law.step(t_s, g.latest)
             self._last_step_ns = int(t_ns)
+            if g.good != self._good_seen:
+                self._good_seen = g.good
+                self._last_j_ns = int(t_ns)
+            self._wind_ns = None
             self.u[:] = law.u
             self.cmd[:] = law.command
             flags = law.last_flags
@@ -502,10 +524,28 @@ class GuardedLaw:
         else:
             sat = safe_output(self.timeout_action, law.params, law.uhat_axis, self.u, self.cmd)
             flags = FLAG_STALE | (FLAG_SATURATED if sat else 0)
+            if self.gap.resume_phase == "last_j" and self.timeout_action == "zero" and self._last_j_ns is not None:
+                self._wind_down(t_ns, g.latest, self._last_j_ns)
         if g.received and not math.isfinite(g.latest):
             flags |= FLAG_NONFINITE_J      # the latest J is non-finite (held, or stale output)
         self.flags = flags
         return flags
+
+    def _wind_down(self, t_ns: int, J: float, last_j_ns: int) -> None:
+        """``resume_phase`` last_j while stale: each axis whose channel has not yet completed a
+        whole number of dither periods since the last new J gets the law's output on the held J
+        (the law steps on); the others keep the safe output (zero)."""
+        if self._wind_ns is None:
+            self._wind_ns = int(t_ns)
+        law = self.law
+        p = law.params
+        t_s = ns_to_s(t_ns)
+        if not wind_active(t_s, ns_to_s(last_j_ns), ns_to_s(self._wind_ns), p.omegas, self._wind_on):
+            return
+        law.step(t_s, J)
+        on = self._wind_on[p.channel_index] != 0.0
+        self.u[on] = law.u[on]
+        self.cmd[on] = law.command[on]
 
     def _resume(self, t_s: float, J: float, gap_ns: int) -> None:
         """Apply the resume policy for a gap of ``gap_ns`` and restart the law's J hold at ``t_s``."""

@@ -95,7 +95,7 @@ Run-time parameters
     ``k, e, C, A, uhat_limit, command_limit, rate_hz, hold_compensation, h0, uhat0,
     kp, lpf_cutoff, leak, demod_phase, bias, delay_comp_s, delay_comp_hessian, gain_ref, gain_power,
     gain_tau_s, bounded_rate, j_timeout_s, max_step_s, resume_policy, resume_decay_s, resume_rephase,
-    timeout_action, diagnostics_period_s, diag_*``
+    resume_phase, timeout_action, diagnostics_period_s, diag_*``
     may be changed while running:
     a request is validated as a whole with the full controller config and applied between
     two steps (single-threaded executor); ``rate_hz`` re-creates the timer and updates the
@@ -484,7 +484,8 @@ class ControllerNode(Node):
                 g = self.core.gap
                 log.warning(f"controller clock gap: {ev.age_s:.3f} s between two outputs (> max_step_s = "
                             f"{g.max_step_s:g} s): not integrated; resume policy '{g.resume_policy}'"
-                            + (", dither re-phased" if g.resume_rephase else ""))
+                            + ((", dither re-phased" + (" to the last J" if g.resume_phase == "last_j" else ""))
+                               if g.resume_rephase else ""))
             elif ev.kind == EV_CLOCK_RESET:
                 log.warning(f"node clock jumped back by {ev.age_s:.3f} s (> j_timeout_s = {timeout:g} s): "
                             "clock reset, the law restarts from its initial state at the next J")

@@ -33,22 +33,26 @@ from escvs_ros.util.jitcache import depend_on
 
 #: Entries of the guard state (an int64 array of :data:`GUARD_SIZE`): the time of the last
 #: finite J [ns] (0 before the first), then flags: a finite J seen, stale, resume at the next step;
-#: then the time of the law's last step [ns] (the length of a gap is measured from it).
-G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME, G_LAST_NS = 0, 1, 2, 3, 4
-GUARD_SIZE = 5
+#: then the time of the law's last step [ns] (the length of a gap is measured from it); the time
+#: of its last step with a new J and whether there was one; the first stale step of a wind-down
+#: (``resume_phase`` last_j) and whether one is on.
+G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME, G_LAST_NS, G_LASTJ_NS, G_HAS_LASTJ, G_WIND_NS, G_WINDING = range(9)
+GUARD_SIZE = 9
 #: Entries of the resume policy array (float64, :data:`GAP_SIZE`; :func:`gap_args`): the policy
 #: code (:data:`GAP_KEEP`, :data:`GAP_DECAY`, :data:`GAP_RESEED`), resume_decay_s, resume_rephase
-#: (0/1), uhat0, h0.
-P_POLICY, P_DECAY_S, P_REPHASE, P_UHAT0, P_H0 = 0, 1, 2, 3, 4
-GAP_SIZE = 5
+#: (0/1), uhat0, h0, resume_phase (0 last_step, 1 last_j).
+P_POLICY, P_DECAY_S, P_REPHASE, P_UHAT0, P_H0, P_PHASE = 0, 1, 2, 3, 4, 5
+GAP_SIZE = 6
 GAP_KEEP, GAP_DECAY, GAP_RESEED = 0.0, 1.0, 2.0
 _GAP_CODES = {"keep": GAP_KEEP, "decay": GAP_DECAY, "reseed": GAP_RESEED}
 
 
-def gap_args(policy: str, decay_s: float, rephase: bool, uhat0: float, h0: float) -> np.ndarray:
+def gap_args(policy: str, decay_s: float, rephase: bool, uhat0: float, h0: float,
+             phase: str = "last_step") -> np.ndarray:
     """The resume policy array of :func:`controller_step` (GapPolicy's fields and the law's initial
     state, :class:`escvs_ros.core.safety.GapPolicy`)."""
     out = np.zeros(GAP_SIZE)
+    out[P_PHASE] = 1.0 if phase == "last_j" else 0.0
     out[P_POLICY] = _GAP_CODES[policy]
     out[P_DECAY_S] = float(decay_s)
     out[P_REPHASE] = 1.0 if rephase else 0.0
@@ -73,8 +77,8 @@ def resume_law(lstate: np.ndarray, gap_pol: np.ndarray, t: float, jm: float, e: 
         lawmod.law_rephase(lstate, gap_s)
     lawmod.law_resume(lstate, t, jm, e)
 #: Rows of the controller's work array (float64, shape (:data:`WORK_ROWS`, entries)).
-W_U, W_CMD, W_U_TMP, W_CMD_TMP, W_UHAT_AXIS = 0, 1, 2, 3, 4
-WORK_ROWS = 5
+W_U, W_CMD, W_U_TMP, W_CMD_TMP, W_UHAT_AXIS, W_WIND = 0, 1, 2, 3, 4, 5
+WORK_ROWS = 6
 
 
 @njit(cache=True, nogil=True)
@@ -121,11 +125,16 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0:
         if guard[G_RESUME] != 0:
             started = lstate[lawmod.S_INIT] != 0.0
-            resume_law(lstate, gap_pol, t, jm, e, t_ns - guard[G_LAST_NS] if started else 0)
+            ref = guard[G_LASTJ_NS] if (gap_pol[P_PHASE] != 0.0 and guard[G_HAS_LASTJ] != 0) else guard[G_LAST_NS]
+            resume_law(lstate, gap_pol, t, jm, e, t_ns - ref if started else 0)
             guard[G_RESUME] = 0
         lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
                                  opts, biases, chan, u, cmd, work[W_U_TMP], work[W_CMD_TMP])
         guard[G_LAST_NS] = t_ns
+        if math.isfinite(jm):
+            guard[G_LASTJ_NS] = t_ns
+            guard[G_HAS_LASTJ] = 1
+        guard[G_WINDING] = 0
     elif safe_hold and lstate[lawmod.S_INIT] != 0.0:
         uhat_axis = work[W_UHAT_AXIS]
         lawmod.entry_estimates(lstate, chan, uhat_axis)
@@ -133,6 +142,20 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     else:
         u[:] = 0.0
         cmd[:] = 0.0
+        if gap_pol[P_PHASE] != 0.0 and guard[G_HAS_LASTJ] != 0 and lstate[lawmod.S_INIT] != 0.0:
+            # resume_phase last_j: the dither winds down to whole periods since the last new J
+            if guard[G_WINDING] == 0:
+                guard[G_WINDING] = 1
+                guard[G_WIND_NS] = t_ns
+            on = work[W_WIND]
+            if lawmod.wind_active(t, guard[G_LASTJ_NS] / 1e9, guard[G_WIND_NS] / 1e9, omegas, on):
+                wu = work[W_U_TMP]
+                lawmod.law_step_channels(lstate, t, jm, k, omegas, e, uhat_limit, cs, as_, scale, cmd_limit, hold,
+                                         opts, biases, chan, u, cmd, wu, work[W_CMD_TMP])
+                for a in range(u.shape[0]):
+                    if on[chan[a]] == 0.0:
+                        u[a] = 0.0
+                        cmd[a] = 0.0
     for j in range(in_index.shape[0]):
         tau[j] = cmd[in_index[j]] if in_index[j] >= 0 else 0.0
     if kk % record_every == 0:

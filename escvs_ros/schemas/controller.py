@@ -18,7 +18,7 @@ import numpy as np
 
 from escvs_ros.core.health import HealthThresholds
 from escvs_ros.core.law import MAX_BOUNDED_RATE, MAX_DELAY_COMP_S, MAX_GAIN_POWER, MAX_LPF_STAGES, EscVsParams
-from escvs_ros.core.safety import RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
+from escvs_ros.core.safety import RESUME_PHASES, RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length, topic_check
 
@@ -179,6 +179,12 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("resume_rephase", "bool", True,
                   "after a gap, continue the dither's phase from the last step before it (no phase "
                   "jump of omega*gap; keeps uhat's oscillation in phase with the dither)", dynamic=True),
+        ParamSpec("resume_phase", "string", "last_step",
+                  "resume_rephase: continue from the law's 'last_step' before the gap, or from its "
+                  "last step with a new J ('last_j'; with timeout_action zero a stale J then winds "
+                  "each axis's dither down to whole periods since it: the plant keeps one dither "
+                  "velocity whether it applied the hold (J dropout) or not (stalled plant))",
+                  choices=RESUME_PHASES, dynamic=True),
         ParamSpec("j_queue_depth", "integer", 10,
                   "timer trigger: history depth (keep_last, best effort) of the J subscription. A controller that "
                   "was stalled or starved takes at most this many queued J, the newest, instead of "
@@ -343,7 +349,8 @@ class ControllerConfig:
                 f"parameter '{NODE_NAME}.max_step_s' = {v['max_step_s']!r}: shorter than two steps at "
                 f"rate_hz = {v['rate_hz']!r}; allowed: >= {2.0 / v['rate_hz']!r} s", parameter="max_step_s")
         gap = GapPolicy(max_step_s=v["max_step_s"], resume_policy=v["resume_policy"],
-                        resume_decay_s=v["resume_decay_s"], resume_rephase=v["resume_rephase"])
+                        resume_decay_s=v["resume_decay_s"], resume_rephase=v["resume_rephase"],
+                        resume_phase=v["resume_phase"])
         if v["diag_rate_error_fraction"] > v["diag_rate_warn_fraction"]:
             raise ConfigError(
                 f"parameter '{NODE_NAME}.diag_rate_error_fraction' = {v['diag_rate_error_fraction']!r} is "

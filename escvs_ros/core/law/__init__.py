@@ -53,7 +53,8 @@ Modules of the package (each public name is re-exported here: import it from
                bounded update) and their combination _advance_estimates
     predictor  the delay predictor's window integral (advance_predictor)
     step       one step (law_step_opts; law_step, the paper's law); law_resume, law_reset,
-               law_rephase and law_decay across a J gap (the resume policies)
+               law_rephase and law_decay across a J gap (the resume policies), wind_active
+               (the stale dither's wind-down of resume_phase last_j)
     channels   law_step_channels (one estimate per channel), entry_estimates, hold_estimate_output
     params     EscVsParams: validation, the packed options, the channels' layout
     escvs_law  EscVsLaw (reset, resume, rephase, decay, step) and warm_up
@@ -130,7 +131,15 @@ from escvs_ros.core.law.robust import (
     exp_cos_integrals,
     gain_factor,
 )
-from escvs_ros.core.law.step import law_decay, law_rephase, law_reset, law_resume, law_step, law_step_opts
+from escvs_ros.core.law.step import (
+    law_decay,
+    law_rephase,
+    law_reset,
+    law_resume,
+    law_step,
+    law_step_opts,
+    wind_active,
+)
 from escvs_ros.util.jitcache import depend_on
 
 #: The modules the law's compiled kernels are built from (the kernels and the layout constants
@@ -215,4 +224,5 @@ __all__ = [
     "law_step_channels",
     "law_step_opts",
     "warm_up",
+    "wind_active",
 ]

@@ -247,6 +247,23 @@ def law_rephase(state: np.ndarray, gap_s: float) -> None:
 
 
 @njit(cache=True, nogil=True)
+def wind_active(t: float, t_j: float, t_stale: float, omegas: np.ndarray, out: np.ndarray) -> bool:
+    """The stale wind-down of ``resume_phase`` = ``last_j`` (GuardedLaw and the offline loop): for
+    each channel c, ``out[c]`` = 1.0 while its dither still runs at time ``t`` [s], i.e. up to the
+    first whole number of its periods ``2 pi / omegas[c]`` since ``t_j`` (the law's last step with
+    a new J) that is not before ``t_stale`` (the first stale step), else 0.0; True if any runs.
+    The dither then stops at the phase of the last J, the one it resumes from."""
+    any_on = False
+    for c in range(omegas.shape[0]):
+        period = 2.0 * math.pi / omegas[c]
+        end = t_j + math.ceil((t_stale - t_j) / period) * period
+        on = t <= end
+        out[c] = 1.0 if on else 0.0
+        any_on = any_on or on
+    return any_on
+
+
+@njit(cache=True, nogil=True)
 def law_decay(state: np.ndarray, factor: float) -> None:
     """Multiply uhat, the low-pass states and the predictor's window of every channel by
     ``factor`` clipped to [0, 1] (:meth:`EscVsLaw.decay`)."""
