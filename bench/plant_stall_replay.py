@@ -20,11 +20,14 @@ Resume rules (``--rules``):
 * ``keep``: the product's default (``resume_policy`` keep, ``resume_rephase`` with
   ``resume_phase`` last_step: the dither continues from the law's last step before the gap);
 * ``last_j_wind``: the product's ``resume_phase`` last_j: the dither continues from the phase of
-  the law's last step with a new J (the last command a stalled plant applied), and a stale J
-  first winds each axis's dither down to a whole number of its channel's periods since that
-  step, then zero: a plant that applied the hold's outputs (a dropout) is then left with the
-  dither velocity of one that did not (a stall);
-* ``last_j``: the same resume without the wind-down (diagnostic);
+  the law's last step with a new J (the last command a stalled plant applied), and once no new
+  J came for ``max_step_s`` (a J gap, even while J is held) each axis's dither winds down to a
+  whole number of its channel's periods since that step, then zero, and the next new J
+  resumes: a plant that applied the gap's outputs (a dropout) is then left with the dither
+  velocity of one that did not (a stall);
+* ``last_j_stale_wind``: the same with the wind-down only once J is stale (``j_timeout_s``), a
+  gap inside the hold not resumed (diagnostic: the product's last_j before the J gap);
+* ``last_j``: the same resume without any wind-down (diagnostic);
 * ``rewind``: ``last_j`` with the law's whole state put back to that step's (diagnostic: with
   ``--coast-max 0``, a plant that does not move across the stall, a stall must cost nothing).
 
@@ -55,13 +58,15 @@ from escvs_ros.offline.sim import Experiment  # noqa: E402
 
 #: The real-time plant integrates at most this much of a stall (plant_sims.nodes.realtime).
 COAST_MAX_S = 1.0
-RULES = ("keep", "last_j", "last_j_wind", "rewind")
+RULES = ("keep", "last_j", "last_j_stale_wind", "last_j_wind", "rewind")
 MODES = ("plant", "dropout")
 
 
 class ReplayLaw(GuardedLaw):
-    """GuardedLaw with ``resume_phase`` last_j and the diagnostic rules: ``last_j`` without the
-    stale wind-down, ``rewind`` (also the law's state put back to the last new J's step)."""
+    """GuardedLaw with ``resume_phase`` last_j and the diagnostic rules: no J gap (the hold
+    rides a gap shorter than ``j_timeout_s``); ``last_j_stale_wind`` winds a stale dither down,
+    ``last_j`` and ``rewind`` do not (``rewind``: also the law's state put back to the last new
+    J's step)."""
 
     def __init__(self, *args, rule: str, **kw) -> None:
         super().__init__(*args, **kw)
@@ -69,8 +74,13 @@ class ReplayLaw(GuardedLaw):
         self.new_j = False           # set by the caller before each step
         self._snap: np.ndarray | None = None
 
-    def _wind_down(self, t_ns: int, J: float, last_j_ns: int) -> None:
-        return                       # the outputs stay the safe output (zero)
+    def _j_gap(self, t_ns: int) -> bool:
+        return False                 # the hold rides J gaps up to j_timeout_s
+
+    def _wind_down(self, t_ns: int, J: float) -> None:
+        if self.rule == "last_j_stale_wind":
+            super()._wind_down(t_ns, J)
+        # else the outputs stay the safe output (zero)
 
     def _resume(self, t_s: float, J: float, gap_ns: int) -> None:
         if self.rule == "rewind" and self._snap is not None:

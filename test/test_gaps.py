@@ -14,7 +14,7 @@ from support.params import QUAD_CONTROLLER
 
 from escvs_ros.core.faults import Stall, check_stalls, parse_stall
 from escvs_ros.core.law import EscVsParams
-from escvs_ros.core.safety import EV_GAP, EV_RESUMED, GapPolicy, GuardedLaw
+from escvs_ros.core.safety import EV_GAP, EV_J_GAP, EV_RESUMED, FLAG_J_GAP, FLAG_STALE, GapPolicy, GuardedLaw
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import ControllerConfig
 
@@ -154,13 +154,21 @@ def test_stall_spec_parse_and_overlap():
         check_stalls([parse_stall("plant@1+1"), parse_stall("plant@1.5+1")])
 
 
-@pytest.mark.parametrize("policy", [{}, {"resume_rephase": False}, {"resume_policy": "decay", "resume_decay_s": 0.3},
-                                    {"resume_policy": "reseed"}, {"resume_phase": "last_j"}])
-def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy):
+@pytest.mark.parametrize("policy,episode", [
+    ({}, "dropout@0.3+0.7"), ({"resume_rephase": False}, "dropout@0.3+0.7"),
+    ({"resume_policy": "decay", "resume_decay_s": 0.3}, "dropout@0.3+0.7"),
+    ({"resume_policy": "reseed"}, "dropout@0.3+0.7"), ({"resume_phase": "last_j"}, "dropout@0.3+0.7"),
+    ({"resume_phase": "last_j"}, "dropout@0.3+0.25"),
+    ({"resume_phase": "last_j", "max_step_s": 0.04, "resume_policy": "decay", "resume_decay_s": 0.3},
+     "dropout@0.3+0.25"),
+])
+def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy, episode):
     """The offline loop's J-gap resume (escvs_ros.offline.loop_step.resume_law) is the node's
     (GuardedLaw._resume): a 0.7 s dropout (stale after j_timeout_s = 0.5 s, then resumed) replayed
     step by step through GuardedLaw and the plant gives the offline commands bit for bit, for each
-    policy (the default re-phases the dither); the policies give different runs."""
+    policy (the default re-phases the dither); the policies give different runs. With
+    resume_phase last_j a 0.25 s dropout, inside the hold, is a J gap (wound down after
+    max_step_s, resumed at the next J) and is the same offline and step by step too."""
     import dataclasses
 
     import numpy as np
@@ -172,7 +180,7 @@ def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy):
 
     base = Experiment.from_files([QUAD_YAML], duration_s=1.5)
     exp = dataclasses.replace(base, controller_values={**base.controller_values, **policy},
-                              fault_values={"episodes": ["dropout@0.3+0.7"]})
+                              fault_values={"episodes": [episode]})
     off = simulate(exp)
     cfg = exp.controller
     plant = exp.plant()
@@ -188,7 +196,13 @@ def test_offline_loop_applies_the_resume_policy_as_the_guarded_law(policy):
         core.step(t_ns)
         cmds[kk] = core.cmd
         plant.step(np.array([core.cmd[i] if i >= 0 else 0.0 for i in imap]), exp.dt_s)
-    assert [e.kind for e in core.pop_events() if e.kind in (EV_RESUMED,)] == [EV_RESUMED]
+    kinds = [e.kind for e in core.pop_events() if e.kind in (EV_RESUMED, EV_J_GAP)]
+    long_gap = episode.endswith("0.7")
+    if policy.get("resume_phase") == "last_j":
+        assert kinds == ([EV_J_GAP, EV_RESUMED] if long_gap else [EV_J_GAP])
+        assert core.j_gaps == 1 and core.resumes == 1 and core.gaps == 0
+    else:
+        assert kinds == [EV_RESUMED]
     np.testing.assert_array_equal(cmds, off.command)
     if policy:
         default = simulate(dataclasses.replace(exp, controller_values=base.controller_values))
@@ -245,13 +259,15 @@ def test_realtime_plan_command_timeout_is_a_quarter_dither_period_and_the_inject
     assert make_plan(set_, lockstep=False).params["quadcopter_sim"]["command_timeout_s"] == 0.05
 
 
-def test_resume_phase_last_j_winds_the_stale_dither_down_to_whole_periods_and_resumes_at_the_last_j():
+def test_resume_phase_last_j_winds_a_j_gap_down_to_whole_periods_and_resumes_at_the_last_j():
     """resume_phase last_j (GuardedLaw, the satellite's three channels): after the last J at t_j
-    the hold steps on for j_timeout_s; once stale, each axis keeps the law's output until its
-    channel has run a whole number of dither periods since t_j, then it is zero; the next J
-    resumes with the dither's phase reference moved by (t - t_j), so the dither continues from
-    t_j's phase. last_step: zero from the first stale step, the phase moved by the time since
-    the last step before the gap."""
+    = 1 s, once no new J came for max_step_s (0.1 s; the guard still holds J until j_timeout_s =
+    0.5 s) each axis keeps the law's output until its channel has run a whole number of dither
+    periods since t_j, then it is zero (flag 128 in the hold, 32 once stale); the next J resumes
+    with the dither's phase reference moved by (t - t_j), so the dither continues from t_j's
+    phase. A 0.2 s gap, inside the hold, is resumed the same way. last_step: the hold steps on
+    until stale, then zero; the phase moves by the time since the last step before the gap, and
+    a gap inside the hold is no gap at all."""
     import numpy as np
     from support.harness import REPO
 
@@ -265,35 +281,49 @@ def test_resume_phase_last_j_winds_the_stale_dither_down_to_whole_periods_and_re
     dt_ns = 1_000_000
     out = {}
     for phase in ("last_step", "last_j"):
-        gap = dataclasses.replace(cfg.gap, resume_phase=phase)
-        core = GuardedLaw(p, j_timeout_s=0.5, timeout_action="zero", now_ns=0, gap=gap)
-        cmds, t0_before = [], None
-        for kk in range(2001):                     # J every ms until 1 s, none to 1.8 s, then J again
-            t_ns = kk * dt_ns
-            if kk <= 1000 or kk >= 1800:
-                core.on_j(0.3 + 0.1 * math.sin(kk * 1e-3), t_ns)
-            if kk == 1800:
-                t0_before = core.law._state[S_T0::STATE_SIZE].copy()
-            core.step(t_ns)
-            if kk == 1800:
-                shift = core.law._state[S_T0::STATE_SIZE] - t0_before
-            cmds.append(core.cmd.copy())
-        out[phase] = (np.array(cmds), shift)
+        for back in (1800, 1200):                  # J every ms until 1 s, none to 1.8 (1.2) s, then J again
+            gap = dataclasses.replace(cfg.gap, resume_phase=phase, max_step_s=0.1)
+            core = GuardedLaw(p, j_timeout_s=0.5, timeout_action="zero", now_ns=0, gap=gap)
+            cmds, flags, t0_before, shift = [], [], None, None
+            for kk in range(2001):
+                t_ns = kk * dt_ns
+                if kk <= 1000 or kk >= back:
+                    core.on_j(0.3 + 0.1 * math.sin(kk * 1e-3), t_ns)
+                if kk == back:
+                    t0_before = core.law._state[S_T0::STATE_SIZE].copy()
+                flags.append(core.step(t_ns))
+                if kk == back:
+                    shift = core.law._state[S_T0::STATE_SIZE] - t0_before
+                cmds.append(core.cmd.copy())
+            events = [e.kind for e in core.pop_events() if e.kind in (EV_J_GAP, EV_GAP, EV_RESUMED)]
+            out[phase, back] = (np.array(cmds), np.array(flags), shift, events, core)
     t = np.arange(2001) * 1e-3
     stale = t > 1.0 + 0.5                        # the first stale step is at 1.501 s
-    cmds, shift = out["last_step"]
+    j_gap = (t > 1.1 + 1e-9) & ~stale            # the first J-gap step is at 1.101 s
+    cmds, flags, shift, events, core = out["last_step", 1800]
     assert np.all(cmds[stale & (t < 1.8)] == 0.0)
+    assert events == [EV_RESUMED] and np.all(flags[j_gap] & FLAG_J_GAP == 0)
     # the law's last step before the gap is the hold's last one (1.5 s): phase moved by 0.3 s
     np.testing.assert_allclose(shift, 0.3, atol=1e-12)
-    cmds, shift = out["last_j"]
+    cmds, flags, shift, events, core = out["last_step", 1200]
+    np.testing.assert_array_equal(shift, 0.0)                       # the hold rides it: no resume
+    assert events == [] and core.resumes == 0
+    cmds, flags, shift, events, core = out["last_j", 1800]
     np.testing.assert_allclose(shift, 0.8, atol=1e-12)             # 1.8 - 1.0: from t_j's phase
+    assert events == [EV_J_GAP, EV_RESUMED] and core.j_gaps == 1 and core.gaps == 0
+    assert np.all(flags[j_gap] & FLAG_J_GAP) and np.all(flags[j_gap] & FLAG_STALE == 0)
+    assert np.all(flags[stale & (t < 1.8)] & FLAG_STALE) and np.all(flags[t >= 1.8] & (FLAG_J_GAP | FLAG_STALE) == 0)
     for a, c in enumerate(p.channel_index):
-        end = 1.0 + math.ceil((1.501 - 1.0) / periods[c]) * periods[c]
-        assert 1.501 < end <= 1.501 + periods[c]
-        wind = stale & (t <= end)
+        end = 1.0 + math.ceil((1.101 - 1.0) / periods[c]) * periods[c]
+        assert 1.101 < end <= 1.101 + periods[c]
+        wind = j_gap & (t <= end)
         after = (t > end) & (t < 1.8)
         assert np.all(cmds[after, a] == 0.0), a
-        if np.any(out["last_step"][0][t <= 1.0, a] != 0.0):        # an axis with a dither
+        if np.any(out["last_step", 1800][0][t <= 1.0, a] != 0.0):  # an axis with a dither
             assert np.count_nonzero(cmds[wind, a]) > 0.8 * np.count_nonzero(wind), a
     # before the gap both are the same law
-    np.testing.assert_array_equal(out["last_j"][0][t <= 1.5], out["last_step"][0][t <= 1.5])
+    np.testing.assert_array_equal(out["last_j", 1800][0][t <= 1.1], out["last_step", 1800][0][t <= 1.1])
+    cmds, flags, shift, events, core = out["last_j", 1200]
+    np.testing.assert_allclose(shift, 0.2, atol=1e-12)             # 1.2 - 1.0, inside the hold
+    assert events == [EV_J_GAP] and core.resumes == 1 and core.gaps == 0
+    assert np.all(flags[(t > 1.1 + 1e-9) & (t < 1.2)] & FLAG_J_GAP)

@@ -26,7 +26,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from escvs_ros.core.law import E_MIN, EscVsLaw, EscVsParams
-from escvs_ros.core.safety import FLAG_DISABLED, FLAG_STALE, GuardedLaw
+from escvs_ros.core.safety import FLAG_DISABLED, FLAG_J_GAP, FLAG_STALE, GapPolicy, GuardedLaw
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, MIN_SAMPLES_PER_DITHER_PERIOD, ControllerConfig
 
@@ -94,9 +94,11 @@ events = st.one_of(
 
 @SETTINGS
 @given(p=law_params(), p2=law_params(), action=st.sampled_from(["zero", "hold_estimate"]),
-       timeout=mag(1e-3, 1.0), evs=st.lists(events, min_size=1, max_size=80))
-def test_guarded_law_output_finite_within_limits_and_safe(p, p2, action, timeout, evs):
-    c = GuardedLaw(p, j_timeout_s=timeout, timeout_action=action, now_ns=0)
+       timeout=mag(1e-3, 1.0), phase=st.sampled_from(["last_step", "last_j"]), max_step=mag(1e-3, 1.0),
+       evs=st.lists(events, min_size=1, max_size=80))
+def test_guarded_law_output_finite_within_limits_and_safe(p, p2, action, timeout, phase, max_step, evs):
+    c = GuardedLaw(p, j_timeout_s=timeout, timeout_action=action, now_ns=0,
+                   gap=GapPolicy(max_step_s=max_step, resume_phase=phase))
     t_ns = 0
     cur = p
     alt = p2 if p2.n == p.n else p
@@ -117,8 +119,10 @@ def test_guarded_law_output_finite_within_limits_and_safe(p, p2, action, timeout
             check_output(cur, c.u, c.cmd, c.law.uhat)
             if f & FLAG_DISABLED:
                 assert not c.cmd.any() and not c.u.any()
-            elif f & FLAG_STALE and action == "zero":
+            elif f & FLAG_STALE and action == "zero" and phase == "last_step":
                 assert not c.cmd.any() and not c.u.any()
+            if f & FLAG_J_GAP:             # last_j's J gap: J still held, winding down or zero
+                assert phase == "last_j" and action == "zero" and c.guard.usable and not f & FLAG_STALE
             if c.guard.stale:
                 assert f & FLAG_STALE
         c.pop_events()

@@ -90,6 +90,13 @@ Gaps and the resume policy (:class:`GapPolicy`: ``max_step_s``, ``resume_policy`
     (the plants' ``command_timeout_s``: a safe input); during a J gap it is the safe output.
     Each clock gap is a ``gap`` event (one log line) and is counted (:attr:`GuardedLaw.gaps`).
 
+    ``resume_phase`` ``last_j`` (with ``timeout_action`` zero) adds a third kind: a *J gap*, no
+    new good J for more than ``max_step_s`` while the guard still holds the last one (a J
+    dropout, or a stalled plant). It does not wait for ``j_timeout_s``: the dither winds down to
+    a whole number of its periods since the law's last step with a new J (:func:`escvs_ros.core.law.wind_active`),
+    then the output is zero (flag :data:`FLAG_J_GAP`), and the next new J resumes the law with
+    the phase of that step. Each is a ``j_gap`` event and is counted (:attr:`GuardedLaw.j_gaps`).
+
 Enable / reset (:meth:`GuardedLaw.set_enabled`, :meth:`GuardedLaw.reset`)
     Disabled: zero command, the law is not stepped; re-enabling resumes as above.
     Reset: uhat, h and the phase back to their initial values (:meth:`EscVsLaw.reset`); the
@@ -100,7 +107,9 @@ Flags
     :mod:`escvs_ros.core.law`; bit 1 is set at every output whose latest received J is non-finite,
     also while the output is the safe output or the controller is disabled, so the
     ``n_nonfinite_j`` counter counts every step of a non-finite flood) plus :data:`FLAG_STALE`
-    (32: safe output because J is stale) and :data:`FLAG_DISABLED` (64: disabled through ``~/enable``).
+    (32: safe output because J is stale), :data:`FLAG_DISABLED` (64: disabled through ``~/enable``)
+    and :data:`FLAG_J_GAP` (128: ``resume_phase`` last_j, no new J for ``max_step_s``: the dither
+    winds down, then zero).
 """
 
 from __future__ import annotations
@@ -126,6 +135,9 @@ from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 FLAG_STALE = 32
 #: State flag: the controller is disabled (zero command, law not stepped).
 FLAG_DISABLED = 64
+#: State flag: ``resume_phase`` last_j, J still usable but no new J for more than ``max_step_s``:
+#: the dither winds down to whole periods since the last new J, then the output is zero.
+FLAG_J_GAP = 128
 
 #: Allowed values of the ``timeout_action`` parameter.
 TIMEOUT_ACTIONS = ("zero", "hold_estimate")
@@ -150,6 +162,7 @@ EV_STALE = "stale"              # entered the stale state
 EV_RESUMED = "resumed"          # a good J ended a stale episode
 EV_CLOCK_RESET = "clock_reset"  # node clock jumped back by more than j_timeout_s
 EV_GAP = "gap"                  # two outputs further apart than max_step_s (the controller's clock)
+EV_J_GAP = "j_gap"              # resume_phase last_j: no new J for max_step_s, the dither winds down
 
 
 @dataclass(frozen=True)
@@ -163,10 +176,12 @@ class GapPolicy:
         resume_decay_s: ``decay``: time constant of the forgetting [s, > 0].
         resume_rephase: continue the dither's phase across the gap.
         resume_phase: ``last_step``: from the law's last step before the gap; ``last_j``: from
-            its last step with a new J, and a stale J first winds the dither down to a whole
-            number of its periods since that step (each axis then outputs zero), so that the
-            plant keeps the same dither velocity whether it applied the outputs of the hold (a
-            J dropout) or not (a stalled plant). ``last_j`` acts with ``timeout_action`` zero.
+            its last step with a new J, and once no new J came for more than ``max_step_s``
+            (a J gap; the guard may still hold the last J) the dither winds down to a whole
+            number of its periods since that step (each axis then outputs zero) and the next
+            new J resumes the law, so that the plant keeps the same dither velocity whether it
+            applied the outputs of the gap (a J dropout) or not (a stalled plant). The wind-down
+            acts with ``timeout_action`` zero (``hold_estimate``: only the resume phase).
     """
 
     max_step_s: float = 0.1
@@ -422,8 +437,10 @@ class GuardedLaw:
         self._good_seen = 0                     # the guard's good-J count at that step
         self._wind_ns: int | None = None        # resume_phase last_j: the first stale step
         self._wind_on = np.zeros(params.n_channels)
-        #: Gaps in the controller's clock (outputs more than max_step_s apart), and resumes done.
+        #: Gaps in the controller's clock (outputs more than max_step_s apart), J gaps wound down
+        #: (resume_phase last_j: no new J for max_step_s while J was usable), and resumes done.
         self.gaps = 0
+        self.j_gaps = 0
         self.resumes = 0
         self.guard = InputGuard(j_timeout_s, now_ns)
         self.timeout_action = self._check_action(timeout_action)
@@ -496,10 +513,16 @@ class GuardedLaw:
             self.u[:] = 0.0
             self.cmd[:] = 0.0
             flags = FLAG_DISABLED | (FLAG_STALE if g.stale else 0)
+        elif g.usable and self._j_gap(t_ns):
+            self.u[:] = 0.0
+            self.cmd[:] = 0.0
+            self._wind_down(t_ns, g.latest)
+            flags = FLAG_J_GAP
         elif g.usable:
             t_s = ns_to_s(t_ns)
             gap_ns = 0 if self._last_step_ns is None or not law.started else t_ns - self._last_step_ns
-            resume = g.take_resume()
+            # a J gap wound down (or a stale one) resumes at the next new J, not as a clock gap
+            resume = g.take_resume() or self._wind_ns is not None
             if not resume and gap_ns > self.gap.max_step_ns:
                 resume = True
                 self.gaps += 1
@@ -525,16 +548,31 @@ class GuardedLaw:
             sat = safe_output(self.timeout_action, law.params, law.uhat_axis, self.u, self.cmd)
             flags = FLAG_STALE | (FLAG_SATURATED if sat else 0)
             if self.gap.resume_phase == "last_j" and self.timeout_action == "zero" and self._last_j_ns is not None:
-                self._wind_down(t_ns, g.latest, self._last_j_ns)
+                self._wind_down(t_ns, g.latest)
         if g.received and not math.isfinite(g.latest):
             flags |= FLAG_NONFINITE_J      # the latest J is non-finite (held, or stale output)
         self.flags = flags
         return flags
 
-    def _wind_down(self, t_ns: int, J: float, last_j_ns: int) -> None:
-        """``resume_phase`` last_j while stale: each axis whose channel has not yet completed a
-        whole number of dither periods since the last new J gets the law's output on the held J
-        (the law steps on); the others keep the safe output (zero)."""
+    def _j_gap(self, t_ns: int) -> bool:
+        """``resume_phase`` last_j with ``timeout_action`` zero: True while J is usable but no new
+        J came since the law's last step with one, more than ``max_step_s`` ago (a J gap)."""
+        if (self.gap.resume_phase != "last_j" or self.timeout_action != "zero" or self._last_j_ns is None
+                or not self.law.started or self.guard.good != self._good_seen
+                or t_ns - self._last_j_ns <= self.gap.max_step_ns):
+            return False
+        if self._wind_ns is None:
+            self.j_gaps += 1
+            self.events.append(GuardEvent(EV_J_GAP, int(t_ns), ns_to_s(t_ns - self._last_j_ns)))
+        return True
+
+    def _wind_down(self, t_ns: int, J: float) -> None:
+        """``resume_phase`` last_j in a J gap or while stale: each axis whose channel has not yet
+        completed a whole number of dither periods since the last new J gets the law's output on
+        the held J (the law steps on); the others keep the safe output (zero)."""
+        last_j_ns = self._last_j_ns
+        if last_j_ns is None:
+            return
         if self._wind_ns is None:
             self._wind_ns = int(t_ns)
         law = self.law

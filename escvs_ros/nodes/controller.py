@@ -136,6 +136,7 @@ from escvs_ros.core.safety import (
     EV_CLOCK_RESET,
     EV_FIRST,
     EV_GAP,
+    EV_J_GAP,
     EV_RESUMED,
     EV_STALE,
     NONFINITE,
@@ -486,6 +487,10 @@ class ControllerNode(Node):
                             f"{g.max_step_s:g} s): not integrated; resume policy '{g.resume_policy}'"
                             + ((", dither re-phased" + (" to the last J" if g.resume_phase == "last_j" else ""))
                                if g.resume_rephase else ""))
+            elif ev.kind == EV_J_GAP:
+                log.warning(f"J gap: no new J for {ev.age_s:.3f} s (> max_step_s = {self.core.gap.max_step_s:g} s): "
+                            "the dither winds down to whole periods since the last J, then zero command, "
+                            "until a new J resumes the law at that J's phase (resume_phase 'last_j')")
             elif ev.kind == EV_CLOCK_RESET:
                 log.warning(f"node clock jumped back by {ev.age_s:.3f} s (> j_timeout_s = {timeout:g} s): "
                             "clock reset, the law restarts from its initial state at the next J")

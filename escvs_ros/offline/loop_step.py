@@ -40,19 +40,20 @@ G_REF_NS, G_HAD_GOOD, G_STALE, G_RESUME, G_LAST_NS, G_LASTJ_NS, G_HAS_LASTJ, G_W
 GUARD_SIZE = 9
 #: Entries of the resume policy array (float64, :data:`GAP_SIZE`; :func:`gap_args`): the policy
 #: code (:data:`GAP_KEEP`, :data:`GAP_DECAY`, :data:`GAP_RESEED`), resume_decay_s, resume_rephase
-#: (0/1), uhat0, h0, resume_phase (0 last_step, 1 last_j).
-P_POLICY, P_DECAY_S, P_REPHASE, P_UHAT0, P_H0, P_PHASE = 0, 1, 2, 3, 4, 5
-GAP_SIZE = 6
+#: (0/1), uhat0, h0, resume_phase (0 last_step, 1 last_j), max_step_s in ns (the J gap of last_j).
+P_POLICY, P_DECAY_S, P_REPHASE, P_UHAT0, P_H0, P_PHASE, P_MAX_STEP_NS = 0, 1, 2, 3, 4, 5, 6
+GAP_SIZE = 7
 GAP_KEEP, GAP_DECAY, GAP_RESEED = 0.0, 1.0, 2.0
 _GAP_CODES = {"keep": GAP_KEEP, "decay": GAP_DECAY, "reseed": GAP_RESEED}
 
 
 def gap_args(policy: str, decay_s: float, rephase: bool, uhat0: float, h0: float,
-             phase: str = "last_step") -> np.ndarray:
+             phase: str = "last_step", max_step_ns: int = 100_000_000) -> np.ndarray:
     """The resume policy array of :func:`controller_step` (GapPolicy's fields and the law's initial
-    state, :class:`escvs_ros.core.safety.GapPolicy`)."""
+    state, :class:`escvs_ros.core.safety.GapPolicy`; ``max_step_ns``: its ``max_step_ns``)."""
     out = np.zeros(GAP_SIZE)
     out[P_PHASE] = 1.0 if phase == "last_j" else 0.0
+    out[P_MAX_STEP_NS] = float(max_step_ns)
     out[P_POLICY] = _GAP_CODES[policy]
     out[P_DECAY_S] = float(decay_s)
     out[P_REPHASE] = 1.0 if rephase else 0.0
@@ -118,11 +119,16 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     if guard[G_STALE] == 0 and t_ns - guard[G_REF_NS] > j_timeout_ns:
         guard[G_STALE] = 1
     if math.isfinite(jm):
-        guard[G_RESUME] = 1 if (guard[G_STALE] != 0 and guard[G_HAD_GOOD] != 0) else 0
+        # resume after a stale episode, or after a wound-down J gap (resume_phase last_j)
+        guard[G_RESUME] = 1 if ((guard[G_STALE] != 0 and guard[G_HAD_GOOD] != 0) or guard[G_WINDING] != 0) else 0
         guard[G_STALE] = 0
         guard[G_HAD_GOOD] = 1
         guard[G_REF_NS] = t_ns
-    if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0:
+    # resume_phase last_j, J usable but no new J for more than max_step_s: a J gap, wound down
+    j_gap = (gap_pol[P_PHASE] != 0.0 and not safe_hold and guard[G_HAS_LASTJ] != 0 and guard[G_STALE] == 0
+             and lstate[lawmod.S_INIT] != 0.0 and not math.isfinite(jm)
+             and t_ns - guard[G_LASTJ_NS] > gap_pol[P_MAX_STEP_NS])
+    if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0 and not j_gap:
         if guard[G_RESUME] != 0:
             started = lstate[lawmod.S_INIT] != 0.0
             ref = guard[G_LASTJ_NS] if (gap_pol[P_PHASE] != 0.0 and guard[G_HAS_LASTJ] != 0) else guard[G_LAST_NS]
@@ -143,7 +149,8 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
         u[:] = 0.0
         cmd[:] = 0.0
         if gap_pol[P_PHASE] != 0.0 and guard[G_HAS_LASTJ] != 0 and lstate[lawmod.S_INIT] != 0.0:
-            # resume_phase last_j: the dither winds down to whole periods since the last new J
+            # resume_phase last_j (J gap or stale): the dither winds down to whole periods since
+            # the last new J
             if guard[G_WINDING] == 0:
                 guard[G_WINDING] = 1
                 guard[G_WIND_NS] = t_ns

@@ -350,7 +350,7 @@ def _law_args(cfg: ControllerConfig, dt_s: float) -> tuple:
             np.int64(guard_timeout_ns(cfg.j_timeout_s)), cfg.timeout_action == "hold_estimate",
             # across a J gap: the controller's resume policy (GuardedLaw._resume)
             ls.gap_args(cfg.gap.resume_policy, cfg.gap.resume_decay_s, cfg.gap.resume_rephase, lp.uhat0, lp.h0,
-                        cfg.gap.resume_phase))
+                        cfg.gap.resume_phase, cfg.gap.max_step_ns))
 
 
 def _initial_law_state(cfg: ControllerConfig) -> np.ndarray:

@@ -181,9 +181,11 @@ CONTROLLER_SCHEMA = Schema(
                   "jump of omega*gap; keeps uhat's oscillation in phase with the dither)", dynamic=True),
         ParamSpec("resume_phase", "string", "last_step",
                   "resume_rephase: continue from the law's 'last_step' before the gap, or from its "
-                  "last step with a new J ('last_j'; with timeout_action zero a stale J then winds "
-                  "each axis's dither down to whole periods since it: the plant keeps one dither "
-                  "velocity whether it applied the hold (J dropout) or not (stalled plant))",
+                  "last step with a new J ('last_j'; with timeout_action zero, once no new J came for "
+                  "max_step_s, even while J is held, each axis's dither winds down to whole periods "
+                  "since that step, then zero, and the next new J resumes the law: the plant keeps "
+                  "one dither velocity whether it applied the gap's outputs (J dropout) or not "
+                  "(stalled plant))",
                   choices=RESUME_PHASES, dynamic=True),
         ParamSpec("j_queue_depth", "integer", 10,
                   "timer trigger: history depth (keep_last, best effort) of the J subscription. A controller that "

@@ -54,7 +54,7 @@ Modules of the package (each public name is re-exported here: import it from
     predictor  the delay predictor's window integral (advance_predictor)
     step       one step (law_step_opts; law_step, the paper's law); law_resume, law_reset,
                law_rephase and law_decay across a J gap (the resume policies), wind_active
-               (the stale dither's wind-down of resume_phase last_j)
+               (the wind-down of a J gap, resume_phase last_j)
     channels   law_step_channels (one estimate per channel), entry_estimates, hold_estimate_output
     params     EscVsParams: validation, the packed options, the channels' layout
     escvs_law  EscVsLaw (reset, resume, rephase, decay, step) and warm_up

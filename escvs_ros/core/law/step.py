@@ -248,10 +248,10 @@ def law_rephase(state: np.ndarray, gap_s: float) -> None:
 
 @njit(cache=True, nogil=True)
 def wind_active(t: float, t_j: float, t_stale: float, omegas: np.ndarray, out: np.ndarray) -> bool:
-    """The stale wind-down of ``resume_phase`` = ``last_j`` (GuardedLaw and the offline loop): for
+    """The wind-down of ``resume_phase`` = ``last_j`` (GuardedLaw and the offline loop): for
     each channel c, ``out[c]`` = 1.0 while its dither still runs at time ``t`` [s], i.e. up to the
     first whole number of its periods ``2 pi / omegas[c]`` since ``t_j`` (the law's last step with
-    a new J) that is not before ``t_stale`` (the first stale step), else 0.0; True if any runs.
+    a new J) that is not before ``t_stale`` (the first step of the J gap), else 0.0; True if any runs.
     The dither then stops at the phase of the last J, the one it resumes from."""
     any_on = False
     for c in range(omegas.shape[0]):
