@@ -7,6 +7,7 @@ lockstep loop over DDS equal to the offline simulator bit for bit, also with a s
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -305,3 +306,8 @@ def test_realtime_plant_command_timeout_treats_old_commands_as_absent(spawn, ros
     assert err.rfind("command older than command_timeout_s") > err.rfind("fresh commands again"), err
     assert p_now() < p_back
     assert spawn.stop(plant) == 0
+    # the last line counts the episodes logged and the steps integrated with the safe input
+    err = spawn.stderr(plant)
+    last = re.search(r"realtime: stopped; \d+ steps; command_timeout_s episodes (\d+) \((\d+) steps", err)
+    assert last is not None, err[-2000:]
+    assert int(last.group(1)) == episodes() >= 2 and int(last.group(2)) >= 500, last.group(0)

@@ -219,6 +219,8 @@ class PlantNode(LockstepMixin, RealtimeMixin, TelemetryMixin, Node):
         if self._batch is not None:
             self._batch.flush()
         self._wait_acked()
+        if self.mode == "realtime" and not self.finished:
+            self.get_logger().info(f"realtime: stopped; {self.realtime_summary()}")
 
 
 def _duration(seconds: float) -> Duration:

@@ -15,7 +15,8 @@ Mode ``realtime``
     time since its ``header.stamp`` or, if longer, the steady time since it arrived (a command
     delayed, replayed or held across a stall of the controller is not applied); the episodes
     are counted in ``counters['command_timeouts']`` and the steps integrated with the safe
-    input in ``counters['timeout_steps']``, and each episode is logged once with its length
+    input in ``counters['timeout_steps']`` (both in the node's last log line,
+    :meth:`RealtimeMixin.realtime_summary`), and each episode is logged once with its length
     when commands come back. A tick that integrates several substeps (a late tick, a stall of
     the plant's process) holds the input applied at the previous tick over the earlier
     substeps, as an actuator would have, but only up to that command's stamp +
@@ -213,8 +214,15 @@ class RealtimeMixin:
         self._publish_outputs(now, clock=False)
         if self.n_steps and self.k >= self.n_steps:
             self.finished = True
-            self.get_logger().info(f"realtime: done after {self.k} steps")
+            self.get_logger().info(f"realtime: done; {self.realtime_summary()}")
             self._stop(0)
+
+    def realtime_summary(self) -> str:
+        """The run's steps and actuator-side timeouts, for the last log line (at the end of
+        ``duration_s`` or at SIGINT/SIGTERM)."""
+        c = self.counters
+        return (f"{self.k} steps; command_timeout_s episodes {c['command_timeouts']} "
+                f"({c['timeout_steps']} steps with the safe input)")
 
     def _safe_name(self) -> str:
         return "zero" if self._tau_safe == self._tau_zero else f"the safe input {self._tau_safe}"
