@@ -168,7 +168,8 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
      'dither phase omega*(t - t0) of this step, wrapped to [0, 2 pi) [rad]'),
     ('flags',
      'bit flags of the output (float): 1 non-finite J rejected, 2 uhat clamped, 4 command saturated, '
-     '8 time went backwards, 16 not started (no J yet), 32 stale J (safe output), 64 disabled'),
+     '8 time went backwards, 16 not started (no J yet), 32 stale J (safe output), 64 disabled, '
+     '128 J gap (resume_phase last_j: no new J for max_step_s; the dither winds down, then zero)'),
     ('u.<label>',
      'generalized input u_i (EscVsLaw.u; the safe output while stale)'),
     ('cmd.<label>',
