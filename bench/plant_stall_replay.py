@@ -31,6 +31,9 @@ Resume rules (``--rules``):
 * ``rewind``: ``last_j`` with the law's whole state put back to that step's (diagnostic: with
   ``--coast-max 0``, a plant that does not move across the stall, a stall must cost nothing).
 
+``--late-rate`` adds late commands outside the fault (:func:`late_steps`; then every run, the
+fault-free one too, is made for each ``--command-timeouts``).
+
 Each row: runs recovered below 1 % of J0 within ``--after`` s of the fault's end, and the
 recovery time minus the fault-free run's (same draw, same T) in quantiles. Usage::
 
@@ -104,9 +107,28 @@ def make_law(cfg, rule: str) -> GuardedLaw:
     return ReplayLaw(cfg.law, rule=rule, **kw)
 
 
+def late_steps(n: int, dt: float, rate_hz: float, min_s: float, mean_s: float, seed: int) -> np.ndarray:
+    """Steps whose command does not reach the plant in time (True): outages starting at Poisson
+    times (``rate_hz``), each ``min_s`` plus an exponential of mean ``mean_s`` long; during one the
+    plant holds its last command up to ``command_timeout_s``, then zero (the late commands of a
+    loaded real-time loop, docs/faults.md)."""
+    late = np.zeros(n, dtype=bool)
+    if rate_hz <= 0.0:
+        return late
+    rng = np.random.default_rng(seed)
+    t = rng.exponential(1.0 / rate_hz)
+    while t < n * dt:
+        d = min_s + rng.exponential(mean_s)
+        late[int(t / dt):min(n, int((t + d) / dt) + 1)] = True
+        t += d + rng.exponential(1.0 / rate_hz)
+    return late
+
+
 def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: str, *,
-           command_timeout_s: float, after_s: float, coast_max_s: float = COAST_MAX_S) -> float | None:
-    """Time from the fault's end to J below 1 % of J0 [s] (None: not within ``after_s``)."""
+           command_timeout_s: float, after_s: float, coast_max_s: float = COAST_MAX_S,
+           late: np.ndarray | None = None) -> float | None:
+    """Time from the fault's end to J below 1 % of J0 [s] (None: not within ``after_s``).
+    ``late``: :func:`late_steps` (none by default)."""
     cfg = exp.controller
     plant = exp.plant()
     dt = exp.dt_s
@@ -119,6 +141,8 @@ def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: 
     n = k1 + int(round(after_s / dt))
     J0 = plant.objective()
     held = np.zeros(len(imap))
+    zero = np.zeros(len(imap))
+    k_rx = 0                                      # the step of the plant's last command received
     for kk in range(n):
         t_ns = kk * dt_ns
         in_fault = k0 <= kk < k1
@@ -137,13 +161,18 @@ def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: 
         if not in_fault:
             core.on_j(hist[max(0, len(hist) - 1 - n_delay)], t_ns)
         core.step(t_ns)
-        held = np.array([core.cmd[i] if i >= 0 else 0.0 for i in imap])
-        plant.step(held, dt)
+        if late is not None and kk < late.shape[0] and late[kk]:
+            tau = held if (kk - k_rx) * dt <= command_timeout_s else zero
+        else:
+            held = np.array([core.cmd[i] if i >= 0 else 0.0 for i in imap])
+            k_rx = kk
+            tau = held
+        plant.step(tau, dt)
     return None
 
 
 def _task(args):
-    configs, region, index, cases, after, coast_max = args
+    configs, region, index, cases, after, coast_max, late_args = args
     from escvs_ros.verify.region import load_region
     from escvs_ros.verify.runs import Plan
 
@@ -151,7 +180,9 @@ def _task(args):
     exp = plan.experiment(plan.scenarios[index])        # its noise is not replayed
     out = []
     for (t, d, mode, rule, cto) in cases:
-        r = replay(exp, t, d, rule, mode, command_timeout_s=cto, after_s=after, coast_max_s=coast_max)
+        n = int(round((t + d + after) / exp.dt_s)) + 1
+        late = late_steps(n, exp.dt_s, *late_args, seed=index) if late_args[0] > 0 else None
+        r = replay(exp, t, d, rule, mode, command_timeout_s=cto, after_s=after, coast_max_s=coast_max, late=late)
         out.append((index, t, d, mode, rule, cto, r))
     return out
 
@@ -171,24 +202,35 @@ def main(argv=None) -> int:
     ap.add_argument("--after", type=float, default=60.0, help="recovery window [s]")
     ap.add_argument("--coast-max", type=float, default=COAST_MAX_S,
                     help="most of a stall the plant integrates at SIGCONT [s] (0: it does not move)")
+    ap.add_argument("--late-rate", type=float, default=0.0,
+                    help="late commands: outages per second outside the fault (0: none; each run's "
+                         "schedule is seeded with its draw's index)")
+    ap.add_argument("--late-min", type=float, default=0.005, help="shortest outage [s]")
+    ap.add_argument("--late-mean", type=float, default=0.003, help="mean outage beyond the shortest [s]")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
-    cases = [(t, 0.0, "dropout", "keep", 0.0) for t in a.at]
+    late_args = (a.late_rate, a.late_min, a.late_mean)
+    # with late commands every run, the fault-free one too, depends on the command timeout
+    ctos = a.command_timeouts if a.late_rate > 0 else [0.0]
+    cases = [(t, 0.0, "dropout", "keep", c) for t in a.at for c in ctos]
     cases += [(t, d, m, r, c) for t in a.at for d in a.lengths for m in a.modes for r in a.rules
-              for c in (a.command_timeouts if m == "plant" else [0.0])]
-    tasks = [(a.configs, a.region, i, cases, a.after, a.coast_max) for i in range(a.count)]
+              for c in (a.command_timeouts if m == "plant" or a.late_rate > 0 else [0.0])]
+    tasks = [(a.configs, a.region, i, cases, a.after, a.coast_max, late_args) for i in range(a.count)]
     rows = []
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as ex:
         for part in ex.map(_task, tasks):
             rows.extend(part)
-    free = {(i, t): r for (i, t, d, m, rule, c, r) in rows if d == 0.0}
+    free = {(i, t, c): r for (i, t, d, m, rule, c, r) in rows if d == 0.0}
     groups = defaultdict(list)
     for (i, t, d, m, rule, c, r) in rows:
         if d > 0.0:
-            groups[(t, d, m, rule, c)].append((r, free[(i, t)]))
+            groups[(t, d, m, rule, c)].append((r, free[(i, t, c if a.late_rate > 0 else 0.0)]))
     inf = float("inf")
-    n_free = sum(1 for (i, t), r in free.items() if r is not None)
-    print(f"fault-free: {n_free}/{len(free)} below 1 % of J0 within {a.after:g} s of the fault time")
+    for c in ctos:
+        runs = [r for (i, t, cc), r in free.items() if cc == c]
+        n_free = sum(1 for r in runs if r is not None)
+        lat = f" (late commands, command timeout {c * 1e3:g} ms)" if a.late_rate > 0 else ""
+        print(f"fault-free{lat}: {n_free}/{len(runs)} below 1 % of J0 within {a.after:g} s of the fault time")
     print("| at [s] | length [s] | fault | rule | command timeout [ms] | recovered | "
           "recovery - fault-free [s]: p10 / p50 / p90 |")
     print("|---|---|---|---|---|---|---|")
@@ -199,7 +241,7 @@ def main(argv=None) -> int:
         delta = [(r if r is not None else inf) - f for r, f in v if f is not None]
         q = np.quantile(np.array(delta), [0.1, 0.5, 0.9], method="nearest") if delta else [math.nan] * 3
         qs = " / ".join("miss" if x == inf else "-" if not np.isfinite(x) else f"{x:+.1f}" for x in q)
-        cto = f"{c * 1e3:g}" if m == "plant" else "-"
+        cto = f"{c * 1e3:g}" if m == "plant" or a.late_rate > 0 else "-"
         print(f"| {t:g} | {d:g} | {m} | {rule} | {cto} | {ok}/{len(v)} | {qs} |")
     return 0
 
