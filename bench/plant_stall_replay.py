@@ -77,8 +77,8 @@ class ReplayLaw(GuardedLaw):
         self.new_j = False           # set by the caller before each step
         self._snap: np.ndarray | None = None
 
-    def _j_gap(self, t_ns: int) -> bool:
-        return False                 # the hold rides J gaps up to j_timeout_s
+    def _j_gap_ns(self, t_ns: int) -> int | None:
+        return None                  # the hold rides J gaps up to j_timeout_s
 
     def _wind_down(self, t_ns: int, J: float) -> None:
         if self.rule == "last_j_stale_wind":
@@ -126,9 +126,10 @@ def late_steps(n: int, dt: float, rate_hz: float, min_s: float, mean_s: float, s
 
 def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: str, *,
            command_timeout_s: float, after_s: float, coast_max_s: float = COAST_MAX_S,
-           late: np.ndarray | None = None) -> float | None:
+           late: tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0) -> float | None:
     """Time from the fault's end to J below 1 % of J0 [s] (None: not within ``after_s``).
-    ``late``: :func:`late_steps` (none by default)."""
+    ``late``: late commands, :func:`late_steps`'s (rate_hz, min_s, mean_s) with ``seed``
+    (rate 0: none)."""
     cfg = exp.controller
     plant = exp.plant()
     dt = exp.dt_s
@@ -139,6 +140,7 @@ def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: 
     hist: list[float] = []
     k0, k1 = int(round(t_fault_s / dt)), int(round((t_fault_s + length_s) / dt))
     n = k1 + int(round(after_s / dt))
+    late_mask = late_steps(n, dt, *late, seed=seed)
     J0 = plant.objective()
     held = np.zeros(len(imap))
     zero = np.zeros(len(imap))
@@ -161,7 +163,7 @@ def replay(exp: Experiment, t_fault_s: float, length_s: float, rule: str, mode: 
         if not in_fault:
             core.on_j(hist[max(0, len(hist) - 1 - n_delay)], t_ns)
         core.step(t_ns)
-        if late is not None and kk < late.shape[0] and late[kk]:
+        if late_mask[kk]:
             tau = held if (kk - k_rx) * dt <= command_timeout_s else zero
         else:
             held = np.array([core.cmd[i] if i >= 0 else 0.0 for i in imap])
@@ -180,9 +182,8 @@ def _task(args):
     exp = plan.experiment(plan.scenarios[index])        # its noise is not replayed
     out = []
     for (t, d, mode, rule, cto) in cases:
-        n = int(round((t + d + after) / exp.dt_s)) + 1
-        late = late_steps(n, exp.dt_s, *late_args, seed=index) if late_args[0] > 0 else None
-        r = replay(exp, t, d, rule, mode, command_timeout_s=cto, after_s=after, coast_max_s=coast_max, late=late)
+        r = replay(exp, t, d, rule, mode, command_timeout_s=cto, after_s=after, coast_max_s=coast_max,
+                   late=late_args, seed=index)
         out.append((index, t, d, mode, rule, cto, r))
     return out
 

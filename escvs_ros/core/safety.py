@@ -513,7 +513,10 @@ class GuardedLaw:
             self.u[:] = 0.0
             self.cmd[:] = 0.0
             flags = FLAG_DISABLED | (FLAG_STALE if g.stale else 0)
-        elif g.usable and self._j_gap(t_ns):
+        elif g.usable and (j_gap_ns := self._j_gap_ns(t_ns)) is not None:
+            if self._wind_ns is None:                   # the gap's first step
+                self.j_gaps += 1
+                self.events.append(GuardEvent(EV_J_GAP, int(t_ns), ns_to_s(j_gap_ns)))
             self.u[:] = 0.0
             self.cmd[:] = 0.0
             self._wind_down(t_ns, g.latest)
@@ -547,24 +550,26 @@ class GuardedLaw:
         else:
             sat = safe_output(self.timeout_action, law.params, law.uhat_axis, self.u, self.cmd)
             flags = FLAG_STALE | (FLAG_SATURATED if sat else 0)
-            if self.gap.resume_phase == "last_j" and self.timeout_action == "zero" and self._last_j_ns is not None:
+            if self._winds:
                 self._wind_down(t_ns, g.latest)
         if g.received and not math.isfinite(g.latest):
             flags |= FLAG_NONFINITE_J      # the latest J is non-finite (held, or stale output)
         self.flags = flags
         return flags
 
-    def _j_gap(self, t_ns: int) -> bool:
-        """``resume_phase`` last_j with ``timeout_action`` zero: True while J is usable but no new
-        J came since the law's last step with one, more than ``max_step_s`` ago (a J gap)."""
-        if (self.gap.resume_phase != "last_j" or self.timeout_action != "zero" or self._last_j_ns is None
-                or not self.law.started or self.guard.good != self._good_seen
-                or t_ns - self._last_j_ns <= self.gap.max_step_ns):
-            return False
-        if self._wind_ns is None:
-            self.j_gaps += 1
-            self.events.append(GuardEvent(EV_J_GAP, int(t_ns), ns_to_s(t_ns - self._last_j_ns)))
-        return True
+    @property
+    def _winds(self) -> bool:
+        """A J gap or a stale J winds the dither down: ``resume_phase`` last_j with
+        ``timeout_action`` zero."""
+        return self.gap.resume_phase == "last_j" and self.timeout_action == "zero"
+
+    def _j_gap_ns(self, t_ns: int) -> int | None:
+        """The time since the law's last step with a new J [ns] while no new J came since and it
+        is more than ``max_step_s`` (a J gap; only where :attr:`_winds`), else None."""
+        if not self._winds or self._last_j_ns is None or not self.law.started or self.guard.good != self._good_seen:
+            return None
+        gap_ns = t_ns - self._last_j_ns
+        return gap_ns if gap_ns > self.gap.max_step_ns else None
 
     def _wind_down(self, t_ns: int, J: float) -> None:
         """``resume_phase`` last_j in a J gap or while stale: each axis whose channel has not yet

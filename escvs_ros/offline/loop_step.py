@@ -48,7 +48,7 @@ _GAP_CODES = {"keep": GAP_KEEP, "decay": GAP_DECAY, "reseed": GAP_RESEED}
 
 
 def gap_args(policy: str, decay_s: float, rephase: bool, uhat0: float, h0: float,
-             phase: str = "last_step", max_step_ns: int = 100_000_000) -> np.ndarray:
+             phase: str, max_step_ns: int) -> np.ndarray:
     """The resume policy array of :func:`controller_step` (GapPolicy's fields and the law's initial
     state, :class:`escvs_ros.core.safety.GapPolicy`; ``max_step_ns``: its ``max_step_ns``)."""
     out = np.zeros(GAP_SIZE)
@@ -124,9 +124,12 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
         guard[G_STALE] = 0
         guard[G_HAD_GOOD] = 1
         guard[G_REF_NS] = t_ns
-    # resume_phase last_j, J usable but no new J for more than max_step_s: a J gap, wound down
-    j_gap = (gap_pol[P_PHASE] != 0.0 and not safe_hold and guard[G_HAS_LASTJ] != 0 and guard[G_STALE] == 0
-             and lstate[lawmod.S_INIT] != 0.0 and not math.isfinite(jm)
+    # resume_phase last_j with timeout_action zero, once the law stepped with a new J: a J gap or
+    # a stale J winds the dither down (GuardedLaw._winds)
+    winds = (gap_pol[P_PHASE] != 0.0 and not safe_hold and guard[G_HAS_LASTJ] != 0
+             and lstate[lawmod.S_INIT] != 0.0)
+    # J usable but no new J for more than max_step_s: a J gap
+    j_gap = (winds and guard[G_STALE] == 0 and not math.isfinite(jm)
              and t_ns - guard[G_LASTJ_NS] > gap_pol[P_MAX_STEP_NS])
     if guard[G_HAD_GOOD] != 0 and guard[G_STALE] == 0 and not j_gap:
         if guard[G_RESUME] != 0:
@@ -148,9 +151,8 @@ def controller_step(kk, dt_ns, jt, x, lstate, k, omegas, e, uhat_limit, cs, as_,
     else:
         u[:] = 0.0
         cmd[:] = 0.0
-        if gap_pol[P_PHASE] != 0.0 and guard[G_HAS_LASTJ] != 0 and lstate[lawmod.S_INIT] != 0.0:
-            # resume_phase last_j (J gap or stale): the dither winds down to whole periods since
-            # the last new J
+        if winds:
+            # a J gap or stale: the dither winds down to whole periods since the last new J
             if guard[G_WINDING] == 0:
                 guard[G_WINDING] = 1
                 guard[G_WIND_NS] = t_ns
