@@ -30,6 +30,11 @@ Usage::
     python bench/fault_matrix.py --busy --runs 2 \\
         --configs docs/tuning/quad_channels_paper/best.yaml config/quad_robust.yaml
 
+``--sched-priority N`` runs every node on ``SCHED_FIFO`` at N (``escvs-run --sched-priority``;
+the busy loop stays on the default policy). Each row also counts the late commands outside the
+fault (``late_cmd``: episodes of plant ticks whose newest command was older than 5, 10, 20 ms,
+``bench/loop_timing.py``).
+
 ``--start FILE`` lays a params file over every config, e.g. another initial state of its region
 (``bench/quad_start_far.yaml``: J0 = 2, where 1 % of J0 is well above the dither's ripple floor
 of J; from the paper's start, J0 = 0.14, it is not).
@@ -72,9 +77,11 @@ def parse_case(text: str) -> tuple[str, float, float]:
 
 
 def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | None,
-             start: Path | None = None) -> dict[str, Any]:
+             start: Path | None = None, sched_priority: int = 0) -> dict[str, Any]:
     """One recorded real-time run of ``case`` (``start``: a params file laid over the config,
-    e.g. another initial state); its row (see the module docstring)."""
+    e.g. another initial state; ``sched_priority``: escvs-run's); its row (see the module docstring)."""
+    from loop_timing import loop_timing
+
     from escvs_ros.analysis.bag_metrics import analyze_bag
     from escvs_ros.analysis.fault_episodes import COMMAND_GAP, J_DROPOUT, J_GAP
     from escvs_ros.cli.analyze import expand_bags
@@ -97,6 +104,8 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
            "--record", str(work / "rec"), "--out", str(work / "out"), "--quiet", *args]
     if domain:
         cmd += ["--domain-id", domain]
+    if sched_priority:
+        cmd += ["--sched-priority", str(sched_priority)]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120 + 3 * (at + dur + after_s), check=False)
     name = config.name if config.parent.name != "quad_channels_paper" else "quad_channels_paper/best.yaml"
     row: dict[str, Any] = {"config": name if start is None else f"{name} + {start.name}", "case": case}
@@ -108,6 +117,9 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
     row["diverged"] = bool(m.get("diverged"))
     row["command_peak"] = max((m.get("command_peak") or {}).values(), default=None)
     (bag,) = expand_bags([str(work / "rec")])
+    # late commands outside the fault (bench/loop_timing.py): what a short command_timeout_s zeroes
+    late = loop_timing(bag, skip=None if kind == "none" else (at - 0.5, at + dur + 1.0))
+    row["late_cmd"] = late["late_cmd_episodes"]
     run = analyze_bag(bag, averaged=False)
     cols = run.columns()
     t, J = cols["t"], cols["J"]
@@ -175,16 +187,20 @@ def summary(rows: list[dict[str, Any]]) -> str:
         vals = [v for v in vals if v is not None]
         return "-" if not vals else f"{max(vals):.3g}"
 
+    def late(rs: list[dict[str, Any]], key: str) -> str:
+        vals = [r["late_cmd"][key] for r in rs if r.get("late_cmd")]
+        return "-" if not vals else str(max(vals))
+
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["config"], r["case"]), []).append(r)
-    out = ["| config | case | recovered | slowest recovery [s] | largest peak J/J0 | diverged | largest command |",
-           "|---|---|---|---|---|---|---|"]
+    out = ["| config | case | recovered | slowest recovery [s] | largest peak J/J0 | diverged | largest command | "
+           "late commands > 5 / 10 ms per run (max) |", "|---|---|---|---|---|---|---|---|"]
     for (cfg, case), rs in groups.items():
         ok = sum(bool(r.get("recovered")) for r in rs)
         out.append(f"| {cfg} | {case} | {ok}/{len(rs)} | {worst([r.get('recover_s') for r in rs])} | "
                    f"{worst([r.get('peak_J/J0') for r in rs])} | {sum(bool(r.get('diverged')) for r in rs)} | "
-                   f"{worst([r.get('command_peak') for r in rs])} |")
+                   f"{worst([r.get('command_peak') for r in rs])} | {late(rs, '>5ms')} / {late(rs, '>10ms')} |")
     return "\n".join(out) + "\n"
 
 
@@ -199,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--domain-id", default=None)
     ap.add_argument("--work", default=None, help="keep the bags here (default: a temporary directory)")
     ap.add_argument("--json", default=None, help="also write the rows to this file")
+    ap.add_argument("--sched-priority", type=int, default=0,
+                    help="escvs-run --sched-priority: every node on SCHED_FIFO at this priority (the busy "
+                    "loop stays on the default policy)")
     ap.add_argument("--start", default=None,
                     help="params file laid over every config (e.g. another initial state of its region)")
     a = ap.parse_args(argv)
@@ -213,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
                 for case in a.cases:
                     for r in range(a.runs):
                         row = run_case(Path(config), case, a.after, root / f"c{ci}_{case.replace('@', '_')}_{r}",
-                                       a.domain_id, Path(a.start) if a.start else None)
+                                       a.domain_id, Path(a.start) if a.start else None, a.sched_priority)
                         row["run"] = r
                         rows.append(row)
                         print(json.dumps(row), file=sys.stderr, flush=True)
@@ -223,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
             busy.wait()
     load1 = os.getloadavg()
     print(f"load average before {load0[0]:.2f} / after {load1[0]:.2f} (1 min), {os.cpu_count()} cores, "
-          f"busy loop: {'yes' if a.busy else 'no'}, {time.monotonic() - t_start:.0f} s\n")
+          f"busy loop: {'yes' if a.busy else 'no'}, sched_priority {a.sched_priority}, "
+          f"{time.monotonic() - t_start:.0f} s\n")
     print(markdown(rows))
     print(summary(rows))
     if a.json:

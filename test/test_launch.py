@@ -192,7 +192,13 @@ def test_config_argument_selects_the_plant_and_every_argument_is_used(tmp_path):
         assert f'"{name}"' in src, name
     from escvs_ros.errors import ConfigError
 
-    for bad in ({"mode": "fast"}, {"storage": "zip"}, {"record": "maybe"}, {"duration": "ten"}):
+    # sched_priority:=N reaches every node (escvs-run --sched-priority's plan); a config's own wins
+    fifo = _params(rl.launch_setup({"config": "quad", "record": "true", "bag": str(tmp_path / "b"),
+                                    "sched_priority": "40"}, params_dir=tmp_path))
+    assert {n: v.get("sched_priority") for n, v in fifo.items()} == dict.fromkeys(fifo, 40)
+    assert "sched_priority" not in _params(rl.launch_setup({"config": "quad"}, params_dir=tmp_path))["quadcopter_sim"]
+    for bad in ({"mode": "fast"}, {"storage": "zip"}, {"record": "maybe"}, {"duration": "ten"},
+                {"sched_priority": "100"}, {"sched_priority": "high"}):
         with pytest.raises(ConfigError):
             rl.launch_setup({"config": "quad", **bad}, params_dir=tmp_path)
 

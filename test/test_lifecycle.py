@@ -11,6 +11,8 @@ reason in ``/diagnostics``), re-configure after fixing the parameter, and ``shut
 from __future__ import annotations
 
 import math
+import os
+import resource
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -66,9 +68,11 @@ class Driver:
 
 def test_lifecycle_transitions_over_dds(spawn, ros_probe):
     params = spawn.ns_params(REPO / "config" / "quad.yaml")
-    node = spawn.node(MODULE, "--params-file", str(params), "-p", "rate_hz:=200.0", clock=False)
+    node = spawn.node(MODULE, "--params-file", str(params), "-p", "rate_hz:=200.0", "-p", "sched_priority:=1",
+                      clock=False)
     d = Driver(ros_probe)
     assert d.state() == "unconfigured"
+    assert "sched_priority" not in spawn.stderr(node)      # its parameters exist from configure on
     # unconfigured: no command publisher at all, J is not read
     d.spin(0.5)
     assert len(d.cmd) == 0 and d.j.get_subscription_count() == 0
@@ -81,6 +85,10 @@ def test_lifecycle_transitions_over_dds(spawn, ros_probe):
 
     assert d.change(Transition.TRANSITION_CONFIGURE)
     assert d.state() == "inactive"
+    # the process's threads on SCHED_FIFO from the first configure (or the OS's refusal, logged)
+    fifo_ok = os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= 1
+    assert spawn.wait_stderr(node, "threads on SCHED_FIFO priority 1" if fifo_ok else "SCHED_FIFO priority 1 refused",
+                             10.0), spawn.stderr(node)
     assert ros_probe.wait_matched(d.cmd)              # the publisher exists ...
     d.spin(0.5)
     assert len(d.cmd) == 0                            # ... but nothing is commanded before activate

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import ast
 import json
+import os
+import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -91,9 +93,17 @@ def test_escvs_run_plant_error_exit_3(spawn, tmp_path):
     assert m["J_final"] == float(off.J[-1])
 
 
-def test_escvs_run_realtime(spawn):
-    p = escvs_run(spawn, [REPO / "config" / "unicycle.yaml", "--realtime", "--duration", "1.5"])
+def test_escvs_run_realtime(spawn, tmp_path):
+    # --sched-priority 1: every node's process on SCHED_FIFO, or a warning from each node that
+    # the OS refused it (no CAP_SYS_NICE / RLIMIT_RTPRIO); the run is the same either way
+    p = escvs_run(spawn, [REPO / "config" / "unicycle.yaml", "--realtime", "--duration", "1.5",
+                          "--sched-priority", "1", "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr
+    allowed = os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= 1
+    for node in ("escvs_controller", "unicycle_sim"):
+        log = (tmp_path / "out" / "logs" / f"{node}.stderr").read_text()
+        assert (("threads on SCHED_FIFO priority 1" in log) if allowed else
+                ("SCHED_FIFO priority 1 refused" in log and "default policy" in log)), log
     m = json.loads(p.stdout)
     assert m["run"]["mode"] == "realtime"
     assert m["samples"] > 300                    # a state row for every timer tick (in batches)

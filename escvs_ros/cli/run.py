@@ -149,6 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                    help="extra parameter on one node's command line (not validated here; e.g. "
                    "quadcopter_sim.telemetry_every=10); may be repeated")
+    p.add_argument("--sched-priority", type=int, default=0, metavar="N",
+                   help="every node's sched_priority: SCHED_FIFO at priority N (1-99) for each node's "
+                   "process, so a loaded machine does not make ticks and commands late (needs "
+                   "CAP_SYS_NICE or ulimit -r >= N; refused: a warning per node); a node's own value "
+                   "in the config wins; default 0 (the default policy)")
     p.add_argument("--full-chain", action="store_true",
                    help="start the delay and noise injectors even when they are the identity")
     p.add_argument("--timeout", type=float, metavar="S",
@@ -175,6 +180,8 @@ def _load(args):
     if exp.n_steps < 1:
         raise ConfigError(f"duration_s = {exp.duration_s:g} s is shorter than one step dt = {exp.dt_s:g} s",
                           parameter="duration_s")
+    if not 0 <= args.sched_priority <= 99:
+        raise ConfigError(f"--sched-priority {args.sched_priority}: must be in [0, 99] (0: the default policy)")
     if args.domain_id is not None and not (0 <= args.domain_id <= 232):
         raise ConfigError(f"--domain-id {args.domain_id}: must be in [0, 232]")
     return exp, path
@@ -215,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             record_dir.mkdir(parents=True, exist_ok=True)
         plan = make_plan(exp, lockstep=not args.realtime, record_dir=str(record_dir) if record_dir else None,
                          namespace=args.namespace, full_chain=args.full_chain, sets=args.set,
-                         probe_state_topic=not args.single_process)
+                         probe_state_topic=not args.single_process, sched_priority=args.sched_priority)
         out = Path(args.out) if args.out else None
         from escvs_ros.cli.run_supervise import stall_targets
 

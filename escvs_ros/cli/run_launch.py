@@ -47,10 +47,24 @@ LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
                         "lockstep, its credit window), as escvs-run --record"),
     ("bag", "bags", "record:=true: directory under which the run's bag directory is created"),
     ("storage", "mcap", "record:=true: rosbag2 storage plugin, mcap | sqlite3"),
+    ("sched_priority", "0", "every node's sched_priority: SCHED_FIFO at this priority (1-99) for each "
+                            "node's process, as escvs-run --sched-priority; 0 = the default policy"),
 )
 
 CHOICES = {"mode": ("lockstep", "realtime"), "noise_dist": ("", "uniform", "gaussian"),
            "storage": ("mcap", "sqlite3"), "full_chain": ("true", "false"), "record": ("true", "false")}
+
+
+def _sched_priority(text: str) -> int:
+    from escvs_ros.errors import ConfigError
+
+    try:
+        v = int(text.strip() or "0")
+    except ValueError:
+        v = -1
+    if not 0 <= v <= 99:
+        raise ConfigError(f"launch argument sched_priority:={text!r}: an integer in [0, 99] (0: the default policy)")
+    return v
 
 
 @dataclass
@@ -129,7 +143,8 @@ def launch_setup(args: Mapping[str, str], *, params_dir: str | Path | None = Non
         raise ConfigError(f"duration {exp.duration_s:g} s is shorter than one step dt = {exp.dt_s:g} s")
     record = _flag(a["record"], "record")
     plan = make_plan(exp, lockstep=lockstep, record_dir=str(Path(a["bag"]).resolve()) if record else None,
-                     full_chain=_flag(a["full_chain"], "full_chain"), probe=False)
+                     full_chain=_flag(a["full_chain"], "full_chain"), probe=False,
+                     sched_priority=_sched_priority(a["sched_priority"]))
     bounded = lockstep or duration is not None
     if not lockstep and duration is not None:
         plan.params[plan.plant.name]["duration_s"] = float(duration)   # the plant stops itself

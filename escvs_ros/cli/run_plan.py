@@ -233,8 +233,11 @@ def _run_info(exp, lockstep: bool, namespace: str, sets: Sequence[str]) -> str:
 
 def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, namespace: str = "",
               full_chain: bool = False, sets: Sequence[str] = (), probe: bool = True,
-              probe_state_topic: bool = True) -> RunPlan:
-    """Merged params and node specs of a run (also used by the tests and launch checks)."""
+              probe_state_topic: bool = True, sched_priority: int = 0) -> RunPlan:
+    """Merged params and node specs of a run (also used by the tests and launch checks).
+
+    ``sched_priority`` > 0: every node's ``sched_priority`` (SCHED_FIFO for its process) where
+    the config does not set one."""
     from escvs_ros.errors import ConfigError
 
     pcls = exp.plant_cls
@@ -374,6 +377,9 @@ def make_plan(exp, *, lockstep: bool = True, record_dir: str | None = None, name
                         1 + int(str(ctrl.get("command_topic", "command")) in rec_topics))
         ctrl.setdefault("start_state_subscribers", probe_state + int(
             bool({f"{CONTROLLER}/state", f"{CONTROLLER}/state_batch"} & rec_topics)))
+    if sched_priority:
+        for vals in params.values():
+            vals.setdefault("sched_priority", int(sched_priority))
     plant = NodeSpec(plant_name, PLANT_MODULE, pre_args=[pcls.NAME],
                      remaps=[] if objective is not None else remaps["plant"], role="plant")
     nodes.append(plant)

@@ -52,7 +52,7 @@ from escvs_ros.ros.clock import set_stamp
 from escvs_ros.ros.node_params import current_values, declare_schema
 from escvs_ros.ros.pre_shutdown import remove_pre_shutdown_callback
 from escvs_ros.ros.qos import TELEMETRY_QOS
-from escvs_ros.ros.spin import run_node
+from escvs_ros.ros.spin import apply_sched_priority, run_node
 from escvs_ros.schemas.controller import CONTROLLER_SCHEMA, NODE_NAME
 
 
@@ -163,9 +163,12 @@ class LifecycleControllerNode(ControllerNode, LifecycleNode):
         """Validate the parameters and build (no J input, no timer, nothing published)."""
         self._track = self._built
         try:
+            first = not self._declared
             values = (current_values(self, CONTROLLER_SCHEMA) if self._declared
                       else declare_schema(self, CONTROLLER_SCHEMA))
             self._declared = True
+            if first:                    # the parameters exist from the first configure on
+                apply_sched_priority([self])
             self._build(values)
             self._finished = True        # _build readies the plain node's outputs: not before activate
         except ConfigError as exc:

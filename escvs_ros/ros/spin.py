@@ -26,6 +26,8 @@ Behaviour (rclpy 7.1.6 from PyPI):
   generation-2 collections during the control loop nor in the full collection Python runs at
   exit (measured: the controller's exit after SIGINT took 0.5-1.2 s, almost all of it that
   final collection over numba's and LLVM's objects).
+* Once the nodes and the executor exist, a ``sched_priority`` > 0 on any node puts every thread
+  of the process on ``SCHED_FIFO`` (:func:`apply_sched_priority`).
 * Exit codes: 0 clean stop (signal, or external shutdown); 2 configuration error
   (:class:`~escvs_ros.errors.ConfigError`, also invalid ROS arguments/params files): exactly one
   line ``error: <message>`` on stderr, no traceback; 1 any other exception (traceback).
@@ -51,6 +53,7 @@ from rclpy.task import Future
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import Schema
 from escvs_ros.schemas.reference import schema_help, wants_help
+from escvs_ros.util.sched import SchedError, set_fifo_priority
 
 EXECUTORS = ("events", "single")
 #: spin_once timeout [s]: upper bound of the reaction time to a stop signal.
@@ -121,6 +124,32 @@ def _spin(ex, context, stop: _StopFlag) -> None:
             ex.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
 
+def apply_sched_priority(nodes: Sequence[object]) -> int:
+    """The process's scheduling from the nodes' ``sched_priority`` parameters (the highest; 0 or
+    none declared: unchanged): every thread on ``SCHED_FIFO`` at it
+    (:func:`escvs_ros.util.sched.set_fifo_priority`). Logged on the first node; a refusal is a
+    warning and the default policy stays (as ros2_control's controller manager does).
+
+    Returns:
+        The priority in effect (0: the default policy).
+    """
+    prio = 0
+    for n in nodes:
+        has = getattr(n, "has_parameter", None)
+        if has is not None and has("sched_priority"):
+            prio = max(prio, int(n.get_parameter("sched_priority").value or 0))
+    if prio <= 0 or not nodes:
+        return 0
+    log = nodes[0].get_logger()
+    try:
+        count = set_fifo_priority(prio)
+    except SchedError as exc:
+        log.warning(f"sched_priority: {exc}; running with the default policy")
+        return 0
+    log.info(f"sched_priority: {count} threads on SCHED_FIFO priority {prio}")
+    return prio
+
+
 def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] | None = None,
               executor: str = "events", schemas: Sequence[Schema] = ()) -> int:
     """Create several nodes in one process and spin them in one executor.
@@ -164,6 +193,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], *, argv: Sequence[str] 
         ex = _make_executor(executor, context)
         for n in nodes:
             ex.add_node(n)
+        apply_sched_priority(nodes)
         gc.freeze()                           # see the module docstring
         _spin(ex, context, stop)
     except (KeyboardInterrupt, ExternalShutdownException):

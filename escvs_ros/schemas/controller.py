@@ -21,6 +21,7 @@ from escvs_ros.core.law import MAX_BOUNDED_RATE, MAX_DELAY_COMP_S, MAX_GAIN_POWE
 from escvs_ros.core.safety import RESUME_PHASES, RESUME_POLICIES, TIMEOUT_ACTIONS, GapPolicy
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, same_length, topic_check
+from escvs_ros.schemas.process import PROCESS_SPECS
 
 NODE_NAME = "escvs_controller"
 #: Command messages: WrenchStamped, Vector3Stamped, std_msgs/Float64MultiArray (ros2_control).
@@ -232,6 +233,7 @@ CONTROLLER_SCHEMA = Schema(
         ParamSpec("diag_saturation_warn_fraction", "double", 0.1,
                   "WARN when the command is saturated (or uhat clamped) in more than this fraction "
                   "of the steps of a diagnostics window", min=0.0, max=1.0, dynamic=True),
+        *PROCESS_SPECS,
     ),
 )
 

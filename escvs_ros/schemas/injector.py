@@ -14,6 +14,7 @@ from typing import Any
 from escvs_ros.core.faults import FaultModel, parse_episode
 from escvs_ros.core.measurement import NOISE_DISTRIBUTIONS, DelayLine, NoiseModel
 from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
+from escvs_ros.schemas.process import PROCESS_SPECS
 
 DELAY_NODE = "delay_injector"
 NOISE_NODE = "noise_injector"
@@ -29,6 +30,7 @@ DELAY_SCHEMA = Schema(
         ParamSpec("input_topic", "string", "J_true", "input J topic (std_msgs/Float64)", check=topic_check),
         ParamSpec("output_topic", "string", "J_delayed", "output J topic (std_msgs/Float64)",
                   check=topic_check),
+        *PROCESS_SPECS,
     ),
 )
 
@@ -45,6 +47,7 @@ NOISE_SCHEMA = Schema(
         ParamSpec("input_topic", "string", "J_delayed", "input J topic (std_msgs/Float64)",
                   check=topic_check),
         ParamSpec("output_topic", "string", "J", "output J topic (std_msgs/Float64)", check=topic_check),
+        *PROCESS_SPECS,
     ),
 )
 
@@ -86,6 +89,7 @@ FAULT_SCHEMA = Schema(
         ParamSpec("input_topic", "string", "J", "input J topic (std_msgs/Float64)", check=topic_check),
         ParamSpec("output_topic", "string", "J_faulty", "output J topic (std_msgs/Float64)",
                   check=topic_check),
+        *PROCESS_SPECS,
     ),
 )
 

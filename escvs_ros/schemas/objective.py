@@ -25,6 +25,7 @@ from typing import Any
 
 from escvs_ros.errors import ConfigError
 from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
+from escvs_ros.schemas.process import PROCESS_SPECS
 
 NODE_NAME = "objective"
 
@@ -77,6 +78,7 @@ OBJECTIVE_SCHEMA = Schema(
         ParamSpec("quat_tolerance", "double", 1e-3, "largest accepted | |q| - 1 | of the input "
                   "quaternion (within it q is normalised; beyond it J = NaN) [-]", min=0.0, max=0.5,
                   dynamic=True),
+        *PROCESS_SPECS,
     ),
 )
 

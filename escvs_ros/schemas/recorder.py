@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from escvs_ros.schemas.params import ParamSpec, Schema, topic_check
+from escvs_ros.schemas.process import PROCESS_SPECS
 
 NODE_NAME = "recorder"
 
@@ -120,6 +121,7 @@ RECORDER_SCHEMA = Schema(
         ParamSpec("run_info_file", "string", "",
                   "JSON file describing the run (like run_info; run_info wins if both are given); "
                   "empty = none"),
+        *PROCESS_SPECS,
     ),
 )
 

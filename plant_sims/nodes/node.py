@@ -33,6 +33,7 @@ from escvs_ros.ros.node_params import declare_schema
 from escvs_ros.ros.spin import run_node
 from escvs_ros.ros.wrench import AxisReader
 from escvs_ros.schemas.params import ParamSpec, Schema
+from escvs_ros.schemas.process import PROCESS_SPECS
 from escvs_ros.util.timeconv import ns_to_s, s_to_ns
 from plant_sims import PLANTS, Plant, Quadcopter, Satellite, Unicycle
 from plant_sims.nodes.cdr import CommandCdr
@@ -104,6 +105,7 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "A re-send still in flight after it is handled downstream as step 1's J: the run is "
               "then one step behind (the order gate of the controller and injectors logs it). "
               "0.2 s was once too short at load 5 on 2 cores", min=0.0, max=60.0),
+    *PROCESS_SPECS,
 )
 
 
