@@ -21,7 +21,9 @@ Usage::
     python bench/loop_timing.py BAG [BAG ...]
 
 ``BAG``: a bag directory (or a directory holding bag directories, as ``escvs-run --record``).
-Prints one table row per bag; ``--json FILE`` writes the figures.
+Prints one table row per bag (over the whole run: an injected stall is a late tick there;
+:func:`loop_timing`'s ``skip`` leaves a fault's window out of the late commands, as
+``fault_matrix.py`` does); ``--json FILE`` writes the figures.
 """
 
 from __future__ import annotations
@@ -117,8 +119,14 @@ def main(argv: list[str] | None = None) -> int:
     print("| bag | controller tick p99.9 / max [ms] | plant tick p99.9 / max [ms] | command age p99.9 / max [ms] "
           "| late commands > 5 / 10 / 20 ms (episodes) | per s > 5 ms |")
     print("|---|---|---|---|---|---|")
+    from escvs_ros.analysis.bags import BagError
+
     for b in _bags(a.bags):
-        r = loop_timing(b)
+        try:
+            r = loop_timing(b)
+        except BagError as exc:
+            print(f"| {b.name} | not readable: {exc} | | | | |")
+            continue
         rows[str(b)] = r
         e = r["late_cmd_episodes"]
         print(f"| {b.name} | {r['ctrl_dt_ms']['p99.9']:.2f} / {r['ctrl_dt_ms']['max']:.2f} | "

@@ -39,7 +39,10 @@
 #   start bench/satellite_start_far.yaml): controller stalls, plant stalls and J dropouts of 0.2-2 s
 #   after convergence (70 s) 12/12 recovered below 1 % of J0 within 60 s (slowest 26.7 s); in the
 #   transient (10 s) 9/12 (the 0.5, 1 and 2 s plant stalls still at 0.08-0.45 J0 after 60 s); none
-#   diverged, commands <= 23.6 N m (docs/faults.md).
+#   diverged, commands <= 23.6 N m (docs/faults.md). With every node on SCHED_FIFO (escvs-run
+#   --sched-priority 20), resume_phase last_j and a 5 ms actuator timeout
+#   (bench/satellite_start_far_lastj.yaml), 5 runs per cell: the transient plant stalls of 0.5, 1
+#   and 2 s 15/15 (slowest 45.9 s), fault-free 5/5; SCHED_FIFO with the defaults: 1/15.
 # Tuned with escvs-tune in three seeded stages, each from the previous stage's best trial, on 12
 # region draws of 300 s (docs/tuning/satellite_robust_region/scenarios.yaml: this region, seed 5;
 # uniform rotations put about half the draws above 135 deg), objective settle (worst case of the 12),
