@@ -442,4 +442,10 @@ def test_diagnostics_thresholds_decide_level_and_message(spawn, ros_probe, param
     assert ages and all(x["level"] != "OK" and "s > 0.15 s" in x["message"] and float(x["j_age_s"]) > 0.15
                         for x in ages), [x["message"] for x in diag.all()]
     assert sd(state.last)["stale"] == 0.0
+    # the next J ends the pause (> max_step_s): with the measurement trigger a gap between two
+    # outputs is one without J, logged as a J gap, not as a gap of the controller's clock
+    n = len(state)
+    assert ros_probe.spin_until(lambda: len(state) > n, 5.0, poll=feed.poll)
+    assert spawn.wait_stderr(p, "J gap (no J, so no output)", 5.0), spawn.stderr(p)[-2000:]
+    assert "controller clock gap" not in spawn.stderr(p)
     assert spawn.stop(p) == 0

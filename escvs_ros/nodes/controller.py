@@ -484,7 +484,9 @@ class ControllerNode(Node):
                 log.info(f"first J received after {ev.age_s:.3f} s")
             elif ev.kind == EV_GAP:
                 g = self.core.gap
-                log.warning(f"controller clock gap: {ev.age_s:.3f} s between two outputs (> max_step_s = "
+                # measurement trigger: an output per J, so a gap between outputs is one without J
+                what = "J gap (no J, so no output)" if self.config.trigger == "measurement" else "controller clock gap"
+                log.warning(f"{what}: {ev.age_s:.3f} s between two outputs (> max_step_s = "
                             f"{g.max_step_s:g} s): not integrated; resume policy '{g.resume_policy}'"
                             + ((", dither re-phased" + (" to the last J" if g.resume_phase == "last_j" else ""))
                                if g.resume_rephase else ""))
