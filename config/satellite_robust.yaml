@@ -42,7 +42,9 @@
 #   diverged, commands <= 23.6 N m (docs/faults.md). With every node on SCHED_FIFO (escvs-run
 #   --sched-priority 20), resume_phase last_j and a 5 ms actuator timeout
 #   (bench/satellite_start_far_lastj.yaml), 5 runs per cell: the transient plant stalls of 0.5, 1
-#   and 2 s 15/15 (slowest 45.9 s), fault-free 5/5; SCHED_FIFO with the defaults: 1/15.
+#   and 2 s 15/15 (slowest 45.9 s), fault-free 5/5; SCHED_FIFO with the defaults: 1/15. The whole
+#   transient matrix (controller, plant, dropout x 0.2-2 s at 10 s) with the recipe: 60/60 within
+#   60 s (slowest 48.0 s); after convergence not yet measured with it.
 # Tuned with escvs-tune in three seeded stages, each from the previous stage's best trial, on 12
 # region draws of 300 s (docs/tuning/satellite_robust_region/scenarios.yaml: this region, seed 5;
 # uniform rotations put about half the draws above 135 deg), objective settle (worst case of the 12),
