@@ -180,8 +180,9 @@ def _load(args):
     if exp.n_steps < 1:
         raise ConfigError(f"duration_s = {exp.duration_s:g} s is shorter than one step dt = {exp.dt_s:g} s",
                           parameter="duration_s")
-    if not 0 <= args.sched_priority <= 99:
-        raise ConfigError(f"--sched-priority {args.sched_priority}: must be in [0, 99] (0: the default policy)")
+    from escvs_ros.schemas.process import SCHED_PRIORITY
+
+    SCHED_PRIORITY.coerce(args.sched_priority, node="--sched-priority")   # the nodes' own range check
     if args.domain_id is not None and not (0 <= args.domain_id <= 232):
         raise ConfigError(f"--domain-id {args.domain_id}: must be in [0, 232]")
     return exp, path

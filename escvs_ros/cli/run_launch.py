@@ -57,14 +57,14 @@ CHOICES = {"mode": ("lockstep", "realtime"), "noise_dist": ("", "uniform", "gaus
 
 def _sched_priority(text: str) -> int:
     from escvs_ros.errors import ConfigError
+    from escvs_ros.schemas.process import SCHED_PRIORITY
 
     try:
         v = int(text.strip() or "0")
     except ValueError:
-        v = -1
-    if not 0 <= v <= 99:
-        raise ConfigError(f"launch argument sched_priority:={text!r}: an integer in [0, 99] (0: the default policy)")
-    return v
+        raise ConfigError(f"launch argument sched_priority:={text!r}: an integer in [0, 99] "
+                          "(0: the default policy)") from None
+    return int(SCHED_PRIORITY.coerce(v, node="launch argument"))   # the nodes' own range check
 
 
 @dataclass
