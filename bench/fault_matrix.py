@@ -117,10 +117,11 @@ def run_case(config: Path, case: str, after_s: float, work: Path, domain: str | 
     row["diverged"] = bool(m.get("diverged"))
     row["command_peak"] = max((m.get("command_peak") or {}).values(), default=None)
     (bag,) = expand_bags([str(work / "rec")])
-    # late commands outside the fault (bench/loop_timing.py): what a short command_timeout_s zeroes
-    late = loop_timing(bag, skip=None if kind == "none" else (at - 0.5, at + dur + 1.0))
-    row["late_cmd"] = late["late_cmd_episodes"]
     run = analyze_bag(bag, averaged=False)
+    # late commands outside the fault (bench/loop_timing.py): what a short command_timeout_s zeroes;
+    # the topics analyze_bag read are not read again
+    late = loop_timing(bag, skip=None if kind == "none" else (at - 0.5, at + dur + 1.0), topics=run.topics)
+    row["late_cmd"] = late["late_cmd_episodes"]
     cols = run.columns()
     t, J = cols["t"], cols["J"]
     j0 = float(J[0])

@@ -31,10 +31,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from escvs_ros.analysis.bags import TopicData
 
 #: The ends of a run left out [ns]: the start (first commands) and the nodes' shutdown.
 EDGE_NS = 500_000_000
@@ -55,13 +59,16 @@ def _episodes(mask: np.ndarray) -> int:
     return int(np.count_nonzero(mask[1:] & ~mask[:-1]) + int(mask[0]))
 
 
-def loop_timing(bag: str | Path, *, skip: tuple[float, float] | None = None) -> dict[str, Any]:
+def loop_timing(bag: str | Path, *, skip: tuple[float, float] | None = None,
+                topics: Mapping[str, TopicData] | None = None) -> dict[str, Any]:
     """The figures of the module docstring for one recorded real-time bag.
 
     Args:
         bag: the bag directory.
         skip: a window ``(start, end)`` [s since the plant's first row] left out of the late-command
             episodes (an injected fault's), or None.
+        topics: topics already read from this bag (``BagRun.topics`` of escvs-analyze's
+            :func:`~escvs_ros.analysis.bag_metrics.analyze_bag`); only the others are read.
     """
     from escvs_ros.analysis.bags import BagReader, is_state_batch, read_state_batches, read_topics
 
@@ -74,8 +81,10 @@ def loop_timing(bag: str | Path, *, skip: tuple[float, float] | None = None) -> 
     if ctl_topic is None or plant_topic is None or cmd_topic is None:
         raise SystemExit(f"{bag}: needs the controller's and the plant's ~/state_batch and the command "
                          f"(a recorded real-time escvs-run); has {sorted(names)}")
-    sb = read_state_batches(reader, [ctl_topic, plant_topic])
-    cmd = read_topics(reader, [cmd_topic])[cmd_topic]
+    have = dict(topics or {})
+    missing = [n for n in (ctl_topic, plant_topic) if n not in have]
+    sb = {**have, **(read_state_batches(reader, missing) if missing else {})}
+    cmd = have[cmd_topic] if cmd_topic in have else read_topics(reader, [cmd_topic])[cmd_topic]
     cs, ps = sb[ctl_topic].cols["header.stamp"], sb[plant_topic].cols["header.stamp"]
     t0 = int(ps[0])
     lo, hi = t0 + EDGE_NS, int(ps[-1]) - EDGE_NS
