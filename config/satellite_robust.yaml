@@ -35,16 +35,13 @@
 #                        times the accelerations uhat_limit allows (I_i C_i 3 = 10.1, 20.5, 20.7 N m)
 #                        plus margin. The z dither alone is I_z A_z omega = 15.6 N m; the largest
 #                        command of the 200 verified runs is 23.7 N m, so the limits do not bind there.
-# Faults in real time (issue 23; bench/fault_matrix.py --after 60, one run per cell, busy loop, the far
-#   start bench/satellite_start_far.yaml): controller stalls, plant stalls and J dropouts of 0.2-2 s
-#   after convergence (70 s) 12/12 recovered below 1 % of J0 within 60 s (slowest 26.7 s); in the
-#   transient (10 s) 9/12 (the 0.5, 1 and 2 s plant stalls still at 0.08-0.45 J0 after 60 s); none
-#   diverged, commands <= 23.6 N m (docs/faults.md). With every node on SCHED_FIFO (escvs-run
-#   --sched-priority 20), resume_phase last_j and a 5 ms actuator timeout
-#   (bench/satellite_start_far_lastj.yaml), 5 runs per cell: the transient plant stalls of 0.5, 1
-#   and 2 s 15/15 (slowest 45.9 s), fault-free 5/5; SCHED_FIFO with the defaults: 1/15. The whole
-#   transient matrix (controller, plant, dropout x 0.2-2 s at 10 s) with the recipe: 60/60 within
-#   60 s (slowest 48.0 s); after convergence not yet measured with it.
+# Faults in real time (issue 23; bench/fault_matrix.py --after 60, busy loop, the far start): on the
+#   default scheduler the transient plant stalls of 0.5-2 s recovered 4 times in 9. With every node on
+#   SCHED_FIFO (escvs-run --sched-priority 20), resume_phase last_j and a 5 ms actuator timeout
+#   (bench/satellite_start_far_lastj.yaml; none of the three is a default), 5 runs per cell:
+#   controller stalls, plant stalls and J dropouts of 0.2-2 s recovered below 1 % of J0 within 60 s,
+#   60/60 in the transient (10 s, slowest 48.0 s) and 60/60 after convergence (70 s, slowest 24.3 s);
+#   none diverged, commands <= 23.6 N m (docs/faults.md).
 # Tuned with escvs-tune in three seeded stages, each from the previous stage's best trial, on 12
 # region draws of 300 s (docs/tuning/satellite_robust_region/scenarios.yaml: this region, seed 5;
 # uniform rotations put about half the draws above 135 deg), objective settle (worst case of the 12),
