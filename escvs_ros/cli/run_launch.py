@@ -56,15 +56,14 @@ CHOICES = {"mode": ("lockstep", "realtime"), "noise_dist": ("", "uniform", "gaus
 
 
 def _sched_priority(text: str) -> int:
-    from escvs_ros.errors import ConfigError
     from escvs_ros.schemas.process import SCHED_PRIORITY
 
+    s = text.strip() or "0"
     try:
-        v = int(text.strip() or "0")
+        v: int | str = int(s)
     except ValueError:
-        raise ConfigError(f"launch argument sched_priority:={text!r}: an integer in [0, 99] "
-                          "(0: the default policy)") from None
-    return int(SCHED_PRIORITY.coerce(v, node="launch argument"))   # the nodes' own range check
+        v = s   # not an integer: the spec's own error says so
+    return SCHED_PRIORITY.coerce(v, node="launch argument")   # the nodes' own type and range check
 
 
 @dataclass
